@@ -1,0 +1,215 @@
+"""The avoidctl command line: thin commands that parse, build the pipeline and print.
+
+Heavy modules (pydantic, pymycobot, numpy) are imported inside the commands that use
+them, so ``avoidctl --help`` starts as fast as typer itself.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from enum import StrEnum
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+if TYPE_CHECKING:
+    from avoidctl.model import Params
+    from avoidctl.profile import LoadedProfile
+
+
+class RelationshipOpt(StrEnum):
+    stranger = "stranger"
+    acquaintance = "acquaintance"
+    friend = "friend"
+    partner = "partner"
+
+
+class DominanceOpt(StrEnum):
+    low = "low"
+    medium = "medium"
+    high = "high"
+
+
+app = typer.Typer(
+    help=(
+        "Run a myCobot 280 that endures, then avoids, a hand coming too close "
+        "(accumulated dislike s_t = a*exp(b*d_t) + c*s_{t-1}, 10 fps)."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+)
+profiles_app = typer.Typer(help="List, show, check and create personality profiles.", no_args_is_help=True)
+app.add_typer(profiles_app, name="profiles")
+
+ProfileOpt = Annotated[
+    str,
+    typer.Option(
+        "--profile",
+        "-p",
+        help="Profile name (looked up in ./personalities, the config dir, then the shipped ones) or a YAML path.",
+    ),
+]
+RelOpt = Annotated[
+    RelationshipOpt | None,
+    typer.Option("--relationship", "-r", help="Who approaches; default: the profile's own `relationship`."),
+]
+DomOpt = Annotated[
+    DominanceOpt | None,
+    typer.Option("--dominance", "-d", help="The robot's Dominance; default: the profile's own `dominance`."),
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        help="Override one profile value for this run, e.g. friend.tolerance=0.9 or decay=0.8 (repeatable).",
+    ),
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs instead of tables.")]
+
+
+def _console() -> Any:
+    from rich.console import Console
+
+    return Console()
+
+
+def _load(profile: str, sets: list[str] | None) -> LoadedProfile:
+    from avoidctl.profile import load_profile
+
+    return load_profile(profile, sets or [])
+
+
+def _params(
+    loaded: LoadedProfile, relationship: RelationshipOpt | None, dominance: DominanceOpt | None
+) -> tuple[Params, str, str]:
+    from avoidctl.model import Params
+    from avoidctl.profile import Dominance, RelationshipName
+
+    p = loaded.profile
+    rel = RelationshipName(relationship.value) if relationship else p.relationship
+    dom = Dominance(dominance.value) if dominance else p.dominance
+    return Params.from_profile(p, rel, dom), rel.value, dom.value
+
+
+@app.command()
+def replay(
+    log: Annotated[Path, typer.Argument(help="Distance log CSV: a header with distance_cm or distance_raw_cm, optional time_s.")],
+    profile: ProfileOpt = "default",
+    relationship: RelOpt = None,
+    dominance: DomOpt = None,
+    set_: SetOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run the live loop's per-frame step over a recorded distance log, with no hardware."""
+    from avoidctl.log import read_distance_log
+    from avoidctl.replay import replay as run_replay
+
+    loaded = _load(profile, set_)
+    params, rel, dom = _params(loaded, relationship, dominance)
+    distance_log = read_distance_log(log)
+    summary = run_replay(params, distance_log, out)
+    if as_json:
+        print(json.dumps({"profile": loaded.profile.name, "relationship": rel, "dominance": dom, **summary.as_json()}))
+        return
+    from avoidctl.display import print_summary
+
+    print_summary(_console(), loaded.profile.name, rel, dom, params, summary, log, out)
+
+
+@profiles_app.command("list")
+def profiles_list(as_json: JsonOpt = False) -> None:
+    """List the profiles that can be named, the first found in the search order winning."""
+    from avoidctl import library
+    from avoidctl.errors import InputError
+    from avoidctl.yamlfile import read_yaml
+
+    rows = []
+    for entry in library.entries("personalities"):
+        try:
+            data = read_yaml(entry.path).data
+            description = str(data.get("description", "")) if isinstance(data, dict) else ""
+        except InputError:
+            description = "(unreadable: run `avoidctl profiles validate`)"
+        rows.append({"name": entry.name, "description": description.strip(), "path": str(entry.path)})
+    if as_json:
+        print(json.dumps(rows))
+        return
+    from rich.table import Table
+
+    table = Table("name", "description", "path")
+    for row in rows:
+        table.add_row(row["name"], row["description"], row["path"])
+    _console().print(table)
+
+
+@profiles_app.command("show")
+def profiles_show(
+    name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
+    set_: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Show a profile resolved: a and b fitted, decays filled in, the safety envelope."""
+    from avoidctl.profile import resolved
+
+    data = resolved(_load(name, set_))
+    if as_json:
+        print(json.dumps(data))
+        return
+    from avoidctl.display import print_profile
+
+    print_profile(_console(), data)
+
+
+@profiles_app.command("validate")
+def profiles_validate(
+    files: Annotated[list[Path], typer.Argument(help="Profile YAML files to check.")],
+) -> None:
+    """Check profile files; print every problem with its file, line and field (exit 2 if any)."""
+    from avoidctl.errors import InputError
+    from avoidctl.profile import load_profile
+
+    failed = False
+    for path in files:
+        try:
+            load_profile(str(path))
+            print(f"{path}: ok")
+        except InputError as exc:
+            failed = True
+            print(exc, file=sys.stderr)
+    if failed:
+        raise typer.Exit(2)
+
+
+@profiles_app.command("schema")
+def profiles_schema() -> None:
+    """Print the profile JSON Schema (for editors: `# yaml-language-server: $schema=...`)."""
+    from avoidctl.profile import profile_schema
+
+    print(json.dumps(profile_schema(), indent=2))
+
+
+@profiles_app.command("new")
+def profiles_new(
+    name: Annotated[str, typer.Argument(help="Name of the new profile (a file NAME.yaml).")],
+    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path("personalities"),
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+) -> None:
+    """Copy the default profile, comments and all, to ./personalities/NAME.yaml to edit."""
+    from avoidctl.profile import new_profile
+
+    path = new_profile(name, folder, force=force)
+    print(f"wrote {path}; edit it, then: avoidctl profiles validate {path}")
+
+
+def main() -> None:
+    """Console entry point: a user's mistake is a message and exit 2, never a traceback."""
+    from avoidctl.errors import InputError
+
+    try:
+        app()
+    except InputError as exc:
+        print(f"avoidctl: error: {exc}", file=sys.stderr)
+        sys.exit(2)

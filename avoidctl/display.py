@@ -1,0 +1,74 @@
+"""Output for people: rich tables for replay summaries and resolved profiles."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from avoidctl.model import Params
+from avoidctl.summary import Summary
+
+
+def print_summary(
+    console: Console,
+    profile: str,
+    relationship: str,
+    dominance: str,
+    params: Params,
+    summary: Summary,
+    log: Path,
+    out: Path | None,
+) -> None:
+    console.print(
+        f"[bold]{log}[/]: profile [cyan]{profile}[/], relationship [cyan]{relationship}[/], "
+        f"dominance [cyan]{dominance}[/]  (e_th {params.tolerance:g}, e_max {params.max_dislike:g}, "
+        f"c {params.decay:g})"
+    )
+    share = summary.phase_share()
+    console.print(
+        f"{summary.frames} frames, {summary.duration_s:.1f} s; max s {summary.max_s:.4g}; "
+        + ", ".join(f"{phase} {100 * value:.1f}%" for phase, value in share.items())
+    )
+    if summary.avoidances:
+        table = Table("frame", "time s", "motion", "intensity", "s", title="avoidances")
+        for a in summary.avoidances:
+            table.add_row(str(a.frame), f"{a.time_s:.2f}", a.motion, f"{a.intensity:.3f}", f"{a.s:.4g}")
+        console.print(table)
+    else:
+        console.print("no avoidance: s never passed e_th")
+    if out is not None:
+        console.print(f"frames written to {out}")
+
+
+def print_profile(console: Console, data: dict[str, Any]) -> None:
+    console.print(f"[bold]{data['name']}[/] ({data['path']})")
+    if data["description"]:
+        console.print(data["description"].strip())
+    console.print(
+        f"default relationship {data['relationship']}, dominance {data['dominance']}, "
+        f"decay {data['decay']:g}, median window {data['median_window']}"
+    )
+    table = Table("relationship", "a", "b", "personal space cm", "e_th", "e_max", "decay", title="dislike")
+    for name, rel in data["relationships"].items():
+        table.add_row(
+            name,
+            f"{rel['a']:.4g}",
+            f"{rel['b']:.4g}",
+            f"{rel['personal_space_cm']:g}",
+            f"{rel['tolerance']:g}",
+            f"{rel['max_dislike']:g}",
+            f"{rel['decay']:g}",
+        )
+    console.print(table)
+    motions = Table("dominance", "endurance", "avoidance", title="motions")
+    for dominance, pair in data["motions"].items():
+        motions.add_row(dominance, pair["endurance"], pair["avoidance"])
+    console.print(motions)
+    safety = data["safety"]
+    console.print(
+        f"safety: speed cap {safety['max_speed_pct']}%, strike cap {safety['strike_max_speed_pct']}%, "
+        f"max step {safety['max_step_deg']} deg/frame; neutral {list(data['robot']['neutral_deg'])}"
+    )

@@ -1,0 +1,66 @@
+"""Where profiles and motions are found: the working folder, the user's, the package's.
+
+A name is looked up in ``./personalities`` (or ``./motions``), then in the user's config
+directory, then among the files shipped with avoidctl, so a copy edited in a study folder
+wins over the installed default without touching it.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+Kind = Literal["personalities", "motions", "examples"]
+
+_PACKAGE = Path(__file__).resolve().parent
+
+
+def config_dir() -> Path:
+    """The user's avoidctl config directory (``AVOIDCTL_CONFIG_DIR`` overrides it)."""
+    override = os.environ.get("AVOIDCTL_CONFIG_DIR")
+    if override:
+        return Path(override)
+    import click
+
+    return Path(click.get_app_dir("avoidctl"))
+
+
+def packaged_dir(kind: Kind) -> Path:
+    """The shipped files: inside the wheel, or at the top of a source checkout."""
+    in_wheel = _PACKAGE / "data" / kind
+    return in_wheel if in_wheel.is_dir() else _PACKAGE.parent / kind
+
+
+def search_dirs(kind: Kind) -> list[Path]:
+    return [Path.cwd() / kind, config_dir() / kind, packaged_dir(kind)]
+
+
+@dataclass(frozen=True, slots=True)
+class Entry:
+    name: str
+    path: Path
+
+
+def entries(kind: Kind) -> list[Entry]:
+    """Every YAML file of that kind by name, the first folder in the search order winning."""
+    found: dict[str, Entry] = {}
+    for folder in search_dirs(kind):
+        if folder.is_dir():
+            for path in sorted(folder.glob("*.yaml")):
+                found.setdefault(path.stem, Entry(path.stem, path))
+    return sorted(found.values(), key=lambda e: e.name)
+
+
+def find(kind: Kind, name: str) -> Path | None:
+    """The file for a name, or None when no folder has it."""
+    for folder in search_dirs(kind):
+        path = folder / f"{name}.yaml"
+        if path.is_file():
+            return path
+    return None
+
+
+def looks_like_path(text: str) -> bool:
+    return os.sep in text or "/" in text or text.endswith((".yaml", ".yml"))

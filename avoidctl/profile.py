@@ -1,0 +1,394 @@
+"""Personality profiles: the paper's parameters as validated data.
+
+A profile holds, per relationship, the momentary-dislike curve n = a·exp(b·d), the
+personal-space cut-off and the two thresholds (e_th, e_max); the decay c; the sensor
+clamp; the missing-reading policy; and the motions by Dominance (the paper's Table I).
+It is validated once at load; code after that only sees these models.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from avoidctl import library
+from avoidctl.errors import InputError, Problem
+from avoidctl.yamlfile import YamlDocument, read_yaml, validate
+
+
+class RelationshipName(StrEnum):
+    stranger = "stranger"
+    acquaintance = "acquaintance"
+    friend = "friend"
+    partner = "partner"
+
+
+class Dominance(StrEnum):
+    low = "low"
+    medium = "medium"
+    high = "high"
+
+
+class StrictModel(BaseModel):
+    """Unknown keys are typos, not extras; infinities and NaN are never a setting."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Decay = Annotated[float, Field(ge=0, lt=1, description="c in s_t = n_t + c*s_{t-1}, in [0, 1)")]
+
+
+class Anchor(StrictModel):
+    """A point the dislike curve passes through: n at a distance."""
+
+    distance_cm: NonNegative
+    n: Positive
+
+
+class Relationship(StrictModel):
+    """How the robot feels about one kind of counterpart."""
+
+    a: Positive | None = Field(None, description="n = a*exp(b*d): dislike at 0 cm")
+    b: Annotated[float, Field(lt=0)] | None = Field(
+        None, description="n = a*exp(b*d): negative, per cm"
+    )
+    anchors: tuple[Anchor, Anchor] | None = Field(
+        None, description="two points {distance_cm, n} to fit a and b from, instead of a, b"
+    )
+    personal_space_cm: Positive = Field(description="n is 0 at and beyond this distance")
+    tolerance: Positive = Field(description="e_th: endurance below it, avoidance above")
+    max_dislike: Positive = Field(description="e_max: avoidance intensity is s/e_max")
+    decay: Decay | None = Field(None, description="overrides the profile's decay")
+    amplitude_gain: Positive = Field(1.0, description="multiplies endurance amplitude")
+    speed_gain: Positive = Field(1.0, description="multiplies avoidance speed")
+
+    @field_validator("max_dislike")
+    @classmethod
+    def _above_tolerance(cls, value: float, info: Any) -> float:
+        tolerance = info.data.get("tolerance")
+        if tolerance is not None and value <= tolerance:
+            raise ValueError(f"max_dislike (e_max) must be greater than tolerance (e_th) {tolerance}")
+        return value
+
+    @model_validator(mode="after")
+    def _one_curve(self) -> Relationship:
+        has_ab = self.a is not None or self.b is not None
+        if has_ab and self.anchors is not None:
+            raise ValueError("give either a and b, or anchors, not both")
+        if self.anchors is None and (self.a is None or self.b is None):
+            raise ValueError("give both a and b, or two anchors")
+        if self.anchors is not None:
+            near, far = sorted(self.anchors, key=lambda p: p.distance_cm)
+            if near.distance_cm == far.distance_cm:
+                raise ValueError("the two anchors must be at different distances")
+            if near.n <= far.n:
+                raise ValueError("the nearer anchor must have the larger n (dislike grows closer)")
+        return self
+
+    def curve(self) -> tuple[float, float]:
+        """(a, b): as given, or fitted exactly through the two anchors."""
+        if self.anchors is None:
+            assert self.a is not None and self.b is not None
+            return self.a, self.b
+        (d1, n1), (d2, n2) = ((p.distance_cm, p.n) for p in self.anchors)
+        b = math.log(n1 / n2) / (d1 - d2)
+        return n1 / math.exp(b * d1), b
+
+
+class Relationships(StrictModel):
+    stranger: Relationship
+    acquaintance: Relationship
+    friend: Relationship
+    partner: Relationship
+
+    def get(self, name: RelationshipName) -> Relationship:
+        rel: Relationship = getattr(self, name.value)
+        return rel
+
+
+class Clamp(StrictModel):
+    """The paper's clamp of the HC-SR04 reading."""
+
+    min_cm: NonNegative = 2.0
+    below_min_cm: NonNegative = 0.0
+    max_cm: Positive = 450.0
+    above_max_cm: Positive = 700.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Clamp:
+        if self.max_cm <= self.min_cm:
+            raise ValueError("max_cm must be greater than min_cm")
+        return self
+
+
+class MissingReading(StrictModel):
+    """What a frame without a reading counts as."""
+
+    hold_s: NonNegative = Field(0.5, description="the last good reading holds this long")
+    then_cm: NonNegative = Field(700.0, description="after that: nobody there")
+
+
+class MotionPair(StrictModel):
+    endurance: str = Field(min_length=1, description="a motion file name in motions/")
+    avoidance: str = Field(min_length=1, description="a motion file name in motions/")
+
+
+class MotionsByDominance(StrictModel):
+    low: MotionPair
+    medium: MotionPair
+    high: MotionPair
+
+    def get(self, dominance: Dominance) -> MotionPair:
+        pair: MotionPair = getattr(self, dominance.value)
+        return pair
+
+
+# The myCobot 280's joint limits in degrees (pymycobot robot_info, Atom firmware >= 7.3).
+HARDWARE_LIMITS_DEG: tuple[tuple[float, float], ...] = (
+    (-168, 168),
+    (-140, 140),
+    (-150, 150),
+    (-150, 150),
+    (-155, 160),
+    (-180, 180),
+)
+
+JointRange = tuple[float, float]
+Joints = tuple[float, float, float, float, float, float]
+
+
+class Safety(StrictModel):
+    """The envelope every joint target passes through before it reaches the arm."""
+
+    joint_limits_deg: tuple[JointRange, JointRange, JointRange, JointRange, JointRange, JointRange]
+    max_speed_pct: Annotated[int, Field(ge=1, le=100)] = 80
+    strike_max_speed_pct: Annotated[int, Field(ge=1, le=100)] = 50
+    max_step_deg: Annotated[float, Field(gt=0, le=15)] = 8.0
+
+    @field_validator("joint_limits_deg")
+    @classmethod
+    def _within_hardware(cls, limits: tuple[JointRange, ...]) -> tuple[JointRange, ...]:
+        for j, ((lo, hi), (hw_lo, hw_hi)) in enumerate(zip(limits, HARDWARE_LIMITS_DEG, strict=True)):
+            if not hw_lo <= lo < hi <= hw_hi:
+                raise ValueError(
+                    f"J{j + 1} limits [{lo}, {hi}] must be increasing and within the "
+                    f"myCobot 280's [{hw_lo}, {hw_hi}]"
+                )
+        return limits
+
+
+class Robot(StrictModel):
+    neutral_deg: Joints = Field(description="the neutral waiting pose, J1..J6 in degrees")
+
+
+class Profile(StrictModel):
+    """A personality: everything that decides when and how the robot avoids."""
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    relationship: RelationshipName = Field(description="the default relationship")
+    dominance: Dominance = Field(description="the robot's Dominance (PAD model)")
+    decay: Decay
+    clamp: Clamp = Clamp()
+    idle_floor: Annotated[float, Field(ge=0, lt=1)] = Field(
+        0.01, description="endurance while s > idle_floor * e_th, else idle"
+    )
+    missing_reading: MissingReading = MissingReading()
+    median_window: Annotated[int, Field(ge=1, le=99)] = Field(
+        1, description="median over the last N raw readings; 1 = off"
+    )
+    avoidance_duration_s: Positive = Field(
+        1.5, description="how long an avoidance plays; no new one fires meanwhile"
+    )
+    robot: Robot
+    safety: Safety
+    relationships: Relationships
+    motions: MotionsByDominance
+
+    @model_validator(mode="after")
+    def _neutral_inside(self) -> Profile:
+        for j, (angle, (lo, hi)) in enumerate(
+            zip(self.robot.neutral_deg, self.safety.joint_limits_deg, strict=True)
+        ):
+            if not lo <= angle <= hi:
+                raise ValueError(f"robot.neutral_deg J{j + 1} = {angle} is outside [{lo}, {hi}]")
+        return self
+
+
+class LoadedProfile:
+    """A validated profile with the file it came from (for messages and reloads)."""
+
+    def __init__(self, profile: Profile, path: Path, doc: YamlDocument) -> None:
+        self.profile = profile
+        self.path = path
+        self.doc = doc
+
+
+def resolve_profile_path(name_or_path: str) -> Path:
+    """A path as given, or a profile name looked up in the search folders."""
+    if library.looks_like_path(name_or_path) or Path(name_or_path).is_file():
+        return Path(name_or_path)
+    found = library.find("personalities", name_or_path)
+    if found is None:
+        names = ", ".join(e.name for e in library.entries("personalities")) or "none"
+        looked = ", ".join(str(d) for d in library.search_dirs("personalities"))
+        raise InputError(
+            Problem(
+                f"no profile named {name_or_path!r} (looked in {looked}); available: {names}",
+                field="--profile",
+            )
+        )
+    return found
+
+
+def load_profile(name_or_path: str = "default", overrides: list[str] | None = None) -> LoadedProfile:
+    """Load, apply ``--set KEY=VALUE`` overrides, validate, and check the motions exist."""
+    path = resolve_profile_path(name_or_path)
+    doc = read_yaml(path)
+    data = doc.data
+    if overrides:
+        data = apply_overrides(data, overrides)
+    profile = validate(Profile, doc, data)
+    _check_motion_files(profile, doc)
+    return LoadedProfile(profile, path, doc)
+
+
+def _check_motion_files(profile: Profile, doc: YamlDocument) -> None:
+    problems = []
+    for dominance in Dominance:
+        pair = profile.motions.get(dominance)
+        for kind in ("endurance", "avoidance"):
+            name = getattr(pair, kind)
+            if library.find("motions", name) is None:
+                problems.append(
+                    doc.problem(
+                        ("motions", dominance.value, kind),
+                        f"no motion file {name}.yaml in "
+                        + ", ".join(str(d) for d in library.search_dirs("motions")),
+                    )
+                )
+    if problems:
+        raise InputError(problems)
+
+
+def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
+    """A copy of the raw profile data with each ``KEY=VALUE`` set.
+
+    ``friend.tolerance`` is short for ``relationships.friend.tolerance``. The value is read
+    as YAML (so ``0.9``, ``true`` and ``[1, 2]`` mean what they look like). Setting ``a`` or
+    ``b`` of a relationship given by anchors replaces the anchors with the fitted pair.
+    """
+    if not isinstance(data, dict):
+        raise InputError("the profile is not a mapping; cannot apply --set")
+    out: dict[str, Any] = copy.deepcopy(data)
+    for item in overrides:
+        key, value = _split_override(item)
+        parts = key.split(".")
+        if parts[0] in RelationshipName.__members__:
+            parts = ["relationships", *parts]
+        node: Any = out
+        for part in parts[:-1]:
+            child = node.get(part) if isinstance(node, dict) else None
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise InputError(Problem(f"{part!r} is not a section", field=f"--set {item}"))
+            node = child
+        if parts[:1] == ["relationships"] and parts[-1] in ("a", "b") and "anchors" in node:
+            _anchors_to_ab(node, item)
+        node[parts[-1]] = value
+    return out
+
+
+def _split_override(item: str) -> tuple[str, Any]:
+    import yaml
+
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise InputError(Problem("expected KEY=VALUE, e.g. friend.tolerance=0.9", field=f"--set {item}"))
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
+def _anchors_to_ab(node: dict[str, Any], item: str) -> None:
+    try:
+        rel = Relationship.model_validate({**node, "personal_space_cm": 1, "tolerance": 1, "max_dislike": 2})
+    except Exception:
+        raise InputError(Problem("the anchors of this relationship are invalid", field=f"--set {item}")) from None
+    node["a"], node["b"] = rel.curve()
+    del node["anchors"]
+
+
+def profile_schema() -> dict[str, Any]:
+    """The JSON Schema editors use to check and complete profile files."""
+    schema = Profile.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "avoidctl personality profile"
+    return schema
+
+
+def resolved(loaded: LoadedProfile) -> dict[str, Any]:
+    """Everything a profile decides, with a and b fitted and decays resolved."""
+    p = loaded.profile
+    rels = {}
+    for name in RelationshipName:
+        rel = p.relationships.get(name)
+        a, b = rel.curve()
+        rels[name.value] = {
+            "a": a,
+            "b": b,
+            "personal_space_cm": rel.personal_space_cm,
+            "tolerance": rel.tolerance,
+            "max_dislike": rel.max_dislike,
+            "decay": p.decay if rel.decay is None else rel.decay,
+            "amplitude_gain": rel.amplitude_gain,
+            "speed_gain": rel.speed_gain,
+        }
+    return {
+        "name": p.name,
+        "description": p.description,
+        "path": str(loaded.path),
+        "relationship": p.relationship.value,
+        "dominance": p.dominance.value,
+        "decay": p.decay,
+        "clamp": p.clamp.model_dump(),
+        "idle_floor": p.idle_floor,
+        "missing_reading": p.missing_reading.model_dump(),
+        "median_window": p.median_window,
+        "avoidance_duration_s": p.avoidance_duration_s,
+        "robot": p.robot.model_dump(),
+        "safety": p.safety.model_dump(),
+        "relationships": rels,
+        "motions": p.motions.model_dump(),
+    }
+
+
+def new_profile(name: str, folder: Path, *, force: bool = False) -> Path:
+    """Copy the shipped default profile as NAME.yaml, keeping its comments to guide edits."""
+    import re
+
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+        raise InputError(Problem("use letters, digits, '-', '_' or '.' only", field="NAME"))
+    target = folder / f"{name}.yaml"
+    if target.exists() and not force:
+        raise InputError(Problem("already exists (use --force to overwrite)", source=str(target)))
+    text = (library.packaged_dir("personalities") / "default.yaml").read_text(encoding="utf-8")
+    text = re.sub(r"^name: .*$", f"name: {name}", text, count=1, flags=re.MULTILINE)
+    text = text.replace("$schema=./profile.schema.json", f"$schema={_schema_uri()}")
+    folder.mkdir(parents=True, exist_ok=True)
+    target.write_text(text, encoding="utf-8")
+    return target
+
+
+def _schema_uri() -> str:
+    return (library.packaged_dir("personalities") / "profile.schema.json").resolve().as_uri()

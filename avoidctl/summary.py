@@ -1,0 +1,68 @@
+"""What a sequence of frames amounts to: the figures replay prints and sweep compares."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from avoidctl.model import AVOID_EVENT, FRAME_S, Frame, Phase
+
+
+@dataclass(frozen=True, slots=True)
+class Avoidance:
+    frame: int
+    time_s: float
+    motion: str
+    intensity: float
+    s: float
+
+
+@dataclass(slots=True)
+class Summary:
+    """Accumulates frames one at a time, as the live loop and replay both produce them."""
+
+    frames: int = 0
+    first_time_s: float | None = None
+    last_time_s: float = 0.0
+    max_s: float = 0.0
+    avoidances: list[Avoidance] = field(default_factory=list)
+    phase_frames: dict[Phase, int] = field(default_factory=lambda: dict.fromkeys(Phase, 0))
+
+    def add(self, time_s: float, f: Frame) -> None:
+        self.frames += 1
+        if self.first_time_s is None:
+            self.first_time_s = time_s
+        self.last_time_s = time_s
+        if f.s > self.max_s:
+            self.max_s = f.s
+        self.phase_frames[f.phase] += 1
+        if f.event == AVOID_EVENT:
+            self.avoidances.append(Avoidance(f.frame, time_s, f.motion, f.intensity, f.s))
+
+    @property
+    def duration_s(self) -> float:
+        """From the first frame's start to the last frame's end."""
+        if self.first_time_s is None:
+            return 0.0
+        return self.last_time_s - self.first_time_s + FRAME_S
+
+    def phase_share(self) -> dict[str, float]:
+        total = max(self.frames, 1)
+        return {phase.value: count / total for phase, count in self.phase_frames.items()}
+
+    def mean_intensity(self) -> float | None:
+        if not self.avoidances:
+            return None
+        return sum(a.intensity for a in self.avoidances) / len(self.avoidances)
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "frames": self.frames,
+            "duration_s": self.duration_s,
+            "max_s": self.max_s,
+            "phase_share": self.phase_share(),
+            "avoidances": [
+                {"frame": a.frame, "time_s": a.time_s, "motion": a.motion, "intensity": a.intensity, "s": a.s}
+                for a in self.avoidances
+            ],
+        }

@@ -1,0 +1,153 @@
+"""YAML in, pydantic models out, with every error pointing at its file, line and field.
+
+The file is parsed once with PyYAML's safe loader into a node tree (which keeps line
+numbers) and constructed from that same tree, so a pydantic error location such as
+``("relationships", "friend", "tolerance")`` can be walked back to the line it came from.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from avoidctl.errors import InputError, Problem
+
+M = TypeVar("M", bound=BaseModel)
+
+_MAX_DEPTH = 50
+
+
+class YamlDocument:
+    """A parsed YAML file: its plain data and the node tree that knows the lines."""
+
+    def __init__(self, source: str, data: Any, root: yaml.Node | None) -> None:
+        self.source = source
+        self.data = data
+        self.root = root
+
+    def line_of(self, loc: tuple[int | str, ...]) -> int | None:
+        """The 1-based line of the deepest node the location reaches."""
+        node = self.root
+        if node is None:
+            return None
+        line = node.start_mark.line + 1
+        for part in loc:
+            child = _child(node, part)
+            if child is None:
+                break
+            key_node, node = child
+            line = key_node.start_mark.line + 1
+        return line
+
+    def problem(self, loc: tuple[int | str, ...], message: str) -> Problem:
+        field = ".".join(str(p) for p in loc) or None
+        return Problem(message, source=self.source, line=self.line_of(loc), field=field)
+
+
+def _child(node: yaml.Node, part: int | str) -> tuple[yaml.Node, yaml.Node] | None:
+    if isinstance(node, yaml.MappingNode):
+        for key, value in node.value:
+            if isinstance(key, yaml.ScalarNode) and key.value == str(part):
+                return key, value
+    if isinstance(node, yaml.SequenceNode) and isinstance(part, int) and part < len(node.value):
+        item = node.value[part]
+        return item, item
+    return None
+
+
+def _check_tree(node: yaml.Node, source: str, depth: int = 0) -> None:
+    """Reject what safe_load would accept silently: duplicate keys and absurd nesting."""
+    if depth > _MAX_DEPTH:
+        raise InputError(
+            Problem(
+                f"nested deeper than {_MAX_DEPTH} levels",
+                source=source,
+                line=node.start_mark.line + 1,
+            )
+        )
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for key, value in node.value:
+            if isinstance(key, yaml.ScalarNode):
+                if key.value in seen:
+                    raise InputError(
+                        Problem(
+                            f"duplicate key {key.value!r}",
+                            source=source,
+                            line=key.start_mark.line + 1,
+                            field=key.value,
+                        )
+                    )
+                seen.add(key.value)
+            _check_tree(value, source, depth + 1)
+    elif isinstance(node, yaml.SequenceNode):
+        for item in node.value:
+            _check_tree(item, source, depth + 1)
+
+
+def parse_yaml(text: str, source: str) -> YamlDocument:
+    """Parse YAML text safely (no Python tags), keeping the node tree for line lookups."""
+    loader = yaml.SafeLoader(text)
+    try:
+        root = loader.get_single_node()
+        if root is not None:
+            _check_tree(root, source)
+        data = loader.construct_document(root) if root is not None else None
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark is not None else None
+        what = exc.problem or exc.context or "invalid YAML"
+        raise InputError(Problem(f"YAML: {what}", source=source, line=line)) from None
+    except yaml.YAMLError as exc:
+        raise InputError(Problem(f"YAML: {exc}", source=source)) from None
+    except RecursionError:
+        raise InputError(Problem("YAML nested too deeply", source=source)) from None
+    finally:
+        loader.dispose()
+    return YamlDocument(source, data, root)
+
+
+def read_yaml(path: Path) -> YamlDocument:
+    """Read and parse a YAML file; a missing or unreadable file is the user's error."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(Problem("file not found", source=str(path))) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(Problem(f"cannot read: {exc}", source=str(path))) from None
+    return parse_yaml(text, str(path))
+
+
+def validate(model: type[M], doc: YamlDocument, data: Any | None = None) -> M:
+    """Validate ``data`` (default: the document's own) and map errors to file lines."""
+    payload = doc.data if data is None else data
+    if not isinstance(payload, dict):
+        raise InputError(doc.problem((), "expected a mapping of keys to values at the top"))
+    try:
+        return model.model_validate(payload)
+    except ValidationError as exc:
+        raise InputError([doc.problem(_clean_loc(e["loc"]), _describe(e)) for e in exc.errors()]) from None
+    except RecursionError:
+        raise InputError(doc.problem((), "nested too deeply")) from None
+
+
+def _clean_loc(loc: tuple[int | str, ...]) -> tuple[int | str, ...]:
+    # pydantic adds the tag of a union member ("function-after[...]", "tuple[...]") to loc
+    return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function"))))
+
+
+def _describe(error: Any) -> str:
+    kind = error["type"]
+    if kind == "extra_forbidden":
+        return "unknown key (check its spelling)"
+    if kind == "missing":
+        return "required key is missing"
+    message = str(error["msg"]).removeprefix("Value error, ")
+    if "input" in error and kind not in ("model_type", "dict_type"):
+        got = error["input"]
+        if isinstance(got, (int, float, str, bool)) or got is None:
+            message = f"{message}, got {got!r}"
+    return message
