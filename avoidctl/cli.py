@@ -40,7 +40,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
 )
-profiles_app = typer.Typer(help="List, show, check and create personality profiles.", no_args_is_help=True)
+profiles_app = typer.Typer(
+    help="List, show, check and create personality profiles.", no_args_is_help=True
+)
 app.add_typer(profiles_app, name="profiles")
 
 ProfileOpt = Annotated[
@@ -48,22 +50,32 @@ ProfileOpt = Annotated[
     typer.Option(
         "--profile",
         "-p",
-        help="Profile name (looked up in ./personalities, the config dir, then the shipped ones) or a YAML path.",
+        help=(
+            "Profile name (looked up in ./personalities, the config dir, then the shipped "
+            "ones) or a YAML path."
+        ),
     ),
 ]
 RelOpt = Annotated[
     RelationshipOpt | None,
-    typer.Option("--relationship", "-r", help="Who approaches; default: the profile's own `relationship`."),
+    typer.Option(
+        "--relationship", "-r", help="Who approaches; default: the profile's own `relationship`."
+    ),
 ]
 DomOpt = Annotated[
     DominanceOpt | None,
-    typer.Option("--dominance", "-d", help="The robot's Dominance; default: the profile's own `dominance`."),
+    typer.Option(
+        "--dominance", "-d", help="The robot's Dominance; default: the profile's own `dominance`."
+    ),
 ]
 SetOpt = Annotated[
     list[str] | None,
     typer.Option(
         "--set",
-        help="Override one profile value for this run, e.g. friend.tolerance=0.9 or decay=0.8 (repeatable).",
+        help=(
+            "Override one profile value for this run, e.g. friend.tolerance=0.9 or "
+            "decay=0.8 (repeatable)."
+        ),
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs instead of tables.")]
@@ -95,12 +107,19 @@ def _params(
 
 @app.command()
 def replay(
-    log: Annotated[Path, typer.Argument(help="Distance log CSV: a header with distance_cm or distance_raw_cm, optional time_s.")],
+    log: Annotated[
+        Path,
+        typer.Argument(
+            help="Distance log CSV: a header with distance_cm or distance_raw_cm, optional time_s."
+        ),
+    ],
     profile: ProfileOpt = "default",
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Run the live loop's per-frame step over a recorded distance log, with no hardware."""
@@ -112,7 +131,16 @@ def replay(
     distance_log = read_distance_log(log)
     summary = run_replay(params, distance_log, out)
     if as_json:
-        print(json.dumps({"profile": loaded.profile.name, "relationship": rel, "dominance": dom, **summary.as_json()}))
+        print(
+            json.dumps(
+                {
+                    "profile": loaded.profile.name,
+                    "relationship": rel,
+                    "dominance": dom,
+                    **summary.as_json(),
+                }
+            )
+        )
         return
     from avoidctl.display import print_summary
 
@@ -133,7 +161,9 @@ def profiles_list(as_json: JsonOpt = False) -> None:
             description = str(data.get("description", "")) if isinstance(data, dict) else ""
         except InputError:
             description = "(unreadable: run `avoidctl profiles validate`)"
-        rows.append({"name": entry.name, "description": description.strip(), "path": str(entry.path)})
+        rows.append(
+            {"name": entry.name, "description": description.strip(), "path": str(entry.path)}
+        )
     if as_json:
         print(json.dumps(rows))
         return
@@ -194,7 +224,9 @@ def profiles_schema() -> None:
 @profiles_app.command("new")
 def profiles_new(
     name: Annotated[str, typer.Argument(help="Name of the new profile (a file NAME.yaml).")],
-    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path("personalities"),
+    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path(
+        "personalities"
+    ),
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Copy the default profile, comments and all, to ./personalities/NAME.yaml to edit."""

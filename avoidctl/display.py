@@ -24,7 +24,8 @@ def print_summary(
 ) -> None:
     console.print(
         f"[bold]{log}[/]: profile [cyan]{profile}[/], relationship [cyan]{relationship}[/], "
-        f"dominance [cyan]{dominance}[/]  (e_th {params.tolerance:g}, e_max {params.max_dislike:g}, "
+        f"dominance [cyan]{dominance}[/]  "
+        f"(e_th {params.tolerance:g}, e_max {params.max_dislike:g}, "
         f"c {params.decay:g})"
     )
     share = summary.phase_share()
@@ -35,7 +36,9 @@ def print_summary(
     if summary.avoidances:
         table = Table("frame", "time s", "motion", "intensity", "s", title="avoidances")
         for a in summary.avoidances:
-            table.add_row(str(a.frame), f"{a.time_s:.2f}", a.motion, f"{a.intensity:.3f}", f"{a.s:.4g}")
+            table.add_row(
+                str(a.frame), f"{a.time_s:.2f}", a.motion, f"{a.intensity:.3f}", f"{a.s:.4g}"
+            )
         console.print(table)
     else:
         console.print("no avoidance: s never passed e_th")
@@ -51,7 +54,9 @@ def print_profile(console: Console, data: dict[str, Any]) -> None:
         f"default relationship {data['relationship']}, dominance {data['dominance']}, "
         f"decay {data['decay']:g}, median window {data['median_window']}"
     )
-    table = Table("relationship", "a", "b", "personal space cm", "e_th", "e_max", "decay", title="dislike")
+    table = Table(
+        "relationship", "a", "b", "personal space cm", "e_th", "e_max", "decay", title="dislike"
+    )
     for name, rel in data["relationships"].items():
         table.add_row(
             name,
@@ -69,6 +74,7 @@ def print_profile(console: Console, data: dict[str, Any]) -> None:
     console.print(motions)
     safety = data["safety"]
     console.print(
-        f"safety: speed cap {safety['max_speed_pct']}%, strike cap {safety['strike_max_speed_pct']}%, "
+        f"safety: speed cap {safety['max_speed_pct']}%, "
+        f"strike cap {safety['strike_max_speed_pct']}%, "
         f"max step {safety['max_step_deg']} deg/frame; neutral {list(data['robot']['neutral_deg'])}"
     )

@@ -22,9 +22,9 @@ def config_dir() -> Path:
     override = os.environ.get("AVOIDCTL_CONFIG_DIR")
     if override:
         return Path(override)
-    import click
+    import typer
 
-    return Path(click.get_app_dir("avoidctl"))
+    return Path(typer.get_app_dir("avoidctl"))
 
 
 def packaged_dir(kind: Kind) -> Path:

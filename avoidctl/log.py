@@ -59,7 +59,9 @@ def read_distance_log(path: Path) -> DistanceLog:
         try:
             return _parse(handle, path)
         except UnicodeDecodeError:
-            raise InputError(Problem("not a text CSV file (undecodable bytes)", source=source)) from None
+            raise InputError(
+                Problem("not a text CSV file (undecodable bytes)", source=source)
+            ) from None
         except csv.Error as exc:
             raise InputError(Problem(f"broken CSV: {exc}", source=source)) from None
 
@@ -69,7 +71,9 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     rows = csv.reader(handle)
     header = next(rows, None)
     if header is None:
-        raise InputError(Problem("empty file: expected a header with distance_cm", source=source, line=1))
+        raise InputError(
+            Problem("empty file: expected a header with distance_cm", source=source, line=1)
+        )
     names = [h.strip() for h in header]
     column = next((c for c in ("distance_raw_cm", "distance_cm") if c in names), None)
     if column is None:
@@ -106,7 +110,9 @@ def _number(
     if not cell:
         if blank_ok:
             return None
-        raise InputError(Problem("expected a number, got a blank cell", source=source, line=line, field=column))
+        raise InputError(
+            Problem("expected a number, got a blank cell", source=source, line=line, field=column)
+        )
     try:
         value = float(cell)
     except ValueError:
@@ -114,7 +120,9 @@ def _number(
     if not math.isfinite(value):
         shown = cell if len(cell) <= 40 else cell[:40] + "..."
         raise InputError(
-            Problem(f"expected a finite number, got {shown!r}", source=source, line=line, field=column)
+            Problem(
+                f"expected a finite number, got {shown!r}", source=source, line=line, field=column
+            )
         )
     return value
 

@@ -138,10 +138,7 @@ def step(p: Params, state: State, raw_cm: float | None) -> tuple[State, Frame]:
     else:
         missing_run = state.missing_run + 1
         held = state.held_cm
-        if held is not None and missing_run <= p.hold_frames:
-            distance = held
-        else:
-            distance = p.missing_cm
+        distance = held if held is not None and missing_run <= p.hold_frames else p.missing_cm
     n = momentary_dislike(distance, p)
     s = n + p.decay * state.s
     phase, intensity, event, avoid_until, avoid_intensity = _phase(p, state, frame, s)

@@ -74,7 +74,9 @@ class Relationship(StrictModel):
     def _above_tolerance(cls, value: float, info: Any) -> float:
         tolerance = info.data.get("tolerance")
         if tolerance is not None and value <= tolerance:
-            raise ValueError(f"max_dislike (e_max) must be greater than tolerance (e_th) {tolerance}")
+            raise ValueError(
+                f"max_dislike (e_max) must be greater than tolerance (e_th) {tolerance}"
+            )
         return value
 
     @model_validator(mode="after")
@@ -84,13 +86,18 @@ class Relationship(StrictModel):
             raise ValueError("give either a and b, or anchors, not both")
         if self.anchors is None and (self.a is None or self.b is None):
             raise ValueError("give both a and b, or two anchors")
-        if self.anchors is not None:
-            near, far = sorted(self.anchors, key=lambda p: p.distance_cm)
+        return self
+
+    @field_validator("anchors")
+    @classmethod
+    def _anchors_fit(cls, anchors: tuple[Anchor, Anchor] | None) -> tuple[Anchor, Anchor] | None:
+        if anchors is not None:
+            near, far = sorted(anchors, key=lambda p: p.distance_cm)
             if near.distance_cm == far.distance_cm:
                 raise ValueError("the two anchors must be at different distances")
             if near.n <= far.n:
                 raise ValueError("the nearer anchor must have the larger n (dislike grows closer)")
-        return self
+        return anchors
 
     def curve(self) -> tuple[float, float]:
         """(a, b): as given, or fitted exactly through the two anchors."""
@@ -175,7 +182,9 @@ class Safety(StrictModel):
     @field_validator("joint_limits_deg")
     @classmethod
     def _within_hardware(cls, limits: tuple[JointRange, ...]) -> tuple[JointRange, ...]:
-        for j, ((lo, hi), (hw_lo, hw_hi)) in enumerate(zip(limits, HARDWARE_LIMITS_DEG, strict=True)):
+        for j, ((lo, hi), (hw_lo, hw_hi)) in enumerate(
+            zip(limits, HARDWARE_LIMITS_DEG, strict=True)
+        ):
             if not hw_lo <= lo < hi <= hw_hi:
                 raise ValueError(
                     f"J{j + 1} limits [{lo}, {hi}] must be increasing and within the "
@@ -248,7 +257,9 @@ def resolve_profile_path(name_or_path: str) -> Path:
     return found
 
 
-def load_profile(name_or_path: str = "default", overrides: list[str] | None = None) -> LoadedProfile:
+def load_profile(
+    name_or_path: str = "default", overrides: list[str] | None = None
+) -> LoadedProfile:
     """Load, apply ``--set KEY=VALUE`` overrides, validate, and check the motions exist."""
     path = resolve_profile_path(name_or_path)
     doc = read_yaml(path)
@@ -312,7 +323,9 @@ def _split_override(item: str) -> tuple[str, Any]:
 
     key, sep, raw = item.partition("=")
     if not sep or not key.strip():
-        raise InputError(Problem("expected KEY=VALUE, e.g. friend.tolerance=0.9", field=f"--set {item}"))
+        raise InputError(
+            Problem("expected KEY=VALUE, e.g. friend.tolerance=0.9", field=f"--set {item}")
+        )
     try:
         value = yaml.safe_load(raw) if raw.strip() else None
     except yaml.YAMLError:
@@ -322,9 +335,13 @@ def _split_override(item: str) -> tuple[str, Any]:
 
 def _anchors_to_ab(node: dict[str, Any], item: str) -> None:
     try:
-        rel = Relationship.model_validate({**node, "personal_space_cm": 1, "tolerance": 1, "max_dislike": 2})
+        rel = Relationship.model_validate(
+            {**node, "personal_space_cm": 1, "tolerance": 1, "max_dislike": 2}
+        )
     except Exception:
-        raise InputError(Problem("the anchors of this relationship are invalid", field=f"--set {item}")) from None
+        raise InputError(
+            Problem("the anchors of this relationship are invalid", field=f"--set {item}")
+        ) from None
     node["a"], node["b"] = rel.curve()
     del node["anchors"]
 

@@ -13,7 +13,7 @@ def replay(params: Params, log: DistanceLog, out: Path | None = None) -> Summary
     """Run every reading through the step; write the frame CSV to ``out`` when given.
 
     Frame times are the log's own ``time_s`` when it has them (a run log replays with its
-    measured times), else frame × 0.1 s, so frame 7 is at 0.7 s as in the paper.
+    measured times), else frame * 0.1 s, so frame 7 is at 0.7 s as in the paper.
     """
     summary = Summary()
     state = State()

@@ -62,7 +62,13 @@ class Summary:
             "max_s": self.max_s,
             "phase_share": self.phase_share(),
             "avoidances": [
-                {"frame": a.frame, "time_s": a.time_s, "motion": a.motion, "intensity": a.intensity, "s": a.s}
+                {
+                    "frame": a.frame,
+                    "time_s": a.time_s,
+                    "motion": a.motion,
+                    "intensity": a.intensity,
+                    "s": a.s,
+                }
                 for a in self.avoidances
             ],
         }

@@ -33,7 +33,7 @@ class YamlDocument:
         node = self.root
         if node is None:
             return None
-        line = node.start_mark.line + 1
+        line: int = node.start_mark.line + 1
         for part in loc:
             child = _child(node, part)
             if child is None:
@@ -100,6 +100,8 @@ def parse_yaml(text: str, source: str) -> YamlDocument:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
         what = exc.problem or exc.context or "invalid YAML"
+        if exc.context and exc.context_mark is not None and exc.context_mark is not mark:
+            what = f"{what} ({exc.context} started at line {exc.context_mark.line + 1})"
         raise InputError(Problem(f"YAML: {what}", source=source, line=line)) from None
     except yaml.YAMLError as exc:
         raise InputError(Problem(f"YAML: {exc}", source=source)) from None
@@ -129,14 +131,18 @@ def validate(model: type[M], doc: YamlDocument, data: Any | None = None) -> M:
     try:
         return model.model_validate(payload)
     except ValidationError as exc:
-        raise InputError([doc.problem(_clean_loc(e["loc"]), _describe(e)) for e in exc.errors()]) from None
+        raise InputError(
+            [doc.problem(_clean_loc(e["loc"]), _describe(e)) for e in exc.errors()]
+        ) from None
     except RecursionError:
         raise InputError(doc.problem((), "nested too deeply")) from None
 
 
 def _clean_loc(loc: tuple[int | str, ...]) -> tuple[int | str, ...]:
     # pydantic adds the tag of a union member ("function-after[...]", "tuple[...]") to loc
-    return tuple(p for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function"))))
+    return tuple(
+        p for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function")))
+    )
 
 
 def _describe(error: Any) -> str:

@@ -1,0 +1,49 @@
+"""Shared helpers: the CLI as a real process, and the shipped default profile."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from avoidctl.model import Params
+from avoidctl.profile import Dominance, RelationshipName, load_profile
+
+REPO = Path(__file__).resolve().parent.parent
+EXAMPLES = REPO / "examples"
+DEFAULT_PROFILE = REPO / "personalities" / "default.yaml"
+
+
+def run_cli(
+    *args: str, cwd: Path | None = None, stdin: str | None = None
+) -> subprocess.CompletedProcess[str]:
+    """Run ``python -m avoidctl ARGS`` as a user would, capturing its output."""
+    env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1"}
+    env.setdefault("AVOIDCTL_CONFIG_DIR", str(cwd or REPO / ".no-config"))
+    return subprocess.run(
+        [sys.executable, "-m", "avoidctl", *args],
+        cwd=cwd,
+        env=env,
+        input=stdin,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+
+
+def params(
+    relationship: str = "friend", dominance: str = "medium", overrides: list[str] | None = None
+) -> Params:
+    loaded = load_profile(str(DEFAULT_PROFILE), overrides or [])
+    return Params.from_profile(loaded.profile, RelationshipName(relationship), Dominance(dominance))
+
+
+@pytest.fixture(autouse=True)
+def _isolated_config(
+    tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """No test reads or writes the real user's config directory."""
+    monkeypatch.setenv("AVOIDCTL_CONFIG_DIR", str(tmp_path_factory.mktemp("config")))

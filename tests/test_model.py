@@ -1,0 +1,153 @@
+"""The paper's model, frame by frame: clamp, dislike, accumulation and phases."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from avoidctl.model import Params, Phase, State, clamp, momentary_dislike, step
+from conftest import params
+
+
+def run(p: Params, readings: list[float | None]) -> list:
+    state = State()
+    frames = []
+    for raw in readings:
+        state, frame = step(p, state, raw)
+        frames.append(frame)
+    return frames
+
+
+def first_avoid(p: Params, distance_cm: float, frames: int = 200) -> int | None:
+    for f in run(p, [distance_cm] * frames):
+        if f.event == "avoid":
+            return f.frame
+    return None
+
+
+@pytest.mark.parametrize(
+    ("relationship", "distance_cm", "frame"),
+    [("friend", 30, 7), ("friend", 10, 3), ("acquaintance", 20, 11), ("acquaintance", 10, 7)],
+)
+def test_paper_avoidance_frames(relationship: str, distance_cm: float, frame: int) -> None:
+    assert first_avoid(params(relationship), distance_cm) == frame
+
+
+def test_paper_momentary_dislike_at_30_cm() -> None:
+    assert momentary_dislike(30, params("friend")) == pytest.approx(0.25, abs=0.005)
+    assert momentary_dislike(30, params("acquaintance")) == pytest.approx(0.56, abs=0.005)
+
+
+def test_acquaintance_at_30_cm_saturates_below_threshold() -> None:
+    p = params("acquaintance")
+    frames = run(p, [30.0] * 300)
+    assert all(f.phase is Phase.endurance for f in frames)
+    assert frames[-1].s == pytest.approx(1.85, abs=0.03)
+    assert max(f.s for f in frames) < p.tolerance == 2.0
+
+
+def test_paper_rules_between_relationships() -> None:
+    friend, acq = params("friend"), params("acquaintance")
+    assert friend.tolerance < acq.tolerance and friend.max_dislike > acq.max_dislike
+    assert acq.max_dislike - acq.tolerance < friend.max_dislike - friend.tolerance
+
+
+@given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
+def test_clamp(raw: float) -> None:
+    p = params()
+    d = clamp(raw, p)
+    if raw < 2:
+        assert d == 0
+    elif raw > 450:
+        assert d == 700
+    else:
+        assert d == raw
+
+
+def test_no_dislike_outside_personal_space() -> None:
+    p = params("friend")
+    assert momentary_dislike(p.personal_space_cm, p) == 0
+    assert momentary_dislike(p.personal_space_cm - 0.1, p) > 0
+    assert momentary_dislike(700, p) == 0
+
+
+@given(
+    st.lists(st.one_of(st.none(), st.floats(min_value=-10, max_value=5000)), max_size=300),
+    st.sampled_from(["stranger", "acquaintance", "friend", "partner"]),
+    st.floats(min_value=0, max_value=0.99),
+)
+def test_s_never_exceeds_max_n_over_one_minus_c(
+    readings: list[float | None], rel: str, c: float
+) -> None:
+    p = params(rel, overrides=[f"decay={c}"])
+    frames = run(p, readings)
+    if frames:
+        bound = max(f.n for f in frames) / (1 - c)
+        assert all(f.s <= bound * (1 + 1e-12) for f in frames)
+        assert all(math.isfinite(f.s) and f.s >= 0 for f in frames)
+
+
+def test_one_shot_retrigger_and_rearm_frame_by_frame() -> None:
+    p = params("friend")  # avoidance plays 1.5 s = 15 frames
+    assert p.avoidance_frames == 15
+    frames = run(p, [10.0] * 40 + [700.0] * 20 + [10.0] * 10)
+    events = [f.frame for f in frames if f.event == "avoid"]
+    # fires at 3, plays frames 3..17, s still above e_th at 18: fires again, and at 33
+    assert events[:3] == [3, 18, 33]
+    for f in frames[2:17]:
+        assert f.phase is Phase.avoidance and f.intensity == frames[2].intensity
+    # the hand leaves at frame 41: the action at 33 plays to 47, then s has decayed
+    after = frames[47:60]
+    assert all(f.phase is not Phase.avoidance for f in after)
+    assert after[0].phase is Phase.endurance and after[-1].phase is Phase.idle
+    # back at 10 cm from frame 61: re-armed, fires on the first crossing
+    assert events[3] == next(f.frame for f in frames[60:] if f.s > p.tolerance)
+
+
+def test_intensities() -> None:
+    p = params("friend")
+    frames = run(p, [10.0] * 3)
+    assert frames[0].phase is Phase.endurance
+    assert frames[0].intensity == pytest.approx(frames[0].s / p.tolerance)
+    assert frames[2].intensity == pytest.approx(frames[2].s / p.max_dislike)
+    capped = params("friend", overrides=["friend.max_dislike=0.8"])
+    assert max(f.intensity for f in run(capped, [0.0] * 40)) == 1.0
+
+
+def test_idle_floor() -> None:
+    p = params("friend")
+    frames = run(p, [30.0] * 3 + [700.0] * 30)
+    tail = [f for f in frames[3:] if f.phase is Phase.endurance]
+    assert tail and all(f.s > p.idle_floor for f in tail)
+    assert (
+        frames[-1].phase is Phase.idle and frames[-1].s <= p.idle_floor and frames[-1].motion == ""
+    )
+
+
+def test_missing_reading_holds_then_counts_as_nobody() -> None:
+    p = params("friend")
+    frames = run(p, [30.0] + [None] * 7)
+    assert [f.distance_cm for f in frames] == [30.0] * 6 + [700.0] * 2
+    assert frames[1].distance_raw_cm is None
+    assert run(p, [None])[0].distance_cm == 700.0  # nothing to hold yet
+
+
+def test_missing_reading_policy_from_profile() -> None:
+    p = params("friend", overrides=["missing_reading.hold_s=0", "missing_reading.then_cm=100"])
+    assert [f.distance_cm for f in run(p, [30.0, None])] == [30.0, 100.0]
+
+
+def test_median_filter_rejects_two_bad_readings_in_five() -> None:
+    p = params("friend", overrides=["median_window=5"])
+    frames = run(p, [30.0, 30.0, 30.0, 0.0, 3300.0, 30.0])
+    assert [f.distance_cm for f in frames[3:]] == [30.0, 30.0, 30.0]
+    off = params("friend")
+    assert [f.distance_cm for f in run(off, [30.0, 0.0, 3300.0])] == [30.0, 0.0, 700.0]
+
+
+def test_decay_override_per_relationship() -> None:
+    assert params("friend", overrides=["friend.decay=0.5"]).decay == 0.5
+    assert params("acquaintance", overrides=["friend.decay=0.5"]).decay == 0.7
