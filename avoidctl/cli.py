@@ -15,8 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 if TYPE_CHECKING:
-    from avoidctl.model import Params
-    from avoidctl.profile import LoadedProfile
+    from avoidctl.pipeline import Pipeline, Setup
 
 
 class RelationshipOpt(StrEnum):
@@ -87,22 +86,23 @@ def _console() -> Any:
     return Console()
 
 
-def _load(profile: str, sets: list[str] | None) -> LoadedProfile:
-    from avoidctl.profile import load_profile
+def _load(profile: str, sets: list[str] | None) -> Setup:
+    from avoidctl.pipeline import load
 
-    return load_profile(profile, sets or [])
+    return load(profile, sets or [])
 
 
-def _params(
-    loaded: LoadedProfile, relationship: RelationshipOpt | None, dominance: DominanceOpt | None
-) -> tuple[Params, str, str]:
-    from avoidctl.model import Params
+def _pipeline(
+    setup: Setup, relationship: RelationshipOpt | None, dominance: DominanceOpt | None
+) -> Pipeline:
+    from avoidctl.pipeline import Pipeline
     from avoidctl.profile import Dominance, RelationshipName
 
-    p = loaded.profile
-    rel = RelationshipName(relationship.value) if relationship else p.relationship
-    dom = Dominance(dominance.value) if dominance else p.dominance
-    return Params.from_profile(p, rel, dom), rel.value, dom.value
+    return Pipeline.build(
+        setup,
+        RelationshipName(relationship.value) if relationship else None,
+        Dominance(dominance.value) if dominance else None,
+    )
 
 
 @app.command()
@@ -126,25 +126,20 @@ def replay(
     from avoidctl.log import read_distance_log
     from avoidctl.replay import replay as run_replay
 
-    loaded = _load(profile, set_)
-    params, rel, dom = _params(loaded, relationship, dominance)
+    pipeline = _pipeline(_load(profile, set_), relationship, dominance)
     distance_log = read_distance_log(log)
-    summary = run_replay(params, distance_log, out)
+    summary = run_replay(pipeline, distance_log, out)
     if as_json:
-        print(
-            json.dumps(
-                {
-                    "profile": loaded.profile.name,
-                    "relationship": rel,
-                    "dominance": dom,
-                    **summary.as_json(),
-                }
-            )
-        )
+        head = {
+            "profile": pipeline.setup.loaded.profile.name,
+            "relationship": pipeline.relationship.value,
+            "dominance": pipeline.dominance.value,
+        }
+        print(json.dumps({**head, **summary.as_json()}))
         return
     from avoidctl.display import print_summary
 
-    print_summary(_console(), loaded.profile.name, rel, dom, params, summary, log, out)
+    print_summary(_console(), pipeline, summary, log, out)
 
 
 @profiles_app.command("list")
@@ -184,7 +179,7 @@ def profiles_show(
     """Show a profile resolved: a and b fitted, decays filled in, the safety envelope."""
     from avoidctl.profile import resolved
 
-    data = resolved(_load(name, set_))
+    data = resolved(_load(name, set_).loaded)
     if as_json:
         print(json.dumps(data))
         return
@@ -199,12 +194,12 @@ def profiles_validate(
 ) -> None:
     """Check profile files; print every problem with its file, line and field (exit 2 if any)."""
     from avoidctl.errors import InputError
-    from avoidctl.profile import load_profile
+    from avoidctl.pipeline import load
 
     failed = False
     for path in files:
         try:
-            load_profile(str(path))
+            load(str(path))
             print(f"{path}: ok")
         except InputError as exc:
             failed = True

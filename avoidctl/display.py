@@ -8,23 +8,17 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from avoidctl.model import Params
+from avoidctl.pipeline import Pipeline
 from avoidctl.summary import Summary
 
 
 def print_summary(
-    console: Console,
-    profile: str,
-    relationship: str,
-    dominance: str,
-    params: Params,
-    summary: Summary,
-    log: Path,
-    out: Path | None,
+    console: Console, pipeline: Pipeline, summary: Summary, log: Path, out: Path | None
 ) -> None:
+    params = pipeline.params
     console.print(
-        f"[bold]{log}[/]: profile [cyan]{profile}[/], relationship [cyan]{relationship}[/], "
-        f"dominance [cyan]{dominance}[/]  "
+        f"[bold]{log}[/]: profile [cyan]{pipeline.setup.loaded.profile.name}[/], "
+        f"relationship [cyan]{pipeline.relationship}[/], dominance [cyan]{pipeline.dominance}[/]  "
         f"(e_th {params.tolerance:g}, e_max {params.max_dislike:g}, "
         f"c {params.decay:g})"
     )

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
+from avoidctl.envelope import Command
 from avoidctl.errors import InputError, Problem
 from avoidctl.model import Frame
 
@@ -131,11 +132,8 @@ def _cell(value: float | None) -> str:
     return "" if value is None else repr(value)
 
 
-def frame_row(
-    time_s: float, f: Frame, target: Sequence[float] | None = None, speed: int | None = None
-) -> list[str]:
+def frame_row(time_s: float, f: Frame, command: Command) -> list[str]:
     """One frame as CSV cells: floats as repr, so n and s read back bit for bit."""
-    joints = [repr(x) for x in target] if target is not None else [""] * 6
     return [
         str(f.frame),
         repr(time_s),
@@ -147,8 +145,8 @@ def frame_row(
         f.motion,
         repr(f.intensity),
         f.event,
-        *joints,
-        "" if speed is None else str(speed),
+        *(repr(x) for x in command.target),
+        str(command.speed),
     ]
 
 

@@ -10,14 +10,13 @@ randomness, so the live run and a replay of its log compute the very same frames
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 from statistics import median
 
 from avoidctl.profile import Dominance, Profile, RelationshipName
-
-FPS = 10
-FRAME_S = 1.0 / FPS
+from avoidctl.rate import FPS
 
 
 class Phase(StrEnum):
@@ -47,14 +46,19 @@ class Params:
     hold_frames: int
     missing_cm: float
     median_window: int
-    avoidance_frames: int
+    avoidance_frames: Callable[[float], int]
     endurance_motion: str
     avoidance_motion: str
 
     @classmethod
     def from_profile(
-        cls, profile: Profile, relationship: RelationshipName, dominance: Dominance
+        cls,
+        profile: Profile,
+        relationship: RelationshipName,
+        dominance: Dominance,
+        avoidance_frames: Callable[[float], int],
     ) -> Params:
+        """``avoidance_frames(intensity)``: how long the avoidance motion plays at it."""
         rel = profile.relationships.get(relationship)
         a, b = rel.curve()
         motions = profile.motions.get(dominance)
@@ -73,7 +77,7 @@ class Params:
             hold_frames=round(profile.missing_reading.hold_s * FPS),
             missing_cm=profile.missing_reading.then_cm,
             median_window=profile.median_window,
-            avoidance_frames=max(1, round(profile.avoidance_duration_s * FPS)),
+            avoidance_frames=avoidance_frames,
             endurance_motion=motions.endurance,
             avoidance_motion=motions.avoidance,
         )
@@ -164,7 +168,8 @@ def _phase(p: Params, state: State, frame: int, s: float) -> tuple[Phase, float,
         return Phase.avoidance, state.avoid_intensity, "", state.avoid_until, state.avoid_intensity
     if s > p.tolerance:
         intensity = min(s / p.max_dislike, 1.0)
-        return Phase.avoidance, intensity, AVOID_EVENT, frame + p.avoidance_frames, intensity
+        until = frame + p.avoidance_frames(intensity)
+        return Phase.avoidance, intensity, AVOID_EVENT, until, intensity
     if s > p.idle_floor:
         return Phase.endurance, s / p.tolerance, "", 0, 0.0
     return Phase.idle, 0.0, "", 0, 0.0

@@ -195,6 +195,9 @@ class Safety(StrictModel):
 
 class Robot(StrictModel):
     neutral_deg: Joints = Field(description="the neutral waiting pose, J1..J6 in degrees")
+    neutral_speed_pct: Annotated[int, Field(ge=1, le=100)] = Field(
+        20, description="speed for going to and holding neutral (start, idle, stop)"
+    )
 
 
 class Profile(StrictModel):
@@ -212,9 +215,6 @@ class Profile(StrictModel):
     missing_reading: MissingReading = MissingReading()
     median_window: Annotated[int, Field(ge=1, le=99)] = Field(
         1, description="median over the last N raw readings; 1 = off"
-    )
-    avoidance_duration_s: Positive = Field(
-        1.5, description="how long an avoidance plays; no new one fires meanwhile"
     )
     robot: Robot
     safety: Safety
@@ -257,36 +257,14 @@ def resolve_profile_path(name_or_path: str) -> Path:
     return found
 
 
-def load_profile(
-    name_or_path: str = "default", overrides: list[str] | None = None
-) -> LoadedProfile:
-    """Load, apply ``--set KEY=VALUE`` overrides, validate, and check the motions exist."""
+def load_profile(name_or_path: str = "default", overrides: list[str] | None = None) -> LoadedProfile:
+    """Load, apply ``--set KEY=VALUE`` overrides and validate (motions: see ``pipeline.load``)."""
     path = resolve_profile_path(name_or_path)
     doc = read_yaml(path)
     data = doc.data
     if overrides:
         data = apply_overrides(data, overrides)
-    profile = validate(Profile, doc, data)
-    _check_motion_files(profile, doc)
-    return LoadedProfile(profile, path, doc)
-
-
-def _check_motion_files(profile: Profile, doc: YamlDocument) -> None:
-    problems = []
-    for dominance in Dominance:
-        pair = profile.motions.get(dominance)
-        for kind in ("endurance", "avoidance"):
-            name = getattr(pair, kind)
-            if library.find("motions", name) is None:
-                problems.append(
-                    doc.problem(
-                        ("motions", dominance.value, kind),
-                        f"no motion file {name}.yaml in "
-                        + ", ".join(str(d) for d in library.search_dirs("motions")),
-                    )
-                )
-    if problems:
-        raise InputError(problems)
+    return LoadedProfile(validate(Profile, doc, data), path, doc)
 
 
 def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
@@ -382,7 +360,6 @@ def resolved(loaded: LoadedProfile) -> dict[str, Any]:
         "idle_floor": p.idle_floor,
         "missing_reading": p.missing_reading.model_dump(),
         "median_window": p.median_window,
-        "avoidance_duration_s": p.avoidance_duration_s,
         "robot": p.robot.model_dump(),
         "safety": p.safety.model_dump(),
         "relationships": rels,

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from avoidctl.model import AVOID_EVENT, FRAME_S, Frame, Phase
+from avoidctl.model import AVOID_EVENT, Frame, Phase
+from avoidctl.rate import FRAME_S
 
 
 @dataclass(frozen=True, slots=True)

@@ -21,12 +21,12 @@ missing_reading:
   hold_s: 0.5           # a lost reading keeps the last one for 5 frames (10 fps)
   then_cm: 700          # then counts as nobody there (same as above_max_cm)
 median_window: 1        # median over the last N raw readings; 1 = off, as in the paper
-avoidance_duration_s: 1.5  # how long one avoidance plays before another may fire
 
 robot:
   # Neutral waiting pose, J1..J6 degrees: leaning a little toward the sensor side (+x),
   # forearm forward, wrist bowed; every motion starts and ends here.
   neutral_deg: [0, -10, -50, -30, 0, 0]
+  neutral_speed_pct: 20   # slow and calm: going to, resting at and returning to neutral
 
 safety:
   # The myCobot 280's limits (J1 +-168, J2 +-140, J3 +-150, J4 +-150, J5 -155..160,

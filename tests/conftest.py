@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 from avoidctl.model import Params
-from avoidctl.profile import Dominance, RelationshipName, load_profile
+from avoidctl.pipeline import Pipeline, load
+from avoidctl.profile import Dominance, RelationshipName
 
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
@@ -34,11 +35,17 @@ def run_cli(
     )
 
 
+def pipeline(
+    relationship: str = "friend", dominance: str = "medium", overrides: list[str] | None = None
+) -> Pipeline:
+    setup = load(str(DEFAULT_PROFILE), overrides or [])
+    return Pipeline.build(setup, RelationshipName(relationship), Dominance(dominance))
+
+
 def params(
     relationship: str = "friend", dominance: str = "medium", overrides: list[str] | None = None
 ) -> Params:
-    loaded = load_profile(str(DEFAULT_PROFILE), overrides or [])
-    return Params.from_profile(loaded.profile, RelationshipName(relationship), Dominance(dominance))
+    return pipeline(relationship, dominance, overrides).params
 
 
 @pytest.fixture(autouse=True)

@@ -91,20 +91,33 @@ def test_s_never_exceeds_max_n_over_one_minus_c(
 
 
 def test_one_shot_retrigger_and_rearm_frame_by_frame() -> None:
-    p = params("friend")  # avoidance plays 1.5 s = 15 frames
-    assert p.avoidance_frames == 15
-    frames = run(p, [10.0] * 40 + [700.0] * 20 + [10.0] * 10)
-    events = [f.frame for f in frames if f.event == "avoid"]
-    # fires at 3, plays frames 3..17, s still above e_th at 18: fires again, and at 33
-    assert events[:3] == [3, 18, 33]
-    for f in frames[2:17]:
-        assert f.phase is Phase.avoidance and f.intensity == frames[2].intensity
-    # the hand leaves at frame 41: the action at 33 plays to 47, then s has decayed
-    after = frames[47:60]
-    assert all(f.phase is not Phase.avoidance for f in after)
-    assert after[0].phase is Phase.endurance and after[-1].phase is Phase.idle
-    # back at 10 cm from frame 61: re-armed, fires on the first crossing
-    assert events[3] == next(f.frame for f in frames[60:] if f.s > p.tolerance)
+    p = params("friend")
+    frames = run(p, [10.0] * 100 + [700.0] * 60 + [10.0] * 10)
+    events = [f for f in frames if f.event == "avoid"]
+    # fires at frame 3 and plays its whole length at the intensity it fired with
+    first = events[0]
+    length = p.avoidance_frames(first.intensity)
+    assert first.frame == 3 and length > 1
+    for f in frames[2 : 2 + length]:
+        assert f.phase is Phase.avoidance and f.intensity == first.intensity
+        assert f.event == ("avoid" if f is frames[2] else "")
+    # s is still above e_th when it ends: the next fires at once, with the current intensity
+    second = events[1]
+    assert second.frame == first.frame + length
+    assert second.intensity == min(second.s / p.max_dislike, 1.0) != first.intensity
+    # the hand leaves at frame 101; once the last action has played, no new one fires
+    last = [f for f in events if f.frame <= 100][-1]
+    end = last.frame + p.avoidance_frames(last.intensity)
+    assert end < 160
+    assert all(f.phase is not Phase.avoidance for f in frames[end - 1 : 160])
+    # ...but the one playing when the hand left plays to its end, though s fell below e_th
+    assert all(f.phase is Phase.avoidance for f in frames[100 : end - 1])
+    assert any(f.s <= p.tolerance for f in frames[100 : end - 1])
+    assert frames[159].phase is Phase.idle
+    assert not [f for f in events if 100 < f.frame <= 160]
+    # back at 10 cm from frame 161: re-armed, fires on the first crossing
+    rearmed = next(f for f in frames[160:] if f.s > p.tolerance)
+    assert rearmed.event == "avoid" and rearmed.frame == 163
 
 
 def test_intensities() -> None:

@@ -1,0 +1,101 @@
+"""The one pipeline every command runs: a profile and its motions, resolved for one
+relationship and Dominance, stepped one frame at a time.
+
+    reading -> model.step (clamp, n, s, phase) -> Animator (target) -> Envelope -> Command
+
+Run and replay both call ``Pipeline.step``; it is pure, so a run's log replays exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from avoidctl.animate import Animator, Avoidance, Endurance, Pose
+from avoidctl.envelope import Command, Envelope
+from avoidctl.errors import InputError
+from avoidctl.model import Frame, Params, State, step
+from avoidctl.motion import Kind, LoadedMotion, check_in_envelope, load_motion, resolve_motion_path
+from avoidctl.profile import Dominance, LoadedProfile, RelationshipName, load_profile
+
+
+@dataclass(frozen=True, slots=True)
+class Setup:
+    """A validated profile with its six motions, each checked against its envelope."""
+
+    loaded: LoadedProfile
+    motions: dict[str, LoadedMotion]
+
+
+def load(profile: str = "default", overrides: list[str] | None = None) -> Setup:
+    """Load a profile and every motion it names; all problems at once, file:line each."""
+    loaded = load_profile(profile, overrides)
+    p, doc = loaded.profile, loaded.doc
+    motions: dict[str, LoadedMotion] = {}
+    problems = []
+    for dominance in Dominance:
+        pair = p.motions.get(dominance)
+        for kind in Kind:
+            name = getattr(pair, kind.value)
+            where = ("motions", dominance.value, kind.value)
+            try:
+                resolve_motion_path(name)
+            except InputError:
+                problems.append(doc.problem(where, f"no motion file {name}.yaml in motions/"))
+                continue
+            try:
+                if name not in motions:
+                    motion = load_motion(name)
+                    check_in_envelope(motion, p)
+                    motions[name] = motion
+            except InputError as exc:
+                problems.extend(exc.problems)
+                continue
+            if motions[name].motion.kind is not kind:
+                problems.append(
+                    doc.problem(where, f"{name} is an {motions[name].motion.kind.value} motion, not {kind.value}")
+                )
+    if problems:
+        raise InputError(problems)
+    return Setup(loaded, motions)
+
+
+@dataclass(frozen=True, slots=True)
+class StepState:
+    dislike: State
+    pose: Pose
+
+
+@dataclass(frozen=True, slots=True)
+class Pipeline:
+    setup: Setup
+    relationship: RelationshipName
+    dominance: Dominance
+    params: Params
+    animator: Animator
+
+    @classmethod
+    def build(
+        cls, setup: Setup, relationship: RelationshipName | None = None, dominance: Dominance | None = None
+    ) -> Pipeline:
+        p = setup.loaded.profile
+        rel = relationship or p.relationship
+        dom = dominance or p.dominance
+        pair = p.motions.get(dom)
+        gains = p.relationships.get(rel)
+        neutral = p.robot.neutral_deg
+        envelope = Envelope.from_safety(p.safety)
+        endurance = Endurance.of(setup.motions[pair.endurance].motion, neutral, gains.amplitude_gain)
+        avoidance = Avoidance.of(
+            setup.motions[pair.avoidance].motion, neutral, envelope, gains.amplitude_gain, gains.speed_gain
+        )
+        animator = Animator(neutral, envelope, endurance, avoidance, p.robot.neutral_speed_pct)
+        params = Params.from_profile(p, rel, dom, avoidance.frames)
+        return cls(setup, rel, dom, params, animator)
+
+    def start(self) -> StepState:
+        return StepState(State(), self.animator.start())
+
+    def step(self, state: StepState, raw_cm: float | None) -> tuple[StepState, Frame, Command]:
+        dislike, frame = step(self.params, state.dislike, raw_cm)
+        pose, command = self.animator.animate(state.pose, frame)
+        return StepState(dislike, pose), frame, command
