@@ -20,6 +20,7 @@ from avoidctl.rate import FRAME_S
 
 BLEND_S = 0.5
 AMPLITUDE_SLEW_PER_FRAME = 0.1
+TEMPO_ONLY_FULL_AT = 0.25  # a tempo-only motion fades in up to a quarter of e_th
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +48,13 @@ class Endurance:
         return lo + (hi - lo) * min(amplitude, 1.0)
 
     def offset(self, tau: float, amplitude: float) -> tuple[float, ...]:
-        scale = self.amplitude_gain * (min(amplitude, 1.0) if self.scales_amplitude else 1.0)
+        """Intensity times the looped offset (times the relationship's gain). A motion whose
+        intensity scales only its tempo still fades in from neutral, reaching its full
+        amplitude at a quarter of e_th, so intensity 0 is always the neutral pose."""
+        level = min(amplitude, 1.0)
+        if not self.scales_amplitude:
+            level = min(level / TEMPO_ONLY_FULL_AT, 1.0)
+        scale = self.amplitude_gain * level
         return tuple(scale * x for x in self.curve.looped(tau))
 
 
@@ -65,7 +72,12 @@ class Avoidance:
 
     @classmethod
     def of(
-        cls, motion: Motion, neutral: Joints, envelope: Envelope, amplitude_gain: float, speed_gain: float
+        cls,
+        motion: Motion,
+        neutral: Joints,
+        envelope: Envelope,
+        amplitude_gain: float,
+        speed_gain: float,
     ) -> Avoidance:
         assert motion.speed is not None and motion.returns is not None
         return cls(
@@ -82,7 +94,9 @@ class Avoidance:
 
     def speed(self, intensity: float) -> int:
         """s/e_max mapped onto the speed range, times the relationship's gain, capped."""
-        raw = (self.speed_min + (self.speed_max - self.speed_min) * min(intensity, 1.0)) * self.speed_gain
+        raw = (
+            self.speed_min + (self.speed_max - self.speed_min) * min(intensity, 1.0)
+        ) * self.speed_gain
         return max(1, min(round(raw), self.speed_cap))
 
     def time_scale(self, intensity: float) -> float:
@@ -174,7 +188,16 @@ class Animator:
         previous = pose.sent if pose.sent is not None else self.neutral
         command = self.envelope.enforce(target, previous, speed, approaches)
         next_pose = Pose(
-            wanted, command.target, phase, tau, amplitude, avoid_t, scale, avoid_speed, blend_from, blend_left
+            wanted,
+            command.target,
+            phase,
+            tau,
+            amplitude,
+            avoid_t,
+            scale,
+            avoid_speed,
+            blend_from,
+            blend_left,
         )
         return next_pose, command
 
@@ -187,3 +210,28 @@ class Animator:
         last = av.offset(av.curve.end_s)
         dest = endurance if av.return_to_endurance else ZERO
         return tuple(a + (b - a) * w for a, b in zip(last, dest, strict=True))
+
+
+def sample(animator: Animator, kind: str, intensity: float, seconds: float) -> list[Command]:
+    """The commands the arm would get for one motion alone at a constant intensity:
+    endurance for ``seconds``; or one avoidance from neutral, then idle for ``seconds``."""
+    pose = animator.start()
+    commands = []
+    if kind == "endurance":
+        frames = [
+            Frame(i, None, 0.0, 0.0, 0.0, Phase.endurance, "", intensity, "")
+            for i in range(frames_for(seconds))
+        ]
+    else:
+        length = animator.avoidance.frames(intensity)
+        frames = [
+            Frame(i, None, 0.0, 0.0, 0.0, Phase.avoidance, "", intensity, "avoid" if i == 0 else "")
+            for i in range(length)
+        ] + [
+            Frame(length + i, None, 0.0, 0.0, 0.0, Phase.idle, "", 0.0, "")
+            for i in range(frames_for(seconds))
+        ]
+    for frame in frames:
+        pose, command = animator.animate(pose, frame)
+        commands.append(command)
+    return commands

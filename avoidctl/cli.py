@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -43,6 +44,8 @@ profiles_app = typer.Typer(
     help="List, show, check and create personality profiles.", no_args_is_help=True
 )
 app.add_typer(profiles_app, name="profiles")
+motions_app = typer.Typer(help="List, show, check and preview motion files.", no_args_is_help=True)
+app.add_typer(motions_app, name="motions")
 
 ProfileOpt = Annotated[
     str,
@@ -103,6 +106,22 @@ def _pipeline(
         RelationshipName(relationship.value) if relationship else None,
         Dominance(dominance.value) if dominance else None,
     )
+
+
+def _validate_each(files: list[Path], check: Callable[[Path], object]) -> None:
+    """Check every file, print each one's verdict, exit 2 if any failed."""
+    from avoidctl.errors import InputError
+
+    failed = False
+    for path in files:
+        try:
+            check(path)
+            print(f"{path}: ok")
+        except InputError as exc:
+            failed = True
+            print(exc, file=sys.stderr)
+    if failed:
+        raise typer.Exit(2)
 
 
 @app.command()
@@ -193,19 +212,9 @@ def profiles_validate(
     files: Annotated[list[Path], typer.Argument(help="Profile YAML files to check.")],
 ) -> None:
     """Check profile files; print every problem with its file, line and field (exit 2 if any)."""
-    from avoidctl.errors import InputError
     from avoidctl.pipeline import load
 
-    failed = False
-    for path in files:
-        try:
-            load(str(path))
-            print(f"{path}: ok")
-        except InputError as exc:
-            failed = True
-            print(exc, file=sys.stderr)
-    if failed:
-        raise typer.Exit(2)
+    _validate_each(files, lambda path: load(str(path)))
 
 
 @profiles_app.command("schema")
@@ -229,6 +238,133 @@ def profiles_new(
 
     path = new_profile(name, folder, force=force)
     print(f"wrote {path}; edit it, then: avoidctl profiles validate {path}")
+
+
+@motions_app.command("list")
+def motions_list(profile: ProfileOpt = "default", as_json: JsonOpt = False) -> None:
+    """List motion files: name, kind, nominal duration and the Dominance that uses each."""
+    from avoidctl import library
+    from avoidctl.errors import InputError
+    from avoidctl.motion import load_motion
+    from avoidctl.profile import Dominance
+
+    used: dict[str, list[str]] = {}
+    prof = _load(profile, None).loaded.profile
+    for dominance in Dominance:
+        pair = prof.motions.get(dominance)
+        for name in (pair.endurance, pair.avoidance):
+            used.setdefault(name, []).append(dominance.value)
+    rows = []
+    for entry in library.entries("motions"):
+        row: dict[str, Any] = {
+            "name": entry.name,
+            "path": str(entry.path),
+            "dominance": used.get(entry.name, []),
+        }
+        try:
+            motion = load_motion(str(entry.path)).motion
+            row.update(kind=motion.kind.value, duration_s=motion.duration_s, error=None)
+        except InputError as exc:
+            row.update(kind=None, duration_s=None, error=str(exc.problems[0]))
+        rows.append(row)
+    if as_json:
+        print(json.dumps(rows))
+        return
+    from rich.table import Table
+
+    table = Table("name", "kind", "duration s", "dominance", "path")
+    for row in rows:
+        kind = row["kind"] or f"[red]invalid[/]: {row['error']}"
+        duration = "" if row["duration_s"] is None else f"{row['duration_s']:g}"
+        table.add_row(row["name"], kind, duration, ", ".join(row["dominance"]), row["path"])
+    _console().print(table)
+
+
+@motions_app.command("show")
+def motions_show(
+    name: Annotated[str, typer.Argument(help="Motion name or path.")],
+    as_json: JsonOpt = False,
+) -> None:
+    """Show a motion's settings and its keyframes as a table."""
+    from avoidctl.motion import load_motion
+
+    loaded = load_motion(name)
+    motion = loaded.motion
+    if as_json:
+        print(
+            json.dumps(
+                {
+                    **motion.model_dump(mode="json"),
+                    "duration_s": motion.duration_s,
+                    "path": str(loaded.path),
+                }
+            )
+        )
+        return
+    from avoidctl.display import print_motion
+
+    print_motion(_console(), motion, loaded.path)
+
+
+@motions_app.command("validate")
+def motions_validate(
+    files: Annotated[list[Path], typer.Argument(help="Motion YAML files to check.")],
+    profile: ProfileOpt = "default",
+) -> None:
+    """Check motion files, and that their keyframes stay inside the profile's envelope at
+    full intensity; every problem with its file, line and field (exit 2 if any)."""
+    from avoidctl.motion import check_in_envelope, load_motion
+
+    prof = _load(profile, None).loaded.profile
+    _validate_each(files, lambda path: check_in_envelope(load_motion(str(path)), prof))
+
+
+@motions_app.command("preview")
+def motions_preview(
+    name: Annotated[str, typer.Argument(help="Motion name or path.")],
+    intensity: Annotated[
+        float, typer.Option(min=0.0, max=1.0, help="s/e_th for endurance, s/e_max for avoidance.")
+    ] = 1.0,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="FILE.png, .svg, .pdf or .gif (animated); default NAME.png."
+        ),
+    ] = None,
+    profile: ProfileOpt = "default",
+    relationship: RelOpt = None,
+) -> None:
+    """Draw a motion as the arm would play it: joint angles over time, and side and top
+    views of the myCobot 280 at its keyframes, the sensor side marked (needs the plot extra)."""
+    from avoidctl.animate import sample
+    from avoidctl.motion import check_in_envelope, load_motion
+    from avoidctl.pipeline import animator_for
+    from avoidctl.plots import check_output, save_motion_preview
+    from avoidctl.profile import RelationshipName
+
+    target = out or Path(f"{Path(name).stem}.png")
+    check_output(target)
+    setup = _load(profile, None)
+    loaded = load_motion(name)
+    check_in_envelope(loaded, setup.loaded.profile)
+    motion = loaded.motion
+    rel = RelationshipName(relationship.value) if relationship else None
+    animator = animator_for(setup, motion, rel)
+    if motion.kind.value == "endurance":
+        rate = animator.endurance.tempo(intensity)
+        seconds = motion.duration_s / rate
+        times = [k.t / rate for k in motion.keyframes]
+    else:
+        rate = animator.avoidance.time_scale(intensity)
+        seconds = 1.0
+        times = [k.t / rate for k in motion.keyframes] + [motion.duration_s / rate]
+    commands = sample(animator, motion.kind.value, intensity, seconds)
+    title = (
+        f"{motion.name} ({motion.kind.value}) at intensity {intensity:g}, "
+        f"profile {setup.loaded.profile.name}"
+    )
+    save_motion_preview(target, title, commands, times, setup.loaded.profile.robot.neutral_deg)
+    print(f"wrote {target}")
 
 
 def main() -> None:

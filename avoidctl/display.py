@@ -8,6 +8,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
+from avoidctl.motion import Motion
 from avoidctl.pipeline import Pipeline
 from avoidctl.summary import Summary
 
@@ -72,3 +73,31 @@ def print_profile(console: Console, data: dict[str, Any]) -> None:
         f"strike cap {safety['strike_max_speed_pct']}%, "
         f"max step {safety['max_step_deg']} deg/frame; neutral {list(data['robot']['neutral_deg'])}"
     )
+
+
+def print_motion(console: Console, motion: Motion, path: Path) -> None:
+    console.print(
+        f"[bold]{motion.name}[/] ({motion.kind.value}, {motion.duration_s:g} s nominal) {path}"
+    )
+    console.print(motion.description)
+    details = [
+        f"interpolation {motion.interpolation.value}",
+        "absolute" if motion.absolute else "offsets from neutral",
+    ]
+    if motion.scales:
+        details.append(
+            f"intensity scales {motion.scales}, "
+            f"tempo {motion.tempo_range[0]:g}-{motion.tempo_range[1]:g}"
+        )
+    if motion.speed_pct:
+        details.append(f"speed {motion.speed_pct}")
+    if motion.speed and motion.returns:
+        details.append(f"speed {motion.speed.min}-{motion.speed.max}")
+        details.append(f"returns to {motion.returns.to} in {motion.returns.duration_s:g} s")
+    if motion.approaches_person:
+        details.append("approaches the person (strike speed cap)")
+    console.print(", ".join(details))
+    table = Table("#", "t s", *(f"J{j}" for j in range(1, 7)), title="keyframes (deg)")
+    for i, k in enumerate(motion.keyframes, 1):
+        table.add_row(str(i), f"{k.t:g}", *(f"{x:g}" for x in k.joints))
+    console.print(table)

@@ -137,7 +137,9 @@ class Curve:
         frames = motion.keyframes
         self.times = [k.t for k in frames]
         if motion.absolute:
-            self.points = [tuple(q - n for q, n in zip(k.joints, neutral, strict=True)) for k in frames]
+            self.points = [
+                tuple(q - n for q, n in zip(k.joints, neutral, strict=True)) for k in frames
+            ]
         else:
             self.points = [tuple(k.joints) for k in frames]
         self.end_s = self.times[-1]
@@ -207,9 +209,12 @@ def check_in_envelope(loaded: LoadedMotion, profile: Profile) -> None:
                         f"[{lo:g}, {hi:g}] of profile {profile.name!r}",
                     )
                 )
+    problems.extend(_too_fast(loaded, curve, gain, profile.safety.max_step_deg))
     first, last = curve.points[0], curve.points[-1]
     if any(abs(x) > 1e-9 for x in first):
-        problems.append(doc.problem(("keyframes", 0), "the first keyframe must be the neutral pose"))
+        problems.append(
+            doc.problem(("keyframes", 0), "the first keyframe must be the neutral pose")
+        )
     if motion.kind is Kind.endurance and any(abs(x) > 1e-9 for x in last):
         problems.append(
             doc.problem(
@@ -219,6 +224,36 @@ def check_in_envelope(loaded: LoadedMotion, profile: Profile) -> None:
         )
     if problems:
         raise InputError(problems)
+
+
+def _too_fast(loaded: LoadedMotion, curve: Curve, gain: float, max_step: float) -> list[Problem]:
+    """Segments whose 10 fps samples at full intensity step further than max_step_deg: the
+    envelope would slow them, so the motion would not play as designed."""
+    motion = loaded.motion
+    rate = motion.tempo_range[1] if motion.scales in ("tempo", "both") else 1.0
+    problems = []
+    n = math.ceil(curve.end_s * FPS / rate)
+    previous = curve.at(0.0)
+    reported: set[int] = set()
+    for i in range(1, n + 1):
+        t = min(i * rate / FPS, curve.end_s)
+        now = curve.at(t)
+        for j, (a, b) in enumerate(zip(previous, now, strict=True)):
+            step = gain * abs(b - a)
+            segment = next(k for k, kt in enumerate(curve.times) if kt >= t)
+            if step > max_step + 1e-9 and segment not in reported:
+                reported.add(segment)
+                problems.append(
+                    loaded.doc.problem(
+                        ("keyframes", segment, "t"),
+                        f"keyframe {segment} to {segment + 1}: J{j + 1} moves {step:.1f} deg "
+                        "in one "
+                        f"0.1 s frame at full intensity, more than max_step_deg {max_step:g}; "
+                        "give the segment more time",
+                    )
+                )
+        previous = now
+    return problems
 
 
 def frames_for(seconds: float) -> int:

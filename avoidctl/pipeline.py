@@ -14,8 +14,15 @@ from avoidctl.animate import Animator, Avoidance, Endurance, Pose
 from avoidctl.envelope import Command, Envelope
 from avoidctl.errors import InputError
 from avoidctl.model import Frame, Params, State, step
-from avoidctl.motion import Kind, LoadedMotion, check_in_envelope, load_motion, resolve_motion_path
-from avoidctl.profile import Dominance, LoadedProfile, RelationshipName, load_profile
+from avoidctl.motion import (
+    Kind,
+    LoadedMotion,
+    Motion,
+    check_in_envelope,
+    load_motion,
+    resolve_motion_path,
+)
+from avoidctl.profile import Dominance, LoadedProfile, Profile, RelationshipName, load_profile
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,11 +59,42 @@ def load(profile: str = "default", overrides: list[str] | None = None) -> Setup:
                 continue
             if motions[name].motion.kind is not kind:
                 problems.append(
-                    doc.problem(where, f"{name} is an {motions[name].motion.kind.value} motion, not {kind.value}")
+                    doc.problem(
+                        where,
+                        f"{name} is an {motions[name].motion.kind.value} motion, not {kind.value}",
+                    )
                 )
     if problems:
         raise InputError(problems)
     return Setup(loaded, motions)
+
+
+def make_animator(
+    p: Profile, relationship: RelationshipName, endurance: Motion, avoidance: Motion
+) -> Animator:
+    """The motion generator for two motions under a profile's pose, gains and envelope."""
+    gains = p.relationships.get(relationship)
+    neutral = p.robot.neutral_deg
+    envelope = Envelope.from_safety(p.safety)
+    return Animator(
+        neutral,
+        envelope,
+        Endurance.of(endurance, neutral, gains.amplitude_gain),
+        Avoidance.of(avoidance, neutral, envelope, gains.amplitude_gain, gains.speed_gain),
+        p.robot.neutral_speed_pct,
+    )
+
+
+def animator_for(
+    setup: Setup, motion: Motion, relationship: RelationshipName | None = None
+) -> Animator:
+    """An animator playing ``motion`` (any file, not only the profile's), for previews: the
+    other slot takes the profile's own motion of the other kind."""
+    p = setup.loaded.profile
+    pair = p.motions.get(p.dominance)
+    endurance = motion if motion.kind is Kind.endurance else setup.motions[pair.endurance].motion
+    avoidance = motion if motion.kind is Kind.avoidance else setup.motions[pair.avoidance].motion
+    return make_animator(p, relationship or p.relationship, endurance, avoidance)
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,21 +113,19 @@ class Pipeline:
 
     @classmethod
     def build(
-        cls, setup: Setup, relationship: RelationshipName | None = None, dominance: Dominance | None = None
+        cls,
+        setup: Setup,
+        relationship: RelationshipName | None = None,
+        dominance: Dominance | None = None,
     ) -> Pipeline:
         p = setup.loaded.profile
         rel = relationship or p.relationship
         dom = dominance or p.dominance
         pair = p.motions.get(dom)
-        gains = p.relationships.get(rel)
-        neutral = p.robot.neutral_deg
-        envelope = Envelope.from_safety(p.safety)
-        endurance = Endurance.of(setup.motions[pair.endurance].motion, neutral, gains.amplitude_gain)
-        avoidance = Avoidance.of(
-            setup.motions[pair.avoidance].motion, neutral, envelope, gains.amplitude_gain, gains.speed_gain
+        animator = make_animator(
+            p, rel, setup.motions[pair.endurance].motion, setup.motions[pair.avoidance].motion
         )
-        animator = Animator(neutral, envelope, endurance, avoidance, p.robot.neutral_speed_pct)
-        params = Params.from_profile(p, rel, dom, avoidance.frames)
+        params = Params.from_profile(p, rel, dom, animator.avoidance.frames)
         return cls(setup, rel, dom, params, animator)
 
     def start(self) -> StepState:

@@ -257,7 +257,9 @@ def resolve_profile_path(name_or_path: str) -> Path:
     return found
 
 
-def load_profile(name_or_path: str = "default", overrides: list[str] | None = None) -> LoadedProfile:
+def load_profile(
+    name_or_path: str = "default", overrides: list[str] | None = None
+) -> LoadedProfile:
     """Load, apply ``--set KEY=VALUE`` overrides and validate (motions: see ``pipeline.load``)."""
     path = resolve_profile_path(name_or_path)
     doc = read_yaml(path)

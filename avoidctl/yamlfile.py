@@ -150,6 +150,9 @@ def _describe(error: Any) -> str:
     if kind == "extra_forbidden":
         return "unknown key (check its spelling)"
     if kind == "missing":
+        last = error["loc"][-1] if error["loc"] else None
+        if isinstance(last, int):
+            return f"too few values: item {last + 1} is missing"
         return "required key is missing"
     message = str(error["msg"]).removeprefix("Value error, ")
     if "input" in error and kind not in ("model_type", "dict_type"):

@@ -12,5 +12,5 @@ returns: {to: endurance, duration_s: 1.2}
 keyframes:
   - {t: 0.0, joints: [0, 0, 0, 0, 0, 0]}
   - {t: 0.6, joints: [0, -12, -15, 10, 0, 0]}     # reaches toward the hand
-  - {t: 1.6, joints: [-40, -12, -15, 10, 0, 0]}   # sweeps it to the right
-  - {t: 1.9, joints: [-42, -12, -15, 10, 0, 0]}   # follows through
+  - {t: 1.8, joints: [-40, -12, -15, 10, 0, 0]}   # sweeps it to the right
+  - {t: 2.1, joints: [-42, -12, -15, 10, 0, 0]}   # follows through

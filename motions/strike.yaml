@@ -12,5 +12,5 @@ returns: {to: endurance, duration_s: 1.2}
 keyframes:
   - {t: 0.0, joints: [0, 0, 0, 0, 0, 0]}
   - {t: 0.3, joints: [0, 4, -6, -6, 0, 0]}        # winds up, drawing back slightly
-  - {t: 1.3, joints: [0, -30, 35, 25, 0, 0]}      # stretches straight toward the hand
-  - {t: 1.5, joints: [0, -30, 35, 25, 0, 0]}      # holds
+  - {t: 1.7, joints: [0, -40, 30, 45, 0, 0]}      # stretches straight out toward the hand
+  - {t: 1.9, joints: [0, -40, 30, 45, 0, 0]}      # holds

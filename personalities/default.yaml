@@ -55,6 +55,8 @@ relationships:
     personal_space_cm: 213   # Hall: end of the social zone's close phase (122-213 cm)
     tolerance: 2.4           # e_th above the acquaintance's: feelings hidden longest
     max_dislike: 2.7         # e_max: the smallest gap (0.3) of all relationships
+    amplitude_gain: 0.7      # motions restrained before a stranger (the paper: gains follow social context)
+    speed_gain: 0.8          # ...and slower
   acquaintance:
     anchors:
       - {distance_cm: 30, n: 0.56}   # the paper: n ~ 0.56 at 30 cm (s saturates ~1.87 < e_th)
@@ -62,6 +64,8 @@ relationships:
     personal_space_cm: 122   # Hall: outer bound of the personal zone
     tolerance: 2.0           # e_th(acq), the paper's value
     max_dislike: 2.5         # e_max(acq): lower than the friend's; gap 0.5 < friend's 2.25
+    amplitude_gain: 0.85     # somewhat restrained: feelings are harder to show
+    speed_gain: 0.9          # ...and a little slower
   friend:
     anchors:
       - {distance_cm: 30, n: 0.25}   # the paper: n ~ 0.25 at 30 cm (avoidance at frame 7)
@@ -69,6 +73,8 @@ relationships:
     personal_space_cm: 76    # Hall: end of the personal zone's close phase (46-76 cm)
     tolerance: 0.75          # e_th(friend), the paper's value
     max_dislike: 3.0         # e_max(friend): higher than the acquaintance's (the paper)
+    amplitude_gain: 1.0      # the motions as designed
+    speed_gain: 1.0          # the speeds as designed
   partner:
     anchors:
       - {distance_cm: 10, n: 0.2}    # close contact still bothers a little
@@ -76,6 +82,8 @@ relationships:
     personal_space_cm: 46    # Hall: outer bound of the intimate zone
     tolerance: 0.5           # e_th lowest: casual rejection is easiest with a partner
     max_dislike: 4.0         # e_max highest: real tolerance is greatest
+    amplitude_gain: 1.1      # most open: the fullest gestures
+    speed_gain: 1.0          # but no faster than with a friend
 
 motions:                     # the paper's Table I, files in motions/
   low: {endurance: slumping, avoidance: escape}

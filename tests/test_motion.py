@@ -1,0 +1,417 @@
+"""Motions: their files, generation, continuity and the safety envelope."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from avoidctl.animate import Animator, Avoidance, Endurance, sample
+from avoidctl.envelope import Envelope
+from avoidctl.model import Frame, Phase
+from avoidctl.motion import ZERO, Motion, load_motion
+from avoidctl.pipeline import Pipeline
+from avoidctl.profile import HARDWARE_LIMITS_DEG, Safety
+from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, pipeline, run_cli
+
+MOTIONS = ["slumping", "deep_breathing", "jitter", "escape", "push_away", "strike"]
+DOMINANCE_OF = {
+    "slumping": "low",
+    "escape": "low",
+    "deep_breathing": "medium",
+    "push_away": "medium",
+    "jitter": "high",
+    "strike": "high",
+}
+
+
+def drive(
+    pipe: Pipeline, readings: list[float | None]
+) -> list[tuple[Frame, tuple[float, ...], int, tuple[float, ...]]]:
+    """Frames with the target sent, its speed, and the target wanted before the envelope."""
+    state = pipe.start()
+    out = []
+    for raw in readings:
+        state, frame, command = pipe.step(state, raw)
+        wanted = tuple(n + x for n, x in zip(pipe.animator.neutral, state.pose.offset, strict=True))
+        out.append((frame, command.target, command.speed, wanted))
+    return out
+
+
+def assert_in_envelope(
+    envelope: Envelope, start: tuple[float, ...], targets: list[tuple[float, ...]]
+) -> None:
+    previous = start
+    for target in targets:
+        for j, (x, (lo, hi)) in enumerate(zip(target, envelope.limits, strict=True)):
+            assert lo <= x <= hi, f"J{j + 1} = {x} outside [{lo}, {hi}]"
+            assert abs(x - previous[j]) <= envelope.max_step + 1e-9, (
+                f"J{j + 1} stepped {x - previous[j]}"
+            )
+        previous = target
+
+
+# --- any motion, any envelope, any frames: nothing leaves the envelope --------------------
+
+angles = st.floats(min_value=-400, max_value=400, allow_nan=False)
+
+
+@st.composite
+def motions(draw: st.DrawFn, kind: str) -> Motion:
+    n = draw(st.integers(min_value=2, max_value=6))
+    gaps = draw(st.lists(st.floats(min_value=0.05, max_value=3), min_size=n - 1, max_size=n - 1))
+    times = [0.0]
+    for gap in gaps:
+        times.append(times[-1] + gap)
+    frames = [{"t": t, "joints": draw(st.lists(angles, min_size=6, max_size=6))} for t in times]
+    base = {"name": "m", "kind": kind, "description": "d", "keyframes": frames}
+    base["interpolation"] = draw(st.sampled_from(["linear", "smooth"]))
+    if kind == "endurance":
+        base.update(
+            loop=True, scales=draw(st.sampled_from(["amplitude", "tempo", "both"])), speed_pct=50
+        )
+        base["tempo_range"] = (draw(st.floats(0.1, 4)), draw(st.floats(0.1, 4)))
+    else:
+        lo = draw(st.integers(1, 100))
+        base.update(
+            speed={"min": lo, "max": draw(st.integers(lo, 100))},
+            returns={
+                "to": draw(st.sampled_from(["neutral", "endurance"])),
+                "duration_s": draw(st.floats(0.1, 3)),
+            },
+            approaches_person=draw(st.booleans()),
+        )
+    return Motion.model_validate(base)
+
+
+@st.composite
+def safeties(draw: st.DrawFn) -> Safety:
+    limits = []
+    for lo, hi in HARDWARE_LIMITS_DEG:
+        a = draw(st.floats(min_value=lo, max_value=hi - 1))
+        limits.append((a, draw(st.floats(min_value=a + 1, max_value=hi))))
+    return Safety.model_validate(
+        {
+            "joint_limits_deg": limits,
+            "max_speed_pct": draw(st.integers(1, 100)),
+            "strike_max_speed_pct": draw(st.integers(1, 100)),
+            "max_step_deg": draw(st.floats(min_value=0.1, max_value=15)),
+        }
+    )
+
+
+frames_strategy = st.lists(
+    st.tuples(
+        st.sampled_from(list(Phase)),
+        st.one_of(st.just(0.0), st.floats(min_value=0, max_value=5)),
+        st.booleans(),
+    ),
+    max_size=120,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    motions("endurance"),
+    motions("avoidance"),
+    safeties(),
+    frames_strategy,
+    st.floats(0.1, 3),
+    st.floats(0.1, 3),
+)
+def test_no_target_ever_leaves_the_envelope(
+    endurance: Motion,
+    avoidance: Motion,
+    safety: Safety,
+    frames: list,
+    amp_gain: float,
+    speed_gain: float,
+) -> None:
+    envelope = Envelope.from_safety(safety)
+    neutral = tuple((lo + hi) / 2 for lo, hi in safety.joint_limits_deg)
+    animator = Animator(
+        neutral,  # type: ignore[arg-type]
+        envelope,
+        Endurance.of(endurance, neutral, amp_gain),  # type: ignore[arg-type]
+        Avoidance.of(avoidance, neutral, envelope, amp_gain, speed_gain),  # type: ignore[arg-type]
+        20,
+    )
+    pose = animator.start()
+    targets = []
+    for i, (phase, intensity, fire) in enumerate(frames, 1):
+        event = "avoid" if phase is Phase.avoidance and fire else ""
+        pose, command = animator.animate(
+            pose, Frame(i, None, 0.0, 0.0, 0.0, phase, "", intensity, event)
+        )
+        targets.append(command.target)
+        cap = (
+            envelope.approach_max_speed
+            if phase is Phase.avoidance and avoidance.approaches_person
+            else envelope.max_speed
+        )
+        assert 1 <= command.speed <= cap
+        assert all(math.isfinite(x) for x in command.target)
+    assert_in_envelope(envelope, neutral, targets)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.one_of(st.none(), st.floats(min_value=-5, max_value=4000)), max_size=200),
+    st.sampled_from(["stranger", "acquaintance", "friend", "partner"]),
+    st.sampled_from(["low", "medium", "high"]),
+)
+def test_shipped_motions_stay_in_envelope_for_any_readings(
+    readings: list, rel: str, dom: str
+) -> None:
+    pipe = pipeline(rel, dom)
+    rows = drive(pipe, readings)
+    assert_in_envelope(pipe.animator.envelope, pipe.animator.neutral, [r[1] for r in rows])
+
+
+# --- the six shipped motions ----------------------------------------------------------
+
+
+def scene(stay: float, frames_near: int = 80) -> list[float | None]:
+    """Nobody, a hand held at ``stay`` cm, then nobody until the arm has settled."""
+    return [700.0] * 5 + [stay] * frames_near + [700.0] * 120
+
+
+@pytest.mark.parametrize("rel", ["friend", "acquaintance", "stranger"])
+@pytest.mark.parametrize("dom", ["low", "medium", "high"])
+def test_designed_continuity_without_the_envelope_clipping(rel: str, dom: str) -> None:
+    """Endurance starting, intensity changing, avoidance taking over and the return to
+    neutral are continuous by design: the envelope never has to cut a step short."""
+    pipe = pipeline(rel, dom)
+    rows = drive(pipe, scene(10.0) + scene(30.0) + scene(60.0))
+    phases = {r[0].phase for r in rows}
+    assert {Phase.idle, Phase.endurance, Phase.avoidance} <= phases
+    for frame, sent, _speed, wanted in rows:
+        assert max(abs(a - b) for a, b in zip(sent, wanted, strict=True)) < 1e-9, frame
+
+
+@pytest.mark.parametrize("dom", ["low", "medium", "high"])
+def test_each_motion_starts_and_ends_at_neutral(dom: str) -> None:
+    pipe = pipeline("friend", dom)
+    neutral = pipe.animator.neutral
+    rows = drive(pipe, scene(10.0))
+    assert rows[0][1] == neutral
+    first_endurance = next(r for r in rows if r[0].phase is Phase.endurance)
+    assert max(abs(a - b) for a, b in zip(first_endurance[1], neutral, strict=True)) < 2.0
+    assert rows[-1][0].phase is Phase.idle and rows[-1][1] == pytest.approx(neutral, abs=1e-9)
+    fired = next(i for i, r in enumerate(rows) if r[0].event == "avoid")
+    # the avoidance takes over from where the arm was: the first step is small
+    step = max(abs(a - b) for a, b in zip(rows[fired][1], rows[fired - 1][1], strict=True))
+    assert step < pipe.animator.envelope.max_step
+
+
+@pytest.mark.parametrize("name", MOTIONS)
+def test_shipped_motion_files(name: str) -> None:
+    motion = load_motion(name).motion
+    assert motion.keyframes[0].joints == ZERO
+    if motion.kind.value == "endurance":
+        assert motion.loop and motion.keyframes[-1].joints == ZERO
+        pipe = pipeline("friend", DOMINANCE_OF[name])
+        assert pipe.animator.endurance.curve.motion.name == name
+        for tau in (0.0, 0.3, 1.7, 2.5, 9.9):
+            assert pipe.animator.endurance.offset(tau, 0.0) == ZERO
+    assert len(motion.description) > 60
+
+
+def test_endurance_at_intensity_zero_is_neutral() -> None:
+    for dom in ("low", "medium", "high"):
+        pipe = pipeline("friend", dom)
+        commands = sample(pipe.animator, "endurance", 0.0, 10.0)
+        assert all(c.target == pipe.animator.neutral for c in commands)
+
+
+def test_endurance_amplitude_grows_with_intensity() -> None:
+    pipe = pipeline("friend", "low")
+
+    def reach(intensity: float) -> float:
+        commands = sample(pipe.animator, "endurance", intensity, 10.0)
+        return max(abs(c.target[2] - pipe.animator.neutral[2]) for c in commands)
+
+    assert 0 < reach(0.3) < reach(0.6) < reach(1.0)
+
+
+def test_avoidance_faster_and_shorter_with_intensity() -> None:
+    av = pipeline("friend", "high").animator.avoidance
+    assert av.speed(0.0) < av.speed(0.5) < av.speed(1.0) == 50
+    assert av.frames(0.1) > av.frames(0.5) > av.frames(1.0)
+
+
+def test_strike_never_exceeds_its_cap() -> None:
+    for overrides, cap in ((["friend.speed_gain=3"], 50), (["safety.strike_max_speed_pct=20"], 20)):
+        pipe = pipeline("friend", "high", overrides)
+        rows = drive(pipe, scene(0.0, 200))
+        strike = [speed for frame, _t, speed, _w in rows if frame.motion == "strike"]
+        assert strike and max(strike) == cap
+        jitter = [speed for frame, _t, speed, _w in rows if frame.motion == "jitter"]
+        assert jitter and max(jitter) == 60
+
+
+def test_relationship_gains_change_motion() -> None:
+    friend = pipeline("friend", "low").animator
+    stranger = pipeline("stranger", "low").animator
+    assert stranger.endurance.offset(2.5, 1.0)[2] == pytest.approx(
+        0.7 * friend.endurance.offset(2.5, 1.0)[2]
+    )
+    assert stranger.avoidance.speed(1.0) < friend.avoidance.speed(1.0)
+
+
+# --- files and commands --------------------------------------------------------------
+
+
+def write_motion(tmp_path: Path, name: str, old: str, new: str) -> Path:
+    text = (REPO / "motions" / f"{name}.yaml").read_text()
+    assert old in text
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+def test_out_of_range_keyframe_rejected_naming_keyframe_and_joint(tmp_path: Path) -> None:
+    path = write_motion(
+        tmp_path,
+        "strike",
+        "[0, -40, 30, 45, 0, 0]}      # stretches",
+        "[0, -140, 30, 45, 0, 0]}      # stretches",
+    )
+    result = run_cli("motions", "validate", str(path))
+    assert result.returncode == 2
+    line = next(i for i, text in enumerate(path.read_text().splitlines(), 1) if "-140" in text)
+    assert f"{path}:{line}: keyframes.2.joints.1: keyframe 3 (t=1.7 s) J2" in result.stderr
+    assert "outside the limits [-130, 130]" in result.stderr
+
+
+def test_too_fast_segment_rejected(tmp_path: Path) -> None:
+    path = write_motion(tmp_path, "escape", "{t: 1.0, joints", "{t: 0.3, joints")
+    result = run_cli("motions", "validate", str(path))
+    assert (
+        result.returncode == 2
+        and "keyframe 1 to 2: J2 moves" in result.stderr
+        and "max_step_deg 8" in result.stderr
+    )
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "words"),
+    [
+        ("kind: avoidance", "kind: avoid", ["kind", "'endurance' or 'avoidance'"]),
+        ("{t: 1.0, joints", "{t: 0.0, joints", ["keyframes", "keyframe 2: t must be later"]),
+        ("returns: {to: endurance, duration_s: 1.5}\n", "", ["needs returns"]),
+        (
+            "[15, 35, 30, 20, 0, 0]",
+            "[15, 35, 30, 20, 0]",
+            ["keyframes.1.joints", "too few values: item 6 is missing"],
+        ),
+        (
+            "interpolation: smooth",
+            "interpolation: cubic",
+            ["interpolation", "'linear' or 'smooth'"],
+        ),
+        ("interpolation: smooth", "interpolaton: smooth", ["interpolaton", "unknown key"]),
+    ],
+)
+def test_bad_motion_files(tmp_path: Path, old: str, new: str, words: list[str]) -> None:
+    path = write_motion(tmp_path, "escape", old, new)
+    result = run_cli("motions", "validate", str(path))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert str(path) in result.stderr
+    for word in words:
+        assert word in result.stderr, result.stderr
+
+
+def test_profile_slot_of_the_wrong_kind(tmp_path: Path) -> None:
+    text = DEFAULT_PROFILE.read_text().replace(
+        "high: {endurance: jitter,", "high: {endurance: strike,"
+    )
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    result = run_cli("profiles", "validate", str(path))
+    assert (
+        result.returncode == 2
+        and "motions.high.endurance: strike is an avoidance motion" in result.stderr
+    )
+
+
+def test_replay_fills_targets_and_speed(tmp_path: Path) -> None:
+    out = tmp_path / "f.csv"
+    assert (
+        run_cli(
+            "replay", str(EXAMPLES / "friend_hand_stays.csv"), "-d", "high", "--out", str(out)
+        ).returncode
+        == 0
+    )
+    from avoidctl.log import read_frames
+
+    rows = list(read_frames(out))
+    neutral = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
+    for row in rows:
+        target = [float(row[f"target_j{j}"]) for j in range(1, 7)]
+        assert 1 <= int(row["speed"]) <= 80
+        if row["phase"] == "idle" and int(row["frame"]) < 25:
+            assert target == neutral and row["speed"] == "20"
+    assert any(row["motion"] == "strike" and float(row["target_j2"]) < -30 for row in rows)
+
+
+def test_motions_list_and_show() -> None:
+    rows = json.loads(run_cli("motions", "list", "--json").stdout)
+    by_name = {r["name"]: r for r in rows}
+    for name in MOTIONS:
+        assert by_name[name]["dominance"] == [DOMINANCE_OF[name]]
+        assert by_name[name]["duration_s"] > 0
+    assert by_name["strike"]["kind"] == "avoidance" and by_name["jitter"]["kind"] == "endurance"
+    shown = json.loads(run_cli("motions", "show", "strike", "--json").stdout)
+    assert shown["approaches_person"] and len(shown["keyframes"]) == 4
+    text = run_cli("motions", "show", "jitter").stdout
+    assert "keyframes" in text and "J6" in text
+
+
+@pytest.mark.parametrize("suffix", [".png", ".svg", ".gif"])
+def test_preview_writes_a_valid_image(tmp_path: Path, suffix: str) -> None:
+    out = tmp_path / f"strike{suffix}"
+    result = run_cli("motions", "preview", "strike", "--intensity", "0.7", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    data = out.read_bytes()
+    if suffix == ".png":
+        assert data.startswith(b"\x89PNG\r\n\x1a\n")
+    elif suffix == ".svg":
+        assert b"<svg" in data[:2000] and data.rstrip().endswith(b"</svg>")
+    else:
+        from PIL import Image
+
+        with Image.open(out) as image:
+            assert image.format == "GIF" and image.n_frames > 20
+
+
+def test_preview_figure_has_joint_lines_and_stick_figures() -> None:
+    from avoidctl.plots import motion_figure
+
+    pipe = pipeline("friend", "high")
+    commands = sample(pipe.animator, "avoidance", 1.0, 1.0)
+    fig = motion_figure("t", commands, [0.0, 0.3, 1.7], pipe.animator.neutral)
+    angles, side, top = fig.axes[:3]
+    assert len(angles.get_lines()) >= 6 and angles.get_xlabel() == "time (s)"
+    assert len(side.get_lines()) == 4 and len(top.get_lines()) == 4  # neutral + 3 keyframes
+    assert any("sensor" in t.get_text() for t in side.texts)
+
+
+def test_preview_without_matplotlib_says_how_to_install(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; sys.modules['matplotlib'] = None\n"
+        "sys.argv = ['avoidctl', 'motions', 'preview', 'strike', '--out', 'x.png']\n"
+        "from avoidctl.cli import main; main()"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert result.returncode == 2 and "pip install 'avoidctl[plot]'" in result.stderr
+    assert not (tmp_path / "x.png").exists()
