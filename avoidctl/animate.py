@@ -235,3 +235,12 @@ def sample(animator: Animator, kind: str, intensity: float, seconds: float) -> l
         pose, command = animator.animate(pose, frame)
         commands.append(command)
     return commands
+
+
+def hold_neutral(animator: Animator, pose: Pose) -> tuple[Pose, Command]:
+    """Head for neutral within the envelope, whatever the model says (the sensor is lost),
+    and leave the pose saying so, so that the motion resumes from where the arm really is."""
+    previous = pose.sent if pose.sent is not None else animator.neutral
+    command = animator.envelope.enforce(animator.neutral, previous, animator.neutral_speed, False)
+    offset = tuple(t - n for t, n in zip(command.target, animator.neutral, strict=True))
+    return Pose(offset=offset, sent=command.target, source=Phase.idle), command

@@ -46,6 +46,11 @@ profiles_app = typer.Typer(
 app.add_typer(profiles_app, name="profiles")
 motions_app = typer.Typer(help="List, show, check and preview motion files.", no_args_is_help=True)
 app.add_typer(motions_app, name="motions")
+sim_app = typer.Typer(
+    help="Virtual devices on pseudo-terminals that speak the real wire protocols.",
+    no_args_is_help=True,
+)
+app.add_typer(sim_app, name="sim")
 
 ProfileOpt = Annotated[
     str,
@@ -159,6 +164,125 @@ def replay(
     from avoidctl.display import print_summary
 
     print_summary(_console(), pipeline, summary, log, out)
+
+
+@app.command()
+def run(
+    profile: ProfileOpt = "default",
+    relationship: RelOpt = None,
+    dominance: DomOpt = None,
+    set_: SetOpt = None,
+    sensor: Annotated[
+        str | None,
+        typer.Option(
+            help="Arduino port: a device path or any pyserial URL; default: found by USB VID/PID."
+        ),
+    ] = None,
+    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
+    arm: Annotated[
+        str,
+        typer.Option(
+            help="myCobot 280 port (the Pi's /dev/ttyAMA0), or 'none' to run without an arm."
+        ),
+    ] = "/dev/ttyAMA0",
+    arm_baud: Annotated[
+        int, typer.Option(help="Arm baud rate (1000000 on the myCobot 280 Pi).")
+    ] = 1_000_000,
+    duration: Annotated[
+        float | None,
+        typer.Option(min=0.0, help="End after this many seconds of loop, from the first frame."),
+    ] = None,
+    log: Annotated[
+        Path | None,
+        typer.Option(
+            help=(
+                "Frame CSV to write (a sidecar .json goes beside it); "
+                "default runs/<time>-<rel>-<dom>.csv."
+            )
+        ),
+    ] = None,
+    live: Annotated[
+        bool, typer.Option("--live/--no-live", help="Live panel (when output is a terminal).")
+    ] = True,
+    sim: Annotated[
+        bool,
+        typer.Option(
+            "--sim", help="Use a virtual Arduino and myCobot with a scripted scene: no hardware."
+        ),
+    ] = False,
+) -> None:
+    """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
+
+    Exit status: 0 at the end of --duration, 130 on Ctrl-C, 143 on SIGTERM, 3 when the
+    sensor is lost, 4 when the arm is lost, 2 for bad input. On every stop the arm
+    returns slowly to neutral and stays powered with its servos held.
+    """
+    from avoidctl.run import RunOptions
+    from avoidctl.run import run as run_loop
+
+    pipeline = _pipeline(_load(profile, set_), relationship, dominance)
+    options = RunOptions(
+        sensor=sensor,
+        sensor_baud=sensor_baud,
+        arm=arm,
+        arm_baud=arm_baud,
+        duration_s=duration,
+        log=log,
+        live=live,
+        sim=sim,
+        overrides=set_ or [],
+    )
+    raise typer.Exit(run_loop(pipeline, options))
+
+
+@sim_app.command("arduino")
+def sim_arduino(
+    scenario: Annotated[
+        str,
+        typer.Option(
+            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave) or a distance-log CSV."
+        ),
+    ] = "approach",
+    noise: Annotated[
+        bool, typer.Option(help="HC-SR04-like jitter, dropouts, 0 cm and ~3300 cm spikes.")
+    ] = False,
+    link: Annotated[
+        Path | None, typer.Option(help="Also reachable at this path (a symlink).")
+    ] = None,
+) -> None:
+    """Serve a virtual Arduino + HC-SR04 on a pseudo-terminal until stopped (Ctrl-C)."""
+    from avoidctl.devices.virtual.arduino import VirtualArduino
+    from avoidctl.devices.virtual.scenes import load_scene
+
+    device = VirtualArduino(load_scene(scenario), noise=noise, link=link).start()
+    _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
+
+
+@sim_app.command("mycobot")
+def sim_mycobot(
+    link: Annotated[
+        Path | None, typer.Option(help="Also reachable at this path (a symlink).")
+    ] = None,
+) -> None:
+    """Serve a virtual myCobot 280 (Atom protocol, as pymycobot speaks it) until stopped."""
+    from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+
+    device = VirtualMyCobot(link=link).start()
+    _serve(device, f"virtual myCobot 280 on {device.path}  (avoidctl run --arm {device.path} ...)")
+
+
+def _serve(device: Any, banner: str) -> None:
+    import signal
+    import threading
+
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    print(banner, flush=True)
+    try:
+        done.wait()
+    finally:
+        device.stop()
 
 
 @profiles_app.command("list")

@@ -1,0 +1,194 @@
+"""The myCobot 280 through pymycobot's own ``MyCobot280`` class.
+
+pymycobot's synchronous calls retry: a silent arm blocks a call ~1.5 s and receives the
+command three times, and a reply later than 0.5 s causes a second send. So after
+``MyCobot280`` has opened the port, every command here is written once (``_async``) and
+its reply is read by this adapter from the port itself: a move is never sent twice, a
+frame never waits on the arm, and a stale reply can never be taken for another one.
+The arm counts as lost when a command has gone unanswered for ``reply_timeout_s``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from typing import Any, Protocol
+
+from avoidctl.devices import atom
+from avoidctl.envelope import Command
+from avoidctl.profile import Joints
+
+HEARTBEAT_S = 1.0
+REACH_TOLERANCE_DEG = 1.0
+
+
+class ArmLost(Exception):
+    """The arm stopped answering, vanished, or reports its power off."""
+
+
+class Arm(Protocol):
+    port: str | None
+
+    def connect(self, neutral: Joints, speed: int) -> None: ...
+    def send(self, command: Command) -> None: ...
+    def check(self) -> None: ...
+    def go_neutral(self, neutral: Joints, speed: int) -> None: ...
+    def close(self) -> None: ...
+
+
+class NoArm:
+    """``--arm none``: the pipeline runs and logs its targets, nothing moves."""
+
+    port: str | None = None
+
+    def connect(self, neutral: Joints, speed: int) -> None:
+        pass
+
+    def send(self, command: Command) -> None:
+        pass
+
+    def check(self) -> None:
+        pass
+
+    def go_neutral(self, neutral: Joints, speed: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+class MyCobotArm:
+    def __init__(
+        self,
+        port: str,
+        baud: int = 1_000_000,
+        *,
+        reply_timeout_s: float = 1.0,
+        reach_timeout_s: float = 15.0,
+    ) -> None:
+        self.port: str | None = port
+        self.baud = baud
+        self.reply_timeout_s = reply_timeout_s
+        self.reach_timeout_s = reach_timeout_s
+        self._mc: Any = None
+        self._buffer = b""
+        self._pending: list[tuple[int, float]] = []  # (cmd, time sent), oldest first
+        self._last: Command | None = None
+        self._last_write = 0.0
+        self.sent = 0
+        self.unexpected_replies = 0
+
+    # --- writing once, reading replies ourselves ------------------------------------
+    def _write(self, cmd: int, call: Any) -> None:
+        try:
+            call()
+        except Exception as exc:  # a vanished port raises OSError or SerialException
+            raise ArmLost(f"cannot write to the arm on {self.port}: {exc}") from None
+        now = time.monotonic()
+        self._pending.append((cmd, now))
+        self._last_write = now
+
+    def _mesg(self, cmd: int, *args: Any) -> None:
+        self._write(cmd, lambda: self._mc._mesg(cmd, *args, has_reply=True, _async=True))
+
+    def _drain(self) -> list[tuple[int, bytes]]:
+        try:
+            port = self._mc._serial_port
+            waiting = port.in_waiting
+            data = port.read(waiting) if waiting else b""
+        except Exception as exc:
+            raise ArmLost(f"cannot read from the arm on {self.port}: {exc}") from None
+        frames, self._buffer = atom.split_frames(self._buffer + data)
+        replies = []
+        for cmd, payload in frames:
+            index = next((i for i, (c, _) in enumerate(self._pending) if c == cmd), None)
+            if index is None:
+                self.unexpected_replies += 1
+                continue
+            del self._pending[index]
+            replies.append((cmd, payload))
+            if cmd == atom.IS_POWER_ON and payload[:1] == b"\x00":
+                raise ArmLost("the arm reports its power is off")
+        return replies
+
+    def _await(self, cmd: int, timeout_s: float) -> bytes:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for code, payload in self._drain():
+                if code == cmd:
+                    return payload
+            time.sleep(0.005)
+        raise ArmLost(f"the arm on {self.port} does not answer (command 0x{cmd:02X})")
+
+    def _request(self, cmd: int, *args: Any) -> bytes:
+        self._mesg(cmd, *args)
+        return self._await(cmd, self.reply_timeout_s)
+
+    # --- the interface --------------------------------------------------------------
+    def connect(self, neutral: Joints, speed: int) -> None:
+        """Open the port, power on, hold the servos, fresh mode, and go slowly to neutral."""
+        import serial
+        from pymycobot import MyCobot280
+
+        try:
+            self._mc = MyCobot280(self.port, self.baud)
+        except (serial.SerialException, OSError) as exc:
+            raise ArmLost(f"cannot open the arm port {self.port}: {exc}") from None
+        self._mc._serial_port.write_timeout = 0.05
+        self._request(atom.POWER_ON)
+        self._request(atom.FOCUS_SERVO, 0)
+        self._request(atom.SET_FRESH_MODE, 1)
+        self.go_neutral(neutral, speed)
+
+    def send(self, command: Command) -> None:
+        """One ``send_angles`` of an enveloped target, only when it changed."""
+        if command == self._last:
+            return
+        self._write(
+            atom.SEND_ANGLES,
+            lambda: self._mc.send_angles(list(command.target), command.speed, _async=True),
+        )
+        self._last = command
+        self.sent += 1
+
+    def check(self) -> None:
+        """Take the replies that arrived; raise ArmLost when one is overdue. A heartbeat
+        (is_power_on) keeps this honest while no move is being sent."""
+        self._drain()
+        now = time.monotonic()
+        if self._pending and now - self._pending[0][1] > self.reply_timeout_s:
+            cmd = self._pending[0][0]
+            raise ArmLost(
+                f"the arm stopped answering: no reply to command 0x{cmd:02X} "
+                f"for {self.reply_timeout_s:g} s"
+            )
+        if not self._pending and now - self._last_write > HEARTBEAT_S:
+            self._mesg(atom.IS_POWER_ON)
+
+    def angles(self) -> list[float]:
+        return atom.decode_angles(self._request(atom.GET_ANGLES))
+
+    def go_neutral(self, neutral: Joints, speed: int) -> None:
+        """Halt, then move to neutral at ``speed`` and wait until it is there; the servos
+        stay powered and held."""
+        self._request(atom.STOP)
+        self._write(
+            atom.SEND_ANGLES, lambda: self._mc.send_angles(list(neutral), speed, _async=True)
+        )
+        self._await(atom.SEND_ANGLES, self.reply_timeout_s)
+        self._last = Command(neutral, speed)
+        deadline = time.monotonic() + self.reach_timeout_s
+        while time.monotonic() < deadline:
+            if (
+                max(abs(a - n) for a, n in zip(self.angles(), neutral, strict=True))
+                <= REACH_TOLERANCE_DEG
+            ):
+                return
+            time.sleep(0.1)
+        raise ArmLost(f"the arm did not reach neutral within {self.reach_timeout_s:g} s")
+
+    def close(self) -> None:
+        if self._mc is not None:
+            with contextlib.suppress(Exception):
+                self._mc._serial_port.close()
+            self._mc = None

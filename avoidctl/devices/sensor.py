@@ -1,0 +1,193 @@
+"""The HC-SR04 on its Arduino, read with pyserial one frame at a time.
+
+The Arduino streams one reading per line (the shipped sketch, or the usual third-party
+formats: ``23.4``, ``23 cm``, ``Distance: 23.4 cm``, ``Ping: 23cm``; ``none`` for no
+echo). Each frame takes the newest reading that arrived since the last frame, or None
+(a missing reading, which the model's policy handles). A line that does not parse is
+counted and kept for the view, never fatal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+from avoidctl.errors import InputError, Problem
+
+_NUMBER = re.compile(
+    r"^\s*(?:[A-Za-z][A-Za-z ]*[:=]\s*)?([+-]?\d+(?:\.\d*)?|[+-]?\.\d+)\s*(?:cm)?\s*$",
+    re.IGNORECASE,
+)
+_NO_ECHO = {"none", "no echo", "out of range", "-", "nan", "timeout"}
+# USB VID:PID of Arduino UNOs and the common USB-serial chips of their clones.
+ARDUINO_IDS = {
+    (0x2341, 0x0043),
+    (0x2341, 0x0001),
+    (0x2341, 0x0243),
+    (0x2A03, 0x0043),
+    (0x1A86, 0x7523),
+    (0x0403, 0x6001),
+    (0x10C4, 0xEA60),
+}
+MAX_LINE = 200
+
+
+class NoEcho:
+    """The sensor heard no echo: nothing in range. Not a distance, and never 0 cm."""
+
+
+NO_ECHO = NoEcho()
+
+
+def parse_line(line: str) -> float | NoEcho | None:
+    """A distance in cm, NO_ECHO, or None for a line that is not a reading.
+
+    Never returns a negative, NaN or infinite distance.
+    """
+    text = line.strip()
+    if not text or len(text) > MAX_LINE:
+        return None
+    if text.lower() in _NO_ECHO or text.lower().split(":")[-1].strip() in _NO_ECHO:
+        return NO_ECHO
+    match = _NUMBER.match(text)
+    if match is None:
+        return None
+    value = float(match.group(1))
+    if not math.isfinite(value) or value < 0:
+        return None
+    return value
+
+
+@dataclass(slots=True)
+class LineStats:
+    lines: int = 0
+    readings: int = 0
+    no_echo: int = 0
+    bad: int = 0
+    last_bad: str = ""
+    reconnects: int = 0
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "lines": self.lines,
+            "readings": self.readings,
+            "no_echo": self.no_echo,
+            "bad_lines": self.bad,
+            "last_bad_line": self.last_bad,
+            "reconnects": self.reconnects,
+        }
+
+
+class SensorLost(Exception):
+    """The sensor's port went away and could not be reopened."""
+
+
+@dataclass
+class LineReader:
+    """Splits a byte stream into lines and parses them; keeps the newest reading."""
+
+    stats: LineStats = field(default_factory=LineStats)
+    _buffer: bytes = b""
+
+    def feed(self, data: bytes) -> float | NoEcho | None:
+        """Parse every complete line in ``data``; the newest reading or no-echo, or None."""
+        self._buffer += data
+        newest: float | NoEcho | None = None
+        *lines, self._buffer = self._buffer.split(b"\n")
+        if len(self._buffer) > MAX_LINE:  # a line that never ends is garbage
+            lines.append(self._buffer)
+            self._buffer = b""
+        for raw in lines:
+            text = raw.decode("ascii", errors="replace").strip("\r\x00 ")
+            if not text:
+                continue
+            self.stats.lines += 1
+            value = parse_line(text)
+            if value is None:
+                self.stats.bad += 1
+                self.stats.last_bad = text[:40]
+            elif isinstance(value, NoEcho):
+                self.stats.no_echo += 1
+                newest = value
+            else:
+                self.stats.readings += 1
+                newest = value
+        return newest
+
+
+class Sensor:
+    """The Arduino on a serial port (a device path or any pyserial URL)."""
+
+    def __init__(self, port: str, baud: int = 115200) -> None:
+        self.port = port
+        self.baud = baud
+        self.reader = LineReader()
+        self._serial: Any = None
+        self.serial_number: str | None = None
+
+    def open(self) -> None:
+        import serial
+
+        try:
+            self._serial = serial.serial_for_url(self.port, baudrate=self.baud, timeout=0)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise InputError(
+                Problem(f"cannot open the sensor port: {exc}", field="--sensor", source=self.port)
+            ) from None
+
+    def read(self) -> float | None:
+        """The newest reading since the last call (no echo counts as missing), or None.
+
+        Raises SensorLost when the port fails; the caller decides to ``reopen``."""
+        import serial
+
+        try:
+            waiting = self._serial.in_waiting
+            data = self._serial.read(waiting or 1)
+        except (serial.SerialException, OSError) as exc:
+            raise SensorLost(str(exc)) from None
+        value = self.reader.feed(data) if data else None
+        return value if isinstance(value, float) else None
+
+    def try_reopen(self) -> bool:
+        """One attempt to reopen the port (the loop calls it once a frame while lost)."""
+        import serial
+
+        self.close()
+        try:
+            self._serial = serial.serial_for_url(self.port, baudrate=self.baud, timeout=0)
+        except (serial.SerialException, OSError, ValueError):
+            return False
+        self.reader = LineReader(self.reader.stats)
+        self.reader.stats.reconnects += 1
+        return True
+
+    def close(self) -> None:
+        if self._serial is not None:
+            with contextlib.suppress(Exception):
+                self._serial.close()
+            self._serial = None
+
+
+def detect_port() -> tuple[str, str | None]:
+    """The one Arduino-like USB serial port (device, serial number), or a clear error."""
+    from serial.tools import list_ports
+
+    found = [p for p in list_ports.comports() if (p.vid, p.pid) in ARDUINO_IDS]
+    if len(found) == 1:
+        return found[0].device, found[0].serial_number
+    if not found:
+        raise InputError(
+            Problem(
+                "no Arduino found on USB; plug it in, or give --sensor PORT "
+                "(a device such as /dev/ttyACM0, or a pyserial URL), or try --sim",
+                field="--sensor",
+            )
+        )
+    names = ", ".join(p.device for p in found)
+    raise InputError(
+        Problem(f"several Arduinos found ({names}); choose one with --sensor", field="--sensor")
+    )

@@ -1,0 +1,133 @@
+"""A virtual Arduino with an HC-SR04: streams readings over a pty as the sketch does.
+
+It speaks the shipped sketch's protocol: one reading per line in cm (``none`` for no
+echo) every 60 ms, and one reading at once for each poll byte ``p``. With ``noise`` it
+misbehaves like a real sensor: jitter, dropped lines, no-echo lines, 0 cm readings and
+~3300 cm spikes. Tests can also stall it, flood it, make it send garbage or spikes, and
+unplug and replug it.
+"""
+
+from __future__ import annotations
+
+import random
+import threading
+import time
+from pathlib import Path
+
+from avoidctl.devices.virtual.pty import Pty
+from avoidctl.rate import FPS
+
+PING_PERIOD_S = 0.06
+
+
+class VirtualArduino:
+    def __init__(
+        self,
+        scene: list[float | None],
+        *,
+        noise: bool = False,
+        loop: bool = True,
+        line_format: str = "{:.1f}",
+        link: Path | None = None,
+        seed: int = 7,
+    ) -> None:
+        self.scene = scene or [None]
+        self.noise = noise
+        self.loop = loop
+        self.line_format = line_format
+        self.pty = Pty(link)
+        self.random = random.Random(seed)
+        self.period_s = PING_PERIOD_S
+        self.stalled_until = 0.0
+        self.garbage = False
+        self.spikes = False
+        self.lines_sent = 0
+        self._start = time.monotonic()
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._serve, name="virtual-arduino", daemon=True)
+
+    @property
+    def path(self) -> str:
+        return self.pty.path
+
+    def start(self) -> VirtualArduino:
+        self._start = time.monotonic()
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.pty.close()
+
+    def __enter__(self) -> VirtualArduino:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    # faults, for tests
+    def stall(self, seconds: float) -> None:
+        self.stalled_until = time.monotonic() + seconds
+
+    def flood(self, factor: float = 10.0) -> None:
+        self.period_s = PING_PERIOD_S / factor
+
+    def unplug(self) -> None:
+        with self._lock:
+            self.pty.unplug()
+
+    def replug(self) -> None:
+        with self._lock:
+            self.pty.open()
+
+    def distance_now(self) -> float | None:
+        index = int((time.monotonic() - self._start) * FPS)
+        if self.loop:
+            index %= len(self.scene)
+        return self.scene[min(index, len(self.scene) - 1)]
+
+    def line(self) -> bytes | None:
+        """The next line the sensor would print, or None for a dropped one."""
+        if self.garbage:
+            return (
+                bytes(self.random.getrandbits(8) for _ in range(self.random.randint(1, 30))) + b"\n"
+            )
+        if self.spikes:
+            return f"{self.random.uniform(3200, 3500):.1f}\n".encode()
+        distance = self.distance_now()
+        if self.noise:
+            roll = self.random.random()
+            if roll < 0.03:
+                return None
+            if roll < 0.04:
+                distance = None
+            elif roll < 0.05:
+                distance = 0.0
+            elif roll < 0.06:
+                distance = self.random.uniform(3200, 3500)
+            elif distance is not None:
+                distance = max(0.0, distance + self.random.gauss(0, 0.4))
+        text = "none" if distance is None else self.line_format.format(distance)
+        return (text + "\r\n").encode()
+
+    def _serve(self) -> None:
+        next_ping = time.monotonic()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            with self._lock:
+                polled = b"p" in self.pty.read(max(0.0, min(next_ping - now, 0.01)))
+                now = time.monotonic()
+                due = now >= next_ping
+                if (polled or due) and now >= self.stalled_until and self.pty.is_open:
+                    line = self.line()
+                    if line is not None:
+                        self.pty.write(line)
+                        self.lines_sent += 1
+            if due:
+                next_ping += self.period_s
+                if next_ping < now:
+                    next_ping = now + self.period_s
+            if not self.pty.is_open:
+                time.sleep(0.01)

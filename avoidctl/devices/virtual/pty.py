@@ -1,0 +1,74 @@
+"""A raw pseudo-terminal pair, optionally reachable through a stable symlink.
+
+The emulator serves the master side; a client opens the slave's path like a serial
+device. The emulator keeps the slave open too, so a client closing and reopening the
+port does not end the pty. A symlink (``link``) lets a device be unplugged and plugged
+back at the same path, as a USB device comes back at the same /dev name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import select
+import tty
+from pathlib import Path
+
+
+class Pty:
+    def __init__(self, link: Path | None = None) -> None:
+        self.link = link
+        self.master = -1
+        self.slave = -1
+        self.open()
+
+    def open(self) -> None:
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        os.set_blocking(self.master, False)
+        if self.link is not None:
+            tmp = self.link.with_name(self.link.name + ".tmp")
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+            tmp.symlink_to(os.ttyname(self.slave))
+            tmp.replace(self.link)
+
+    @property
+    def path(self) -> str:
+        return str(self.link) if self.link is not None else os.ttyname(self.slave)
+
+    @property
+    def is_open(self) -> bool:
+        return self.master >= 0
+
+    def read(self, timeout_s: float) -> bytes:
+        """Bytes the client wrote, waiting at most ``timeout_s``; b'' if none."""
+        if self.master < 0:
+            return b""
+        ready, _, _ = select.select([self.master], [], [], timeout_s)
+        if not ready:
+            return b""
+        try:
+            return os.read(self.master, 4096)
+        except (BlockingIOError, OSError):
+            return b""
+
+    def write(self, data: bytes) -> None:
+        if self.master < 0:
+            return
+        with contextlib.suppress(BlockingIOError, OSError):
+            os.write(self.master, data)
+
+    def unplug(self) -> None:
+        """Close both sides: the client's next read or write fails, as on a pulled cable."""
+        for fd in (self.master, self.slave):
+            if fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.close(fd)
+        self.master = self.slave = -1
+        if self.link is not None:
+            with contextlib.suppress(FileNotFoundError):
+                self.link.unlink()
+
+    def close(self) -> None:
+        self.unplug()

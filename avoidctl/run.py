@@ -1,0 +1,299 @@
+"""``avoidctl run``: the single 10 fps loop between the sensor, the pipeline and the arm.
+
+Per frame: read the sensor -> the same step replay runs -> arm -> log -> view. The loop
+alone reads the clock. However the run ends (duration, Ctrl-C, SIGTERM, a lost device,
+an error), the arm halts and returns slowly to neutral, powered and held, and the log
+and its sidecar are closed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from importlib import metadata
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+from avoidctl.animate import hold_neutral
+from avoidctl.briefing import briefing
+from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
+from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
+from avoidctl.errors import InputError, Problem
+from avoidctl.liveview import Snapshot, View, make_view
+from avoidctl.log import FrameWriter, frame_row
+from avoidctl.pipeline import Pipeline
+from avoidctl.profile import resolved
+from avoidctl.reload import ProfileWatcher
+from avoidctl.summary import Summary
+from avoidctl.timing import Ticker, Timing
+
+EXIT_OK = 0
+EXIT_SENSOR_LOST = 3
+EXIT_ARM_LOST = 4
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+RELOAD_EVERY_FRAMES = 10
+
+
+@dataclass
+class RunOptions:
+    sensor: str | None = None
+    sensor_baud: int = 115200
+    arm: str = "/dev/ttyAMA0"
+    arm_baud: int = 1_000_000
+    duration_s: float | None = None
+    log: Path | None = None
+    live: bool = True
+    sim: bool = False
+    overrides: list[str] = field(default_factory=list)
+    sensor_reconnect_s: float = 3.0
+    arm_reply_timeout_s: float = 1.0
+    command_line: list[str] = field(default_factory=lambda: list(sys.argv))
+
+
+class _Stop:
+    """Set by SIGINT / SIGTERM; the loop ends at the next frame boundary."""
+
+    def __init__(self) -> None:
+        self.code: int | None = None
+        self.reason = ""
+
+    def __call__(self, signum: int, _frame: FrameType | None) -> None:
+        self.code = EXIT_SIGINT if signum == signal.SIGINT else EXIT_SIGTERM
+        self.reason = signal.Signals(signum).name
+
+
+def default_log_path(pipeline: Pipeline) -> Path:
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{stamp}-{pipeline.relationship.value}-{pipeline.dominance.value}.csv"
+
+
+def _open_log(path: Path) -> FrameWriter:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return FrameWriter(path, flush_each=True)
+    except OSError as exc:
+        raise InputError(
+            Problem(f"cannot write the run log: {exc.strerror}", source=str(path), field="--log")
+        ) from None
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in ("avoidctl", "pymycobot", "pyserial", "pydantic"):
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            out[name] = metadata.version(name)
+    return out
+
+
+class Sidecar:
+    """The run's JSON record beside its log, replaced atomically each time it is written."""
+
+    def __init__(self, log: Path) -> None:
+        self.path = log.with_suffix(".json")
+        self.data: dict[str, Any] = {}
+
+    def write(self, **fields: Any) -> None:
+        self.data.update(fields)
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        tmp.write_text(json.dumps(self.data, indent=2, default=str) + "\n", encoding="utf-8")
+        os.replace(tmp, self.path)
+
+
+def run(pipeline: Pipeline, options: RunOptions) -> int:
+    """Run until the duration ends, a signal arrives or a device is lost; the exit status."""
+    log_path = options.log or default_log_path(pipeline)
+    writer = _open_log(log_path)
+    sidecar = Sidecar(log_path)
+    sims: list[Any] = []
+    sensor: Sensor | None = None
+    arm: Arm = NoArm()
+    stop = _Stop()
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    view: View | None = None
+    code = EXIT_OK
+    reason = "duration"
+    arm_ok = True
+    summary = Summary()
+    timing = Timing()
+    ticker = Ticker()
+    try:
+        sensor_port, sensor_serial, arm_port = _ports(pipeline, options, sims)
+        sensor = Sensor(sensor_port, options.sensor_baud)
+        sensor.serial_number = sensor_serial
+        sensor.open()
+        if arm_port != "none":
+            arm = MyCobotArm(
+                arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
+            )
+        lines = briefing(pipeline)
+        print("\n".join(lines), flush=True)
+        sidecar.write(
+            log=str(log_path),
+            command_line=options.command_line,
+            started_at=datetime.now(UTC).isoformat(),
+            versions=_versions(),
+            ports={"sensor": sensor_port, "sensor_serial_number": sensor_serial, "arm": arm_port},
+            simulated=options.sim,
+            profile=resolved(pipeline.setup.loaded),
+            relationship=pipeline.relationship.value,
+            dominance=pipeline.dominance.value,
+            briefing=lines,
+        )
+        profile = pipeline.setup.loaded.profile
+        neutral, neutral_speed = profile.robot.neutral_deg, profile.robot.neutral_speed_pct
+        arm.connect(neutral, neutral_speed)
+        view = make_view(options.live)
+        code, reason = _loop(
+            pipeline, options, sensor, arm, writer, view, summary, timing, ticker, stop
+        )
+    except ArmLost as exc:
+        arm_ok = False
+        code, reason = EXIT_ARM_LOST, f"arm lost: {exc}"
+    finally:
+        if view is not None:
+            view.close()
+        if code == EXIT_ARM_LOST:
+            print(
+                f"avoidctl: the arm is lost: {reason.removeprefix('arm lost: ')}", file=sys.stderr
+            )
+            arm_ok = False
+        if arm_ok and sensor is not None:
+            try:
+                profile = pipeline.setup.loaded.profile
+                arm.go_neutral(profile.robot.neutral_deg, profile.robot.neutral_speed_pct)
+            except ArmLost as exc:
+                code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
+                print(f"avoidctl: {reason}", file=sys.stderr)
+        writer.close()
+        if sidecar.data:
+            sidecar.write(
+                ended_at=datetime.now(UTC).isoformat(),
+                end_reason=reason,
+                exit_status=code,
+                frames=summary.frames,
+                avoidances=len(summary.avoidances),
+                timing={**timing.summary(), "skipped_deadlines": ticker.skipped},
+                sensor=sensor.reader.stats.as_json() if sensor is not None else None,
+            )
+        if sensor is not None:
+            sensor.close()
+        arm.close()
+        for sim in sims:
+            sim.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    _print_end(summary, timing, reason, log_path)
+    return code
+
+
+def _ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str, str | None, str]:
+    if options.sim:
+        from avoidctl.devices.virtual.arduino import VirtualArduino
+        from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+        from avoidctl.devices.virtual.scenes import approach
+
+        arduino = VirtualArduino(approach(), noise=True).start()
+        cobot = VirtualMyCobot(angles=list(pipeline.setup.loaded.profile.robot.neutral_deg)).start()
+        sims.extend([arduino, cobot])
+        return arduino.path, None, cobot.path
+    if options.sensor:
+        return options.sensor, None, options.arm
+    port, serial_number = detect_port()
+    return port, serial_number, options.arm
+
+
+def _loop(
+    pipeline: Pipeline,
+    options: RunOptions,
+    sensor: Sensor,
+    arm: Arm,
+    writer: FrameWriter,
+    view: View,
+    summary: Summary,
+    timing: Timing,
+    ticker: Ticker,
+    stop: _Stop,
+) -> tuple[int, str]:
+    watcher = ProfileWatcher(pipeline, options.overrides)
+    state = pipeline.start()
+    lost_since: float | None = None
+    status = ""
+    ticker.start()
+    while True:
+        deadline, start = ticker.wait()
+        cpu = time.process_time()
+        time_s = start - ticker.t0
+        if stop.code is not None:
+            return stop.code, stop.reason
+        if options.duration_s is not None and time_s >= options.duration_s:
+            return EXIT_OK, "duration"
+        raw: float | None = None
+        if lost_since is None:
+            try:
+                raw = sensor.read()
+            except SensorLost as exc:
+                lost_since = start
+                view.message(f"sensor lost ({exc}); arm to neutral; reopening {sensor.port} ...")
+        elif sensor.try_reopen():
+            lost_since = None
+            view.message(f"sensor back on {sensor.port}")
+        elif start - lost_since > options.sensor_reconnect_s:
+            print(
+                f"avoidctl: the sensor on {sensor.port} is gone and did not come back "
+                f"within {options.sensor_reconnect_s:g} s",
+                file=sys.stderr,
+            )
+            return EXIT_SENSOR_LOST, "sensor lost"
+        read_at = time.monotonic()
+        state, frame, command = pipeline.step(state, raw)
+        if lost_since is not None:
+            pose, command = hold_neutral(pipeline.animator, state.pose)
+            state = type(state)(state.dislike, pose)
+        arm.send(command)
+        arm.check()
+        sent_at = time.monotonic()
+        writer.write(frame_row(time_s, frame, command))
+        summary.add(time_s, frame)
+        if frame.frame % RELOAD_EVERY_FRAMES == 0:
+            watcher.poll()
+        outcome = watcher.take()
+        if isinstance(outcome, Pipeline):
+            pipeline = outcome
+            status = f"profile reloaded from {watcher.file}"
+            view.message(status)
+        elif isinstance(outcome, InputError):
+            status = "profile edit rejected; running on the previous version"
+            view.message(f"{status}: {outcome}")
+        view.show(
+            Snapshot(
+                time_s,
+                frame,
+                command,
+                pipeline.params,
+                timing.achieved_hz(),
+                timing.worst_ms(),
+                timing.overruns,
+                sensor.reader.stats,
+                status,
+            )
+        )
+        timing.add(deadline, start, time.monotonic(), sent_at - read_at, time.process_time() - cpu)
+
+
+def _print_end(summary: Summary, timing: Timing, reason: str, log: Path) -> None:
+    t = timing.summary()
+    print(
+        f"run ended ({reason}): {summary.frames} frames, {len(summary.avoidances)} avoidances; "
+        f"{t['achieved_hz']:.2f} Hz, period error p99 {t['period_error_p99_ms']:.2f} ms, "
+        f"overruns {t['overruns']}, worst frame {t['worst_frame_ms']:.1f} ms; log {log}",
+        flush=True,
+    )
