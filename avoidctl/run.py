@@ -22,14 +22,14 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from avoidctl.animate import hold_neutral
+from avoidctl.animate import Animator, Pose, hold_neutral
 from avoidctl.briefing import briefing
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, Problem
 from avoidctl.liveview import Snapshot, View, make_view
 from avoidctl.log import FrameWriter, frame_row
-from avoidctl.pipeline import Pipeline
+from avoidctl.pipeline import Pipeline, StepState
 from avoidctl.profile import resolved
 from avoidctl.reload import ProfileWatcher
 from avoidctl.summary import Summary
@@ -122,6 +122,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     code = EXIT_OK
     reason = "duration"
     arm_ok = True
+    last_pose: Pose | None = None
     summary = Summary()
     timing = Timing()
     ticker = Ticker()
@@ -148,11 +149,12 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             dominance=pipeline.dominance.value,
             briefing=lines,
         )
-        profile = pipeline.setup.loaded.profile
-        neutral, neutral_speed = profile.robot.neutral_deg, profile.robot.neutral_speed_pct
-        arm.connect(neutral, neutral_speed)
+        now = arm.connect()
+        last_pose = _glide_to_neutral(pipeline.animator, Pose(sent=now), arm)
+        for sim in sims:
+            sim.rewind()
         view = make_view(options.live)
-        code, reason = _loop(
+        code, reason, last_pose = _loop(
             pipeline, options, sensor, arm, writer, view, summary, timing, ticker, stop
         )
     except ArmLost as exc:
@@ -166,10 +168,10 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 f"avoidctl: the arm is lost: {reason.removeprefix('arm lost: ')}", file=sys.stderr
             )
             arm_ok = False
-        if arm_ok and sensor is not None:
+        if arm_ok and last_pose is not None:
             try:
-                profile = pipeline.setup.loaded.profile
-                arm.go_neutral(profile.robot.neutral_deg, profile.robot.neutral_speed_pct)
+                arm.halt()
+                _glide_to_neutral(pipeline.animator, last_pose, arm)
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
                 print(f"avoidctl: {reason}", file=sys.stderr)
@@ -211,6 +213,22 @@ def _ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[st
     return port, serial_number, options.arm
 
 
+def _glide_to_neutral(animator: Animator, pose: Pose, arm: Arm) -> Pose:
+    """Stream targets to neutral at 10 fps through the envelope, then wait until the arm
+    is there: the way to neutral obeys the same limits and step bound as any motion."""
+    ticker = Ticker()
+    ticker.start()
+    while True:
+        ticker.wait()
+        pose, command = hold_neutral(animator, pose)
+        arm.send(command)
+        arm.check()
+        if command.target == animator.neutral:
+            break
+    arm.wait_until(animator.neutral)
+    return pose
+
+
 def _loop(
     pipeline: Pipeline,
     options: RunOptions,
@@ -222,7 +240,8 @@ def _loop(
     timing: Timing,
     ticker: Ticker,
     stop: _Stop,
-) -> tuple[int, str]:
+) -> tuple[int, str, Pose]:
+    """The frames, until a stop; the exit status, why, and the arm's last pose."""
     watcher = ProfileWatcher(pipeline, options.overrides)
     state = pipeline.start()
     lost_since: float | None = None
@@ -233,9 +252,9 @@ def _loop(
         cpu = time.process_time()
         time_s = start - ticker.t0
         if stop.code is not None:
-            return stop.code, stop.reason
+            return stop.code, stop.reason, state.pose
         if options.duration_s is not None and time_s >= options.duration_s:
-            return EXIT_OK, "duration"
+            return EXIT_OK, "duration", state.pose
         raw: float | None = None
         if lost_since is None:
             try:
@@ -252,12 +271,13 @@ def _loop(
                 f"within {options.sensor_reconnect_s:g} s",
                 file=sys.stderr,
             )
-            return EXIT_SENSOR_LOST, "sensor lost"
+            return EXIT_SENSOR_LOST, "sensor lost", state.pose
         read_at = time.monotonic()
+        sent_pose = state.pose
         state, frame, command = pipeline.step(state, raw)
-        if lost_since is not None:
-            pose, command = hold_neutral(pipeline.animator, state.pose)
-            state = type(state)(state.dislike, pose)
+        if lost_since is not None:  # from what was really sent, not the step's new target
+            pose, command = hold_neutral(pipeline.animator, sent_pose)
+            state = StepState(state.dislike, pose)
         arm.send(command)
         arm.check()
         sent_at = time.monotonic()

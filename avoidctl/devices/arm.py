@@ -27,12 +27,16 @@ class ArmLost(Exception):
 
 
 class Arm(Protocol):
+    """What the loop needs of an arm; moves to neutral are streamed by the caller through
+    the envelope like any other target."""
+
     port: str | None
 
-    def connect(self, neutral: Joints, speed: int) -> None: ...
+    def connect(self) -> Joints | None: ...
     def send(self, command: Command) -> None: ...
     def check(self) -> None: ...
-    def go_neutral(self, neutral: Joints, speed: int) -> None: ...
+    def halt(self) -> None: ...
+    def wait_until(self, target: Joints) -> None: ...
     def close(self) -> None: ...
 
 
@@ -41,8 +45,8 @@ class NoArm:
 
     port: str | None = None
 
-    def connect(self, neutral: Joints, speed: int) -> None:
-        pass
+    def connect(self) -> Joints | None:
+        return None
 
     def send(self, command: Command) -> None:
         pass
@@ -50,7 +54,10 @@ class NoArm:
     def check(self) -> None:
         pass
 
-    def go_neutral(self, neutral: Joints, speed: int) -> None:
+    def halt(self) -> None:
+        pass
+
+    def wait_until(self, target: Joints) -> None:
         pass
 
     def close(self) -> None:
@@ -125,8 +132,8 @@ class MyCobotArm:
         return self._await(cmd, self.reply_timeout_s)
 
     # --- the interface --------------------------------------------------------------
-    def connect(self, neutral: Joints, speed: int) -> None:
-        """Open the port, power on, hold the servos, fresh mode, and go slowly to neutral."""
+    def connect(self) -> Joints | None:
+        """Open the port, power on, hold the servos, fresh mode; where the arm is now."""
         import serial
         from pymycobot import MyCobot280
 
@@ -138,7 +145,8 @@ class MyCobotArm:
         self._request(atom.POWER_ON)
         self._request(atom.FOCUS_SERVO, 0)
         self._request(atom.SET_FRESH_MODE, 1)
-        self.go_neutral(neutral, speed)
+        a = self.angles()
+        return (a[0], a[1], a[2], a[3], a[4], a[5])
 
     def send(self, command: Command) -> None:
         """One ``send_angles`` of an enveloped target, only when it changed."""
@@ -168,24 +176,21 @@ class MyCobotArm:
     def angles(self) -> list[float]:
         return atom.decode_angles(self._request(atom.GET_ANGLES))
 
-    def go_neutral(self, neutral: Joints, speed: int) -> None:
-        """Halt, then move to neutral at ``speed`` and wait until it is there; the servos
-        stay powered and held."""
+    def halt(self) -> None:
+        """Stop the current motion where it is (servos stay powered and held)."""
         self._request(atom.STOP)
-        self._write(
-            atom.SEND_ANGLES, lambda: self._mc.send_angles(list(neutral), speed, _async=True)
-        )
-        self._await(atom.SEND_ANGLES, self.reply_timeout_s)
-        self._last = Command(neutral, speed)
+        self._last = None
+
+    def wait_until(self, target: Joints) -> None:
+        """Wait until the arm is at ``target`` (within 1 degree), reading its angles."""
         deadline = time.monotonic() + self.reach_timeout_s
         while time.monotonic() < deadline:
-            if (
-                max(abs(a - n) for a, n in zip(self.angles(), neutral, strict=True))
-                <= REACH_TOLERANCE_DEG
-            ):
+            self._drain()
+            off = max(abs(a - t) for a, t in zip(self.angles(), target, strict=True))
+            if off <= REACH_TOLERANCE_DEG:
                 return
             time.sleep(0.1)
-        raise ArmLost(f"the arm did not reach neutral within {self.reach_timeout_s:g} s")
+        raise ArmLost(f"the arm did not reach {list(target)} within {self.reach_timeout_s:g} s")
 
     def close(self) -> None:
         if self._mc is not None:

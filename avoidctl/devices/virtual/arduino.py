@@ -67,6 +67,10 @@ class VirtualArduino:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
+    def rewind(self) -> None:
+        """Start the scene again from its first frame (when the run's loop starts)."""
+        self._start = time.monotonic()
+
     # faults, for tests
     def stall(self, seconds: float) -> None:
         self.stalled_until = time.monotonic() + seconds

@@ -89,6 +89,9 @@ class VirtualMyCobot:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
+    def rewind(self) -> None:
+        """Nothing to restart: the arm has no script."""
+
     def vanish(self) -> None:
         with self.lock:
             self.pty.unplug()

@@ -26,6 +26,7 @@ class Pty:
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         os.set_blocking(self.master, False)
+        self.device = os.ttyname(self.slave)
         if self.link is not None:
             tmp = self.link.with_name(self.link.name + ".tmp")
             with contextlib.suppress(FileNotFoundError):
@@ -35,7 +36,7 @@ class Pty:
 
     @property
     def path(self) -> str:
-        return str(self.link) if self.link is not None else os.ttyname(self.slave)
+        return str(self.link) if self.link is not None else self.device
 
     @property
     def is_open(self) -> bool:

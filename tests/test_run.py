@@ -1,0 +1,298 @@
+"""`avoidctl run` end to end: a real process, the real pyserial and pymycobot, virtual
+devices on ptys, real signals."""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from avoidctl.devices.atom import RELEASE_ALL
+from avoidctl.devices.virtual.arduino import VirtualArduino
+from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.log import FRAME_COLUMNS
+from conftest import DEFAULT_PROFILE, run_cli
+
+NEUTRAL = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
+LIMITS = [(-160, 160), (-130, 130), (-140, 140), (-140, 140), (-145, 150), (-170, 170)]
+MAX_STEP = 8.0
+
+
+@pytest.fixture
+def arm() -> Iterator[VirtualMyCobot]:
+    with VirtualMyCobot(angles=NEUTRAL) as device:
+        yield device
+
+
+def hand_at(distance: float, seconds: float = 60) -> list[float | None]:
+    return [400.0] * 5 + [distance] * int(seconds * 10)
+
+
+def start_run(sensor: str, arm: str, log: Path, *args: str) -> subprocess.Popen[str]:
+    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(log.parent / "config")}
+    command = [sys.executable, "-m", "avoidctl", "run", "--sensor", sensor, "--arm", arm]
+    command += ["--no-live", "--log", str(log), "-r", "friend", "-d", "high", *args]
+    return subprocess.Popen(
+        command, cwd=log.parent, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def rows(log: Path) -> list[dict[str, str]]:
+    if not log.exists():
+        return []
+    with log.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def wait_rows(log: Path, n: int, timeout_s: float = 20) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if len(rows(log)) >= n:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"the log never reached {n} frames")
+
+
+def finish(proc: subprocess.Popen[str], timeout_s: float = 30) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout_s)
+    return proc.returncode, out, err
+
+
+def assert_arm_safe(arm: VirtualMyCobot, start: list[float] = NEUTRAL) -> None:
+    """No target outside the envelope or stepping too far from the one before (the
+    first from where the arm started); powered, held, at neutral at the end."""
+    targets = arm.sent_targets()
+    assert targets, "the arm received no target"
+    previous = start
+    for angles, speed in targets:
+        assert 1 <= speed <= 80
+        for j, (x, (lo, hi)) in enumerate(zip(angles, LIMITS, strict=True)):
+            assert lo <= x <= hi, f"J{j + 1} {x}"
+            assert abs(x - previous[j]) <= MAX_STEP + 0.011, f"J{j + 1} stepped {x - previous[j]}"
+        previous = angles
+    assert targets[-1][0] == NEUTRAL
+    assert RELEASE_ALL not in arm.commands(), "the servos were released"
+    assert arm.state.powered and arm.state.servos_held and arm.state.fresh_mode == 1
+    assert max(abs(a - n) for a, n in zip(arm.state.angles, NEUTRAL, strict=True)) <= 1.0
+
+
+def test_run_end_to_end_and_replay_matches(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0), noise=True) as sensor, VirtualMyCobot() as arm:
+        proc = start_run(sensor.path, arm.path, log, "--duration", "5")
+        code, out, err = finish(proc)
+        assert code == 0, err
+        # it went from its power-on pose (all zeros) to neutral in enveloped steps
+        assert_arm_safe(arm, start=[0.0] * 6)
+        first_frame = next(i for i, (t, _) in enumerate(arm.sent_targets()) if t == NEUTRAL)
+        assert first_frame >= 50 / MAX_STEP - 1
+    assert "strike after 0.3 s" in out and "Ctrl-C" in out  # the briefing
+    frames = rows(log)
+    assert 49 <= len(frames) <= 51
+    assert [int(r["frame"]) for r in frames] == list(range(1, len(frames) + 1))
+    phases = {r["phase"] for r in frames}
+    assert {"endurance", "avoidance"} <= phases
+    assert any(r["event"] == "avoid" and r["motion"] == "strike" for r in frames)
+    times = [float(r["time_s"]) for r in frames]
+    assert times[0] < 0.01 and all(0.09 < b - a < 0.11 for a, b in itertools.pairwise(times))
+    # replaying the run log reproduces it exactly
+    replayed = tmp_path / "replayed.csv"
+    assert (
+        run_cli("replay", str(log), "-r", "friend", "-d", "high", "--out", str(replayed)).returncode
+        == 0
+    )
+    for a, b in zip(frames, rows(replayed), strict=True):
+        for column in ("n", "s", "phase", "motion", "intensity", "event", "target_j2", "speed"):
+            assert a[column] == b[column], (a["frame"], column)
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["exit_status"] == 0 and side["end_reason"] == "duration"
+    assert side["ports"] == {"sensor": sensor.path, "sensor_serial_number": None, "arm": arm.path}
+    assert side["profile"]["relationships"]["friend"]["tolerance"] == 0.75
+    assert side["timing"]["frames"] == len(frames) and side["sensor"]["readings"] > 40
+    assert side["briefing"][0].startswith("Personality: default")
+
+
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signals_stop_at_neutral(
+    tmp_path: Path, arm: VirtualMyCobot, sig: int, status: int
+) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log)
+        wait_rows(log, 25)
+        proc.send_signal(sig)
+        code, _out, err = finish(proc)
+    assert code == status, err
+    assert_arm_safe(arm)
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["exit_status"] == status and side["end_reason"] == signal.Signals(sig).name
+    assert len(rows(log)) == side["frames"] >= 25
+
+
+def test_log_survives_kill_9(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log)
+        wait_rows(log, 30)
+        proc.kill()
+        proc.wait(timeout=10)
+    frames = rows(log)
+    assert len(frames) >= 30
+    assert [int(r["frame"]) for r in frames] == list(range(1, len(frames) + 1))
+    with log.open(newline="") as handle:
+        assert all(len(row) == len(FRAME_COLUMNS) for row in csv.reader(handle))
+    assert log.read_text().endswith("\n")
+
+
+def test_vanished_sensor_exits_3_with_the_arm_at_neutral(
+    tmp_path: Path, arm: VirtualMyCobot
+) -> None:
+    log = tmp_path / "run.csv"
+    sensor = VirtualArduino(hand_at(10.0)).start()
+    try:
+        proc = start_run(sensor.path, arm.path, log)
+        wait_rows(log, 25)
+        sensor.unplug()
+        lost_at = len(rows(log))
+        code, out, err = finish(proc)
+    finally:
+        sensor.stop()
+    assert code == 3, err
+    assert "sensor" in err and "did not come back" in err
+    assert "sensor lost" in out
+    assert_arm_safe(arm)
+    frames = rows(log)
+    assert len(frames) >= lost_at + 25  # the loop kept its frames while it tried to reopen
+    assert frames[-1]["distance_raw_cm"] == "" and frames[-1]["target_j2"] == "-10.0"
+
+
+def test_replugged_sensor_resumes(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0), link=tmp_path / "ttyACM-virtual") as sensor:
+        proc = start_run(sensor.path, arm.path, log, "--duration", "6")
+        wait_rows(log, 20)
+        sensor.unplug()
+        time.sleep(1.0)
+        sensor.replug()
+        code, _out, err = finish(proc)
+    assert code == 0, err
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["sensor"]["reconnects"] == 1
+    assert rows(log)[-1]["distance_raw_cm"] == "10.0"
+    assert_arm_safe(arm)
+
+
+def test_silent_arm_exits_4(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log)
+        wait_rows(log, 20)
+        arm.silent = True
+        sent_before = len(arm.sent_targets())
+        code, _out, err = finish(proc)
+    assert code == 4, err
+    assert "the arm is lost" in err and "stopped answering" in err
+    # it stopped commanding within about a second (10 frames), never resending a move
+    assert len(arm.sent_targets()) - sent_before <= 13
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["exit_status"] == 4 and len(rows(log)) == side["frames"]
+
+
+def test_late_arm_keeps_running_without_double_sends(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    arm.late_s = 0.6
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        code, _out, err = finish(start_run(sensor.path, arm.path, log, "--duration", "4"))
+    assert code == 0, err
+    sends = arm.sent_targets()
+    streamed = [t for t in sends[1:-1]]
+    assert all(a != b for a, b in itertools.pairwise(streamed)), "a move was sent twice"
+    frames_with_new_target = len(
+        {(*tuple(float(r[f"target_j{j}"]) for j in range(1, 7)), r["speed"]) for r in rows(log)}
+    )
+    assert len(streamed) <= frames_with_new_target + 1
+
+
+def test_sim_shows_endurance_and_avoidance_within_10_s(tmp_path: Path) -> None:
+    log = tmp_path / "sim.csv"
+    result = run_cli(
+        "run",
+        "--sim",
+        "--duration",
+        "10",
+        "--no-live",
+        "--log",
+        str(log),
+        "-r",
+        "friend",
+        "-d",
+        "high",
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    frames = rows(log)
+    assert {"endurance", "avoidance"} <= {r["phase"] for r in frames}
+    assert "run ended (duration)" in result.stdout
+
+
+def test_profile_edit_takes_effect_and_bad_edit_is_kept_out(
+    tmp_path: Path, arm: VirtualMyCobot
+) -> None:
+    profile = tmp_path / "mine.yaml"
+    text = DEFAULT_PROFILE.read_text()
+    profile.write_text(text)
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(30.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), "--duration", "7")
+        wait_rows(log, 10)
+        profile.write_text(text.replace("decay: 0.7 ", "decay: 7.0 ", 1))  # invalid: kept out
+        wait_rows(log, 25)
+        profile.write_text(text.replace("    tolerance: 0.75 ", "    tolerance: 2.9  ", 1))
+        wait_rows(log, 45)
+        code, out, err = finish(proc)
+    assert code == 0, err
+    assert "profile edit rejected" in out and "decay" in out
+    assert "profile reloaded" in out
+    frames = rows(log)
+    assert any(r["event"] == "avoid" for r in frames[:25])
+    # after the reload (within a second of the edit) a friend at 30 cm is only endured
+    assert all(r["phase"] == "endurance" for r in frames[-15:])
+
+
+def test_unwritable_log_folder_exits_2(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = run_cli("run", "--sim", "--duration", "1", "--log", str(blocker / "run.csv"))
+    assert result.returncode == 2 and "cannot write the run log" in result.stderr
+
+
+def test_bad_sensor_port_exits_2(tmp_path: Path) -> None:
+    result = run_cli(
+        "run", "--sensor", str(tmp_path / "nope"), "--arm", "none", "--duration", "1", cwd=tmp_path
+    )
+    assert result.returncode == 2 and "cannot open the sensor port" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_run_without_arm(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        code, _out, err = finish(start_run(sensor.path, "none", log, "--duration", "2"))
+    assert code == 0, err
+    assert 19 <= len(rows(log)) <= 21
+
+
+def test_help_explains_exit_statuses() -> None:
+    result = run_cli("run", "--help")
+    assert result.returncode == 0
+    for words in ("--sim", "--duration", "130", "143", "--arm", "none"):
+        assert words in result.stdout
