@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import serial
 
 from avoidctl.devices.atom import RELEASE_ALL
 from avoidctl.devices.virtual.arduino import VirtualArduino
@@ -296,3 +297,42 @@ def test_help_explains_exit_statuses() -> None:
     assert result.returncode == 0
     for words in ("--sim", "--duration", "130", "143", "--arm", "none"):
         assert words in result.stdout
+
+
+def test_sim_mycobot_command_serves_pymycobot(tmp_path: Path) -> None:
+    from pymycobot import MyCobot280
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "avoidctl", "sim", "mycobot"], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout is not None
+        banner = proc.stdout.readline()
+        port = banner.split(" on ")[1].split()[0]
+        cobot = MyCobot280(port, 1000000)
+        assert cobot.power_on() == 1 and cobot.is_power_on() == 1
+        assert cobot.send_angles([0, -10, -50, -30, 0, 0], 80) == 1
+        time.sleep(1.0)
+        assert cobot.get_angles() == NEUTRAL
+    finally:
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=5) == 0
+
+
+def test_sim_arduino_command_streams_the_scene(tmp_path: Path) -> None:
+    log = tmp_path / "scene.csv"
+    log.write_text("distance_cm\n" + "55.5\n" * 50)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "avoidctl", "sim", "arduino", "--scenario", str(log)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        port = proc.stdout.readline().split(" on ")[1].split()[0]
+        with serial.Serial(port, 115200, timeout=1) as handle:
+            handle.readline()
+            assert handle.readline() == b"55.5\r\n"
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=5) == 0

@@ -1,7 +1,8 @@
 """A virtual Arduino with an HC-SR04: streams readings over a pty as the sketch does.
 
 It speaks the shipped sketch's protocol: one reading per line in cm (``none`` for no
-echo) every 60 ms, and one reading at once for each poll byte ``p``. With ``noise`` it
+echo) every 60 ms, one reading at once for each poll byte ``p``, and ``s`` / ``r`` to
+stop and resume streaming. With ``noise`` it
 misbehaves like a real sensor: jitter, dropped lines, no-echo lines, 0 cm readings and
 ~3300 cm spikes. Tests can also stall it, flood it, make it send garbage or spikes, and
 unplug and replug it.
@@ -42,6 +43,7 @@ class VirtualArduino:
         self.garbage = False
         self.spikes = False
         self.lines_sent = 0
+        self.streaming = True
         self._start = time.monotonic()
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -121,9 +123,12 @@ class VirtualArduino:
         while not self._stop.is_set():
             now = time.monotonic()
             with self._lock:
-                polled = b"p" in self.pty.read(max(0.0, min(next_ping - now, 0.01)))
+                received = self.pty.read(max(0.0, min(next_ping - now, 0.01)))
+                polled = b"p" in received
+                if b"s" in received or b"r" in received:
+                    self.streaming = received.rfind(b"r") > received.rfind(b"s")
                 now = time.monotonic()
-                due = now >= next_ping
+                due = now >= next_ping and self.streaming
                 if (polled or due) and now >= self.stalled_until and self.pty.is_open:
                     line = self.line()
                     if line is not None:
