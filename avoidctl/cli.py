@@ -17,6 +17,7 @@ import typer
 
 if TYPE_CHECKING:
     from avoidctl.pipeline import Pipeline, Setup
+    from avoidctl.profile import Dominance, RelationshipName
 
 
 class RelationshipOpt(StrEnum):
@@ -101,7 +102,9 @@ def _load(profile: str, sets: list[str] | None) -> Setup:
 
 
 def _pipeline(
-    setup: Setup, relationship: RelationshipOpt | None, dominance: DominanceOpt | None
+    setup: Setup,
+    relationship: RelationshipOpt | RelationshipName | None,
+    dominance: DominanceOpt | Dominance | None,
 ) -> Pipeline:
     from avoidctl.pipeline import Pipeline
     from avoidctl.profile import Dominance, RelationshipName
@@ -129,6 +132,11 @@ def _validate_each(files: list[Path], check: Callable[[Path], object]) -> None:
         raise typer.Exit(2)
 
 
+class CompareOpt(StrEnum):
+    relationship = "relationship"
+    dominance = "dominance"
+
+
 @app.command()
 def replay(
     log: Annotated[
@@ -141,18 +149,50 @@ def replay(
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(help="Draw the paper's Fig. 2 (or, with a comparison, the s traces) to PNG/SVG/PDF."),
+    ] = None,
+    compare: Annotated[
+        CompareOpt | None,
+        typer.Option(help="Replay under every relationship, or every Dominance, and compare."),
+    ] = None,
+    compare_profiles: Annotated[
+        str | None, typer.Option(help="Replay under each of these profiles (A,B,...) and compare.")
     ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Run the live loop's per-frame step over a recorded distance log, with no hardware."""
     from avoidctl.log import read_distance_log
+
+    if plot is not None:
+        from avoidctl.plots import check_output
+
+        check_output(plot)
+    distance_log = read_distance_log(log)
+    if compare is not None or compare_profiles is not None:
+        if out is not None:
+            raise _usage("--out writes one replay's frames; it does not go with a comparison")
+        _compare(distance_log, profile, relationship, dominance, set_, compare, compare_profiles, plot, as_json)
+        return
     from avoidctl.replay import replay as run_replay
+    from avoidctl.replay import trace
 
     pipeline = _pipeline(_load(profile, set_), relationship, dominance)
-    distance_log = read_distance_log(log)
-    summary = run_replay(pipeline, distance_log, out)
+    if plot is not None:
+        from avoidctl.plots import dislike_figure, save
+
+        summary, frames = trace(pipeline, distance_log, log.name)
+        if out is not None:
+            run_replay(pipeline, distance_log, out)
+        title = (
+            f"{log.name}: profile {pipeline.setup.loaded.profile.name}, "
+            f"{pipeline.relationship.value}, Dominance {pipeline.dominance.value}"
+        )
+        save(dislike_figure(frames, title), plot)
+    else:
+        summary = run_replay(pipeline, distance_log, out)
     if as_json:
         head = {
             "profile": pipeline.setup.loaded.profile.name,
@@ -164,6 +204,59 @@ def replay(
     from avoidctl.display import print_summary
 
     print_summary(_console(), pipeline, summary, log, out)
+    if plot is not None:
+        _console().print(f"figure written to {plot}")
+
+
+def _compare(
+    distance_log: Any,
+    profile: str,
+    relationship: RelationshipOpt | None,
+    dominance: DominanceOpt | None,
+    sets: list[str] | None,
+    compare: CompareOpt | None,
+    compare_profiles: str | None,
+    plot: Path | None,
+    as_json: bool,
+) -> None:
+    """The same log through each setting: a table (and JSON, and overlaid s traces)."""
+    from avoidctl.replay import trace
+
+    settings: list[tuple[str, Pipeline]] = []
+    if compare_profiles is not None:
+        for name in [n.strip() for n in compare_profiles.split(",") if n.strip()]:
+            settings.append((name, _pipeline(_load(name, sets), relationship, dominance)))
+    elif compare is CompareOpt.relationship:
+        setup = _load(profile, sets)
+        settings = [(r.value, _pipeline(setup, r, dominance)) for r in RelationshipOpt]
+    else:
+        setup = _load(profile, sets)
+        settings = [(d.value, _pipeline(setup, relationship, d)) for d in DominanceOpt]
+    rows, traces = [], []
+    for label, pipe in settings:
+        summary, frames = trace(pipe, distance_log, label)
+        rows.append(
+            {
+                "setting": label,
+                "profile": pipe.setup.loaded.profile.name,
+                "relationship": pipe.relationship.value,
+                "dominance": pipe.dominance.value,
+                **summary.stats(),
+            }
+        )
+        traces.append(frames)
+    if plot is not None:
+        from avoidctl.plots import compare_figure, save
+
+        save(compare_figure(traces, f"{distance_log.path.name}: accumulated dislike by setting"), plot)
+    if as_json:
+        print(json.dumps(rows))
+        return
+    from avoidctl.display import print_comparison
+
+    print_comparison(_console(), rows)
+    if plot is not None:
+        _console().print(f"figure written to {plot}")
 
 
 @app.command()
@@ -233,6 +326,101 @@ def run(
         overrides=set_ or [],
     )
     raise typer.Exit(run_loop(pipeline, options))
+
+
+@app.command()
+def sweep(
+    logs: Annotated[list[Path], typer.Argument(help="One or more distance logs (CSV).")],
+    relationship: Annotated[
+        RelationshipOpt, typer.Option("--relationship", "-r", help="Who approaches (required).")
+    ],
+    param: Annotated[
+        list[str],
+        typer.Option(
+            "--param",
+            help=(
+                "KEY=START:STOP:STEP (STOP included when a step lands on it), or KEY=A,B,C; "
+                "keys as in --set: decay, friend.tolerance, friend.b, ... (repeatable)."
+            ),
+        ),
+    ],
+    profile: ProfileOpt = "default",
+    dominance: DomOpt = None,
+    set_: SetOpt = None,
+    out: Annotated[Path | None, typer.Option("--out", "-o", help="Write the results CSV here (default: stdout).")] = None,
+    plot: Annotated[
+        Path | None, typer.Option(help="A heatmap of --metric for two parameters (PNG, SVG or PDF).")
+    ] = None,
+    metric: Annotated[
+        str,
+        typer.Option(
+            help="What the heatmap shows: first_avoid_frame, avoid_count, mean_intensity "
+            "or endurance_share."
+        ),
+    ] = "first_avoid_frame",
+    as_json: JsonOpt = False,
+) -> None:
+    """Replay logs under every combination of some profile values, fast (vectorized), one
+    row per combination and log: the values, first_avoid_frame, avoid_count,
+    mean_intensity, endurance_share — exactly what replay --set ... --json reports."""
+    from avoidctl.log import read_distance_log
+    from avoidctl.profile import Dominance, RelationshipName
+    from avoidctl.sweep import METRICS, parse_param, run_sweep
+
+    params = [parse_param(spec) for spec in param]
+    if metric not in METRICS:
+        raise _usage(f"--metric must be one of {', '.join(METRICS)}")
+    if plot is not None:
+        from avoidctl.plots import check_output
+
+        check_output(plot)
+        if len(params) != 2:
+            raise _usage("--plot draws a heatmap of two parameters: give exactly two --param")
+    setup = _load(profile, set_)
+    distance_logs = [read_distance_log(path) for path in logs]
+    from rich.progress import Progress
+
+    with Progress(transient=True, disable=not sys.stderr.isatty()) as bar:
+        task = bar.add_task("sweeping", total=None)
+        rows = run_sweep(
+            setup,
+            params,
+            RelationshipName(relationship.value),
+            Dominance(dominance.value) if dominance else None,
+            distance_logs,
+            lambda done, total: bar.update(task, completed=done, total=total),
+        )
+    if plot is not None:
+        from avoidctl.plots import save_heatmap
+
+        save_heatmap(plot, rows, params[0].key, params[1].key, metric)
+    if as_json:
+        print(json.dumps(rows))
+        return
+    _write_rows(rows, out)
+
+
+def _usage(message: str) -> Exception:
+    from avoidctl.errors import InputError
+
+    return InputError(message)
+
+
+def _write_rows(rows: list[dict[str, Any]], out: Path | None) -> None:
+    import csv
+
+    if not rows:
+        return
+    handle = out.open("w", newline="", encoding="utf-8") if out is not None else sys.stdout
+    try:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    finally:
+        if out is not None:
+            handle.close()
+            print(f"wrote {len(rows)} rows to {out}", file=sys.stderr)
 
 
 @sim_app.command("arduino")
@@ -339,6 +527,29 @@ def profiles_validate(
     from avoidctl.pipeline import load
 
     _validate_each(files, lambda path: load(str(path)))
+
+
+@profiles_app.command("curves")
+def profiles_curves(
+    name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
+    out: Annotated[Path, typer.Option("--out", "-o", help="PNG, SVG or PDF to write.")] = Path("curves.png"),
+    set_: SetOpt = None,
+) -> None:
+    """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,
+    with Hall's zones, the sensor's range and each personal-space cut-off (plot extra)."""
+    from avoidctl.plots import check_output, curves_figure, save
+    from avoidctl.profile import RelationshipName
+
+    check_output(out)
+    p = _load(name, set_).loaded.profile
+    curves = []
+    for rel in RelationshipName:
+        r = p.relationships.get(rel)
+        a, b = r.curve()
+        curves.append((rel.value, a, b, r.personal_space_cm))
+    title = f"momentary dislike n = a·exp(b·d), profile {p.name}"
+    save(curves_figure(curves, (p.clamp.min_cm, p.clamp.max_cm), title), out)
+    print(f"wrote {out}")
 
 
 @profiles_app.command("schema")

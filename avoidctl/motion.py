@@ -168,6 +168,7 @@ class LoadedMotion:
         self.motion = motion
         self.path = path
         self.doc = doc
+        self.checked: set[tuple[object, ...]] = set()  # envelopes it was found to fit
 
 
 def resolve_motion_path(name_or_path: str) -> Path:

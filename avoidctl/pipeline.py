@@ -22,7 +22,15 @@ from avoidctl.motion import (
     load_motion,
     resolve_motion_path,
 )
-from avoidctl.profile import Dominance, LoadedProfile, Profile, RelationshipName, load_profile
+from avoidctl.profile import (
+    Dominance,
+    LoadedProfile,
+    Profile,
+    RelationshipName,
+    apply_overrides,
+    load_profile,
+)
+from avoidctl.yamlfile import validate
 
 
 @dataclass(frozen=True, slots=True)
@@ -35,9 +43,20 @@ class Setup:
 
 def load(profile: str = "default", overrides: list[str] | None = None) -> Setup:
     """Load a profile and every motion it names; all problems at once, file:line each."""
-    loaded = load_profile(profile, overrides)
+    return with_overrides(Setup(load_profile(profile), {}), overrides or [])
+
+
+def with_overrides(setup: Setup, overrides: list[str]) -> Setup:
+    """The setup with ``KEY=VALUE`` overrides applied to its profile, validated, and its
+    motions checked against the resulting envelope. Motion files are read once and kept
+    (sweeps build thousands of setups from one)."""
+    loaded = setup.loaded
+    if overrides:
+        doc = loaded.doc
+        profile = validate(Profile, doc, apply_overrides(doc.data, overrides))
+        loaded = LoadedProfile(profile, loaded.path, doc)
     p, doc = loaded.profile, loaded.doc
-    motions: dict[str, LoadedMotion] = {}
+    motions = dict(setup.motions)
     problems = []
     for dominance in Dominance:
         pair = p.motions.get(dominance)
@@ -45,15 +64,14 @@ def load(profile: str = "default", overrides: list[str] | None = None) -> Setup:
             name = getattr(pair, kind.value)
             where = ("motions", dominance.value, kind.value)
             try:
-                resolve_motion_path(name)
-            except InputError:
-                problems.append(doc.problem(where, f"no motion file {name}.yaml in motions/"))
-                continue
-            try:
                 if name not in motions:
-                    motion = load_motion(name)
-                    check_in_envelope(motion, p)
-                    motions[name] = motion
+                    try:
+                        resolve_motion_path(name)
+                    except InputError:
+                        problems.append(doc.problem(where, f"no motion file {name}.yaml in motions/"))
+                        continue
+                    motions[name] = load_motion(name)
+                _checked_envelope(motions[name], p)
             except InputError as exc:
                 problems.extend(exc.problems)
                 continue
@@ -67,6 +85,16 @@ def load(profile: str = "default", overrides: list[str] | None = None) -> Setup:
     if problems:
         raise InputError(problems)
     return Setup(loaded, motions)
+
+
+def _checked_envelope(motion: LoadedMotion, p: Profile) -> None:
+    """check_in_envelope, remembered on the motion for what the check depends on: the
+    neutral pose, the limits, the step bound and the largest amplitude gain."""
+    gain = max(p.relationships.get(r).amplitude_gain for r in RelationshipName)
+    key = (p.robot.neutral_deg, p.safety.joint_limits_deg, p.safety.max_step_deg, gain)
+    if key not in motion.checked:
+        check_in_envelope(motion, p)
+        motion.checked.add(key)
 
 
 def make_animator(

@@ -3,6 +3,7 @@ without the robot. matplotlib is imported only here, and only when a figure is d
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -133,3 +134,177 @@ def _save_gif(fig: Any, out: Path, commands: list[Command]) -> None:
     images[0].save(
         out, save_all=True, append_images=images[1:], duration=round(1000 * FRAME_S), loop=0
     )
+
+
+# --- the paper's figures from logs and profiles ------------------------------------
+
+HALL_ZONES = (("intimate", 0, 46), ("personal", 46, 122), ("social", 122, 366), ("public", 366, 762))
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One replay's frames, as columns, for plotting."""
+
+    label: str
+    times_s: list[float]
+    distance_cm: list[float]
+    n: list[float]
+    s: list[float]
+    phases: list[str]
+    intensity: list[float]
+    tolerance: float
+    max_dislike: float
+    personal_space_cm: float
+    avoidances: list[tuple[float, float, str, float]]  # time, s, motion, intensity
+
+
+def dislike_figure(trace: Trace, title: str) -> Any:
+    """The paper's Fig. 2 from a log: distance, n_t and s_t over time, e_th and e_max,
+    endurance shaded by its intensity, each avoidance marked with motion and intensity."""
+    plt = _pyplot()
+    fig, (ax_d, ax_n, ax_s) = plt.subplots(3, 1, sharex=True, figsize=(11, 7.5), layout="constrained")
+    t = trace.times_s
+    ax_d.plot(t, trace.distance_cm, color="tab:blue", label="distance $d_t$")
+    ax_d.axhline(trace.personal_space_cm, color="tab:blue", linestyle=":", label="personal space")
+    ax_d.set(ylabel="distance (cm)", ylim=(0, max(max(trace.distance_cm, default=1) * 1.05, 10)))
+    ax_d.legend(loc="upper right", fontsize="small")
+    ax_n.plot(t, trace.n, color="tab:purple", label="momentary dislike $n_t$")
+    ax_n.set(ylabel="$n_t$")
+    ax_n.legend(loc="upper right", fontsize="small")
+    top = max(max(trace.s, default=0.0), trace.max_dislike) * 1.15
+    if any(p == "endurance" for p in trace.phases):
+        import numpy as np
+
+        shade = np.ma.masked_array(
+            [[i if p == "endurance" else 0.0 for p, i in zip(trace.phases, trace.intensity, strict=True)]],
+            mask=[[p != "endurance" for p in trace.phases]],
+        )
+        edges = [*t, t[-1] + FRAME_S] if t else [0.0]
+        mesh = ax_s.pcolormesh(edges, [0, top], shade, cmap="Oranges", vmin=0, vmax=1, alpha=0.45)
+        fig.colorbar(mesh, ax=ax_s, pad=0.01, label="endurance intensity $s_t/e_{th}$")
+    if any(p == "avoidance" for p in trace.phases):
+        import numpy as np
+
+        playing = np.ma.masked_array(
+            [[1.0 for _ in trace.phases]], mask=[[p != "avoidance" for p in trace.phases]]
+        )
+        edges = [*t, t[-1] + FRAME_S]
+        ax_s.pcolormesh(edges, [0, top], playing, cmap="Reds", vmin=0, vmax=4, alpha=0.35)
+        from matplotlib.patches import Patch
+
+        ax_s.add_artist(
+            ax_s.legend(
+                handles=[Patch(color="#fbd0c0", label="avoidance playing")],
+                loc="upper right",
+                fontsize="small",
+            )
+        )
+    ax_s.plot(t, trace.s, color="black", label="accumulated dislike $s_t$")
+    ax_s.axhline(trace.tolerance, color="tab:orange", linestyle="--", label="$e_{th}$ (tolerance)")
+    ax_s.axhline(trace.max_dislike, color="tab:red", linestyle="--", label="$e_{max}$")
+    if trace.avoidances:
+        xs = [a[0] for a in trace.avoidances]
+        ys = [a[1] for a in trace.avoidances]
+        ax_s.plot(xs, ys, linestyle="none", marker="v", color="tab:red", markersize=9, label="avoidance")
+        for k, (x, y, motion, intensity) in enumerate(trace.avoidances):
+            ax_s.annotate(
+                f"{motion.replace('_', ' ')} {intensity:.2f}",
+                (x, y),
+                xytext=(0, 10 + 11 * (k % 3)),
+                textcoords="offset points",
+                ha="center",
+                fontsize="x-small",
+                color="tab:red",
+            )
+    ax_s.set(ylabel="$s_t$", xlabel="time (s)", ylim=(0, top))
+    ax_s.legend(loc="upper left", fontsize="small")
+    fig.suptitle(title)
+    return fig
+
+
+def compare_figure(traces: list[Trace], title: str) -> Any:
+    """s_t of the same log under several settings, overlaid, each with its e_th."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(11, 4.5), layout="constrained")
+    colours = plt.get_cmap("tab10")
+    for k, trace in enumerate(traces):
+        colour = colours(k % 10)
+        ax.plot(trace.times_s, trace.s, color=colour, label=f"{trace.label}: $s_t$")
+        ax.axhline(trace.tolerance, color=colour, linestyle=":", linewidth=1)
+        if trace.avoidances:
+            ax.plot([a[0] for a in trace.avoidances], [a[1] for a in trace.avoidances],
+                    linestyle="none", marker="v", color=colour)
+    ax.set(xlabel="time (s)", ylabel="accumulated dislike $s_t$ (dotted: each $e_{th}$)", title=title)
+    ax.legend(fontsize="small", loc="upper left")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def curves_figure(curves: list[tuple[str, float, float, float]], sensor: tuple[float, float], title: str) -> Any:
+    """The paper's Fig. 1: n = a*exp(b*d) against distance for each relationship, cut off
+    at its personal space; Hall's zones shaded and named; the sensor's range marked."""
+    import math
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(10, 5), layout="constrained")
+    far = 500.0
+    shades = ("#f4d6d6", "#f7e7cf", "#e3efd9", "#dbe6f3")
+    top = max(a for _, a, _, _ in curves) * 1.15
+    for (zone, lo, hi), colour in zip(HALL_ZONES, shades, strict=True):
+        ax.axvspan(lo, min(hi, far), color=colour, zorder=0)
+        ax.text((lo + min(hi, far)) / 2, top * 0.97, zone, ha="center", va="top", fontsize="small", color="0.3")
+    lo, hi = sensor
+    for start, end in ((0.0, lo), (hi, far)):
+        ax.axvspan(start, end, hatch="///", fill=False, edgecolor="0.55", linewidth=0, zorder=1)
+    ax.axvline(lo, color="0.4", linewidth=1)
+    ax.axvline(hi, color="0.4", linewidth=1)
+    ax.text(
+        (hi + far) / 2, top * 0.5, f"beyond the\nsensor's range\n({lo:g}-{hi:g} cm)",
+        ha="center", va="center", fontsize="x-small", color="0.25",
+        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8},
+    )
+    colours = plt.get_cmap("tab10")
+    for k, (name, a, b, personal) in enumerate(curves):
+        xs = [i * 0.5 for i in range(int(far * 2) + 1)]
+        ys = [a * math.exp(b * x) if x < personal else 0.0 for x in xs]
+        ax.plot(xs, ys, color=colours(k), label=f"{name} (a={a:.3g}, b={b:.3g})")
+        ax.axvline(personal, color=colours(k), linestyle=":", linewidth=1.2)
+    ax.set(xlim=(0, far), ylim=(0, top), xlabel="distance $d$ (cm)", ylabel="momentary dislike $n$",
+           title=title)
+    ax.legend(fontsize="small", loc="center right", title="dotted: personal space cut-off",
+              title_fontsize="x-small")
+    return fig
+
+
+def heatmap_figure(rows: list[dict[str, Any]], x_key: str, y_key: str, metric: str) -> Any:
+    """A sweep's metric over two parameters (averaged over logs; blank where undefined)."""
+    import numpy as np
+
+    plt = _pyplot()
+    xs = sorted({float(r[x_key]) for r in rows})
+    ys = sorted({float(r[y_key]) for r in rows})
+    grid = np.full((len(ys), len(xs)), np.nan)
+    cells: dict[tuple[float, float], list[float]] = {}
+    for r in rows:
+        if r[metric] is not None:
+            cells.setdefault((float(r[x_key]), float(r[y_key])), []).append(float(r[metric]))
+    for (x, y), values in cells.items():
+        grid[ys.index(y), xs.index(x)] = sum(values) / len(values)
+    fig, ax = plt.subplots(figsize=(8, 6), layout="constrained")
+    image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis",
+                      extent=(xs[0], xs[-1], ys[0], ys[-1]) if len(xs) > 1 and len(ys) > 1 else None)
+    fig.colorbar(image, ax=ax, label=metric.replace("_", " ") + " (blank: none)")
+    ax.set(xlabel=x_key, ylabel=y_key, title=f"{metric.replace('_', ' ')} by {x_key} and {y_key}")
+    return fig
+
+
+def save(fig: Any, out: Path) -> None:
+    check_output(out)
+    if out.suffix.lower() == ".gif":
+        raise InputError(Problem("this figure is a still: use .png, .svg or .pdf", source=str(out)))
+    fig.savefig(out, dpi=130)
+    _pyplot().close(fig)
+
+
+def save_heatmap(out: Path, rows: list[dict[str, Any]], x_key: str, y_key: str, metric: str) -> None:
+    save(heatmap_figure(rows, x_key, y_key, metric), out)

@@ -257,16 +257,11 @@ def resolve_profile_path(name_or_path: str) -> Path:
     return found
 
 
-def load_profile(
-    name_or_path: str = "default", overrides: list[str] | None = None
-) -> LoadedProfile:
-    """Load, apply ``--set KEY=VALUE`` overrides and validate (motions: see ``pipeline.load``)."""
+def load_profile(name_or_path: str = "default") -> LoadedProfile:
+    """Load and validate a profile (overrides and motions: see ``pipeline.load``)."""
     path = resolve_profile_path(name_or_path)
     doc = read_yaml(path)
-    data = doc.data
-    if overrides:
-        data = apply_overrides(data, overrides)
-    return LoadedProfile(validate(Profile, doc, data), path, doc)
+    return LoadedProfile(validate(Profile, doc), path, doc)
 
 
 def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:

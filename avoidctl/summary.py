@@ -56,12 +56,24 @@ class Summary:
             return None
         return sum(a.intensity for a in self.avoidances) / len(self.avoidances)
 
+    def stats(self) -> dict[str, Any]:
+        """The figures comparisons and sweeps report: the same numbers, one definition."""
+        first = self.avoidances[0] if self.avoidances else None
+        return {
+            "first_avoid_frame": first.frame if first else None,
+            "first_avoid_time_s": first.time_s if first else None,
+            "avoid_count": len(self.avoidances),
+            "mean_intensity": self.mean_intensity(),
+            "endurance_share": self.phase_share()[Phase.endurance.value],
+        }
+
     def as_json(self) -> dict[str, Any]:
         return {
             "frames": self.frames,
             "duration_s": self.duration_s,
             "max_s": self.max_s,
             "phase_share": self.phase_share(),
+            **self.stats(),
             "avoidances": [
                 {
                     "frame": a.frame,
