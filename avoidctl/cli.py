@@ -149,10 +149,14 @@ def replay(
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")
+    ] = None,
     plot: Annotated[
         Path | None,
-        typer.Option(help="Draw the paper's Fig. 2 (or, with a comparison, the s traces) to PNG/SVG/PDF."),
+        typer.Option(
+            help="Draw the paper's Fig. 2 (or, with a comparison, the s traces) to PNG/SVG/PDF."
+        ),
     ] = None,
     compare: Annotated[
         CompareOpt | None,
@@ -174,7 +178,17 @@ def replay(
     if compare is not None or compare_profiles is not None:
         if out is not None:
             raise _usage("--out writes one replay's frames; it does not go with a comparison")
-        _compare(distance_log, profile, relationship, dominance, set_, compare, compare_profiles, plot, as_json)
+        _compare(
+            distance_log,
+            profile,
+            relationship,
+            dominance,
+            set_,
+            compare,
+            compare_profiles,
+            plot,
+            as_json,
+        )
         return
     from avoidctl.replay import replay as run_replay
     from avoidctl.replay import trace
@@ -248,7 +262,10 @@ def _compare(
     if plot is not None:
         from avoidctl.plots import compare_figure, save
 
-        save(compare_figure(traces, f"{distance_log.path.name}: accumulated dislike by setting"), plot)
+        save(
+            compare_figure(traces, f"{distance_log.path.name}: accumulated dislike by setting"),
+            plot,
+        )
     if as_json:
         print(json.dumps(rows))
         return
@@ -347,9 +364,13 @@ def sweep(
     profile: ProfileOpt = "default",
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    out: Annotated[Path | None, typer.Option("--out", "-o", help="Write the results CSV here (default: stdout).")] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Write the results CSV here (default: stdout)."),
+    ] = None,
     plot: Annotated[
-        Path | None, typer.Option(help="A heatmap of --metric for two parameters (PNG, SVG or PDF).")
+        Path | None,
+        typer.Option(help="A heatmap of --metric for two parameters (PNG, SVG or PDF)."),
     ] = None,
     metric: Annotated[
         str,
@@ -416,7 +437,12 @@ def _write_rows(rows: list[dict[str, Any]], out: Path | None) -> None:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]), lineterminator="\n")
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+            writer.writerow(
+                {
+                    k: ("" if v is None else repr(v) if isinstance(v, float) else v)
+                    for k, v in row.items()
+                }
+            )
     finally:
         if out is not None:
             handle.close()
@@ -532,7 +558,9 @@ def profiles_validate(
 @profiles_app.command("curves")
 def profiles_curves(
     name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
-    out: Annotated[Path, typer.Option("--out", "-o", help="PNG, SVG or PDF to write.")] = Path("curves.png"),
+    out: Annotated[Path, typer.Option("--out", "-o", help="PNG, SVG or PDF to write.")] = Path(
+        "curves.png"
+    ),
     set_: SetOpt = None,
 ) -> None:
     """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,

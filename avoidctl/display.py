@@ -105,12 +105,24 @@ def print_motion(console: Console, motion: Motion, path: Path) -> None:
 
 def print_comparison(console: Console, rows: list[dict[str, Any]]) -> None:
     table = Table(
-        "setting", "first avoidance (frame)", "at (s)", "avoidances", "mean intensity", "endurance share",
+        "setting",
+        "first avoidance (frame)",
+        "at (s)",
+        "avoidances",
+        "mean intensity",
+        "endurance share",
         title="the same log under each setting",
     )
     for r in rows:
         first = "—" if r["first_avoid_frame"] is None else str(r["first_avoid_frame"])
         at = "—" if r["first_avoid_time_s"] is None else f"{r['first_avoid_time_s']:.2f}"
         mean = "—" if r["mean_intensity"] is None else f"{r['mean_intensity']:.3f}"
-        table.add_row(r["setting"], first, at, str(r["avoid_count"]), mean, f"{100 * r['endurance_share']:.1f}%")
+        table.add_row(
+            r["setting"],
+            first,
+            at,
+            str(r["avoid_count"]),
+            mean,
+            f"{100 * r['endurance_share']:.1f}%",
+        )
     console.print(table)

@@ -68,7 +68,9 @@ def with_overrides(setup: Setup, overrides: list[str]) -> Setup:
                     try:
                         resolve_motion_path(name)
                     except InputError:
-                        problems.append(doc.problem(where, f"no motion file {name}.yaml in motions/"))
+                        problems.append(
+                            doc.problem(where, f"no motion file {name}.yaml in motions/")
+                        )
                         continue
                     motions[name] = load_motion(name)
                 _checked_envelope(motions[name], p)

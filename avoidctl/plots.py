@@ -138,7 +138,12 @@ def _save_gif(fig: Any, out: Path, commands: list[Command]) -> None:
 
 # --- the paper's figures from logs and profiles ------------------------------------
 
-HALL_ZONES = (("intimate", 0, 46), ("personal", 46, 122), ("social", 122, 366), ("public", 366, 762))
+HALL_ZONES = (
+    ("intimate", 0, 46),
+    ("personal", 46, 122),
+    ("social", 122, 366),
+    ("public", 366, 762),
+)
 
 
 @dataclass(frozen=True)
@@ -162,7 +167,9 @@ def dislike_figure(trace: Trace, title: str) -> Any:
     """The paper's Fig. 2 from a log: distance, n_t and s_t over time, e_th and e_max,
     endurance shaded by its intensity, each avoidance marked with motion and intensity."""
     plt = _pyplot()
-    fig, (ax_d, ax_n, ax_s) = plt.subplots(3, 1, sharex=True, figsize=(11, 7.5), layout="constrained")
+    fig, (ax_d, ax_n, ax_s) = plt.subplots(
+        3, 1, sharex=True, figsize=(11, 7.5), layout="constrained"
+    )
     t = trace.times_s
     ax_d.plot(t, trace.distance_cm, color="tab:blue", label="distance $d_t$")
     ax_d.axhline(trace.personal_space_cm, color="tab:blue", linestyle=":", label="personal space")
@@ -176,7 +183,12 @@ def dislike_figure(trace: Trace, title: str) -> Any:
         import numpy as np
 
         shade = np.ma.masked_array(
-            [[i if p == "endurance" else 0.0 for p, i in zip(trace.phases, trace.intensity, strict=True)]],
+            [
+                [
+                    i if p == "endurance" else 0.0
+                    for p, i in zip(trace.phases, trace.intensity, strict=True)
+                ]
+            ],
             mask=[[p != "endurance" for p in trace.phases]],
         )
         edges = [*t, t[-1] + FRAME_S] if t else [0.0]
@@ -205,7 +217,9 @@ def dislike_figure(trace: Trace, title: str) -> Any:
     if trace.avoidances:
         xs = [a[0] for a in trace.avoidances]
         ys = [a[1] for a in trace.avoidances]
-        ax_s.plot(xs, ys, linestyle="none", marker="v", color="tab:red", markersize=9, label="avoidance")
+        ax_s.plot(
+            xs, ys, linestyle="none", marker="v", color="tab:red", markersize=9, label="avoidance"
+        )
         for k, (x, y, motion, intensity) in enumerate(trace.avoidances):
             ax_s.annotate(
                 f"{motion.replace('_', ' ')} {intensity:.2f}",
@@ -232,15 +246,24 @@ def compare_figure(traces: list[Trace], title: str) -> Any:
         ax.plot(trace.times_s, trace.s, color=colour, label=f"{trace.label}: $s_t$")
         ax.axhline(trace.tolerance, color=colour, linestyle=":", linewidth=1)
         if trace.avoidances:
-            ax.plot([a[0] for a in trace.avoidances], [a[1] for a in trace.avoidances],
-                    linestyle="none", marker="v", color=colour)
-    ax.set(xlabel="time (s)", ylabel="accumulated dislike $s_t$ (dotted: each $e_{th}$)", title=title)
+            ax.plot(
+                [a[0] for a in trace.avoidances],
+                [a[1] for a in trace.avoidances],
+                linestyle="none",
+                marker="v",
+                color=colour,
+            )
+    ax.set(
+        xlabel="time (s)", ylabel="accumulated dislike $s_t$ (dotted: each $e_{th}$)", title=title
+    )
     ax.legend(fontsize="small", loc="upper left")
     ax.grid(alpha=0.3)
     return fig
 
 
-def curves_figure(curves: list[tuple[str, float, float, float]], sensor: tuple[float, float], title: str) -> Any:
+def curves_figure(
+    curves: list[tuple[str, float, float, float]], sensor: tuple[float, float], title: str
+) -> Any:
     """The paper's Fig. 1: n = a*exp(b*d) against distance for each relationship, cut off
     at its personal space; Hall's zones shaded and named; the sensor's range marked."""
     import math
@@ -250,17 +273,30 @@ def curves_figure(curves: list[tuple[str, float, float, float]], sensor: tuple[f
     far = 500.0
     shades = ("#f4d6d6", "#f7e7cf", "#e3efd9", "#dbe6f3")
     top = max(a for _, a, _, _ in curves) * 1.15
-    for (zone, lo, hi), colour in zip(HALL_ZONES, shades, strict=True):
-        ax.axvspan(lo, min(hi, far), color=colour, zorder=0)
-        ax.text((lo + min(hi, far)) / 2, top * 0.97, zone, ha="center", va="top", fontsize="small", color="0.3")
+    for (zone, start, end), colour in zip(HALL_ZONES, shades, strict=True):
+        ax.axvspan(start, min(end, far), color=colour, zorder=0)
+        ax.text(
+            (start + min(end, far)) / 2,
+            top * 0.97,
+            zone,
+            ha="center",
+            va="top",
+            fontsize="small",
+            color="0.3",
+        )
     lo, hi = sensor
-    for start, end in ((0.0, lo), (hi, far)):
-        ax.axvspan(start, end, hatch="///", fill=False, edgecolor="0.55", linewidth=0, zorder=1)
+    for left, right in ((0.0, lo), (hi, far)):
+        ax.axvspan(left, right, hatch="///", fill=False, edgecolor="0.55", linewidth=0, zorder=1)
     ax.axvline(lo, color="0.4", linewidth=1)
     ax.axvline(hi, color="0.4", linewidth=1)
     ax.text(
-        (hi + far) / 2, top * 0.5, f"beyond the\nsensor's range\n({lo:g}-{hi:g} cm)",
-        ha="center", va="center", fontsize="x-small", color="0.25",
+        (hi + far) / 2,
+        top * 0.5,
+        f"beyond the\nsensor's range\n({lo:g}-{hi:g} cm)",
+        ha="center",
+        va="center",
+        fontsize="x-small",
+        color="0.25",
         bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8},
     )
     colours = plt.get_cmap("tab10")
@@ -269,10 +305,19 @@ def curves_figure(curves: list[tuple[str, float, float, float]], sensor: tuple[f
         ys = [a * math.exp(b * x) if x < personal else 0.0 for x in xs]
         ax.plot(xs, ys, color=colours(k), label=f"{name} (a={a:.3g}, b={b:.3g})")
         ax.axvline(personal, color=colours(k), linestyle=":", linewidth=1.2)
-    ax.set(xlim=(0, far), ylim=(0, top), xlabel="distance $d$ (cm)", ylabel="momentary dislike $n$",
-           title=title)
-    ax.legend(fontsize="small", loc="center right", title="dotted: personal space cut-off",
-              title_fontsize="x-small")
+    ax.set(
+        xlim=(0, far),
+        ylim=(0, top),
+        xlabel="distance $d$ (cm)",
+        ylabel="momentary dislike $n$",
+        title=title,
+    )
+    ax.legend(
+        fontsize="small",
+        loc="center right",
+        title="dotted: personal space cut-off",
+        title_fontsize="x-small",
+    )
     return fig
 
 
@@ -291,8 +336,13 @@ def heatmap_figure(rows: list[dict[str, Any]], x_key: str, y_key: str, metric: s
     for (x, y), values in cells.items():
         grid[ys.index(y), xs.index(x)] = sum(values) / len(values)
     fig, ax = plt.subplots(figsize=(8, 6), layout="constrained")
-    image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis",
-                      extent=(xs[0], xs[-1], ys[0], ys[-1]) if len(xs) > 1 and len(ys) > 1 else None)
+    image = ax.imshow(
+        grid,
+        origin="lower",
+        aspect="auto",
+        cmap="viridis",
+        extent=(xs[0], xs[-1], ys[0], ys[-1]) if len(xs) > 1 and len(ys) > 1 else None,
+    )
     fig.colorbar(image, ax=ax, label=metric.replace("_", " ") + " (blank: none)")
     ax.set(xlabel=x_key, ylabel=y_key, title=f"{metric.replace('_', ' ')} by {x_key} and {y_key}")
     return fig
@@ -306,5 +356,7 @@ def save(fig: Any, out: Path) -> None:
     _pyplot().close(fig)
 
 
-def save_heatmap(out: Path, rows: list[dict[str, Any]], x_key: str, y_key: str, metric: str) -> None:
+def save_heatmap(
+    out: Path, rows: list[dict[str, Any]], x_key: str, y_key: str, metric: str
+) -> None:
     save(heatmap_figure(rows, x_key, y_key, metric), out)

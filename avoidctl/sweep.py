@@ -61,7 +61,9 @@ def parse_param(spec: str) -> SweepParam:
                 raise ValueError
             return SweepParam(key, [_text(x) for x in numbers])
     except ValueError:
-        raise InputError(Problem("values must be finite numbers: START:STOP:STEP or A,B,C", field=where)) from None
+        raise InputError(
+            Problem("values must be finite numbers: START:STOP:STEP or A,B,C", field=where)
+        ) from None
     if not all(math.isfinite(x) for x in (start, stop, step_)) or step_ <= 0:
         raise InputError(Problem("STEP must be a positive finite number", field=where))
     if stop < start:
@@ -90,10 +92,15 @@ def build_pipelines(
     for combo in combos:
         overrides = [f"{p.key}={value}" for p, value in zip(params, combo, strict=True)]
         try:
-            pipelines.append(Pipeline.build(with_overrides(setup, overrides), relationship, dominance))
+            pipelines.append(
+                Pipeline.build(with_overrides(setup, overrides), relationship, dominance)
+            )
         except InputError as exc:
             raise InputError(
-                [Problem(f"the combination {' '.join(overrides)} is not a valid profile:"), *exc.problems]
+                [
+                    Problem(f"the combination {' '.join(overrides)} is not a valid profile:"),
+                    *exc.problems,
+                ]
             ) from None
     return combos, pipelines
 
@@ -111,7 +118,8 @@ def avoidance_frames(
     raw = (speed_min + (speed_max - speed_min) * np.minimum(intensity, 1.0)) * speed_gain
     speed = np.maximum(1.0, np.minimum(np.rint(raw), speed_cap))
     seconds = total_s / (speed / speed_max)
-    return np.maximum(1.0, np.ceil(seconds * FPS - 1e-9))
+    frames: np.ndarray = np.maximum(1.0, np.ceil(seconds * FPS - 1e-9))
+    return frames
 
 
 def _distances(p: Params, readings: Sequence[float | None]) -> list[float]:
@@ -124,7 +132,15 @@ def _distances(p: Params, readings: Sequence[float | None]) -> list[float]:
 
 
 def _group_key(p: Params) -> tuple[object, ...]:
-    return (p.min_cm, p.below_min_cm, p.max_cm, p.above_max_cm, p.hold_frames, p.missing_cm, p.median_window)
+    return (
+        p.min_cm,
+        p.below_min_cm,
+        p.max_cm,
+        p.above_max_cm,
+        p.hold_frames,
+        p.missing_cm,
+        p.median_window,
+    )
 
 
 Progress = Callable[[int], None]
@@ -139,7 +155,9 @@ def groups_of(pipelines: Sequence[Pipeline]) -> list[list[int]]:
 
 
 def simulate(
-    pipelines: Sequence[Pipeline], readings: Sequence[float | None], progress: Progress | None = None
+    pipelines: Sequence[Pipeline],
+    readings: Sequence[float | None],
+    progress: Progress | None = None,
 ) -> list[dict[str, Any]]:
     """The replay figures (Summary.stats, without times) of every pipeline over one log;
     ``progress(frames)`` is told of every 1000 frames stepped."""
@@ -159,12 +177,14 @@ def _simulate_group(
     params = [pipe.params for pipe in pipelines]
     distances = _distances(params[0], readings)
     curves: dict[tuple[float, float, float], int] = {}
-    curve_of = np.array([curves.setdefault((p.a, p.b, p.personal_space_cm), len(curves)) for p in params])
+    curve_of = np.array(
+        [curves.setdefault((p.a, p.b, p.personal_space_cm), len(curves)) for p in params]
+    )
     unique = sorted(set(distances))
     index_of = {d: i for i, d in enumerate(unique)}
     table = np.empty((len(unique), len(curves)))
     probe = {k: params[int(np.argmax(curve_of == v))] for k, v in curves.items()}
-    for (curve, column) in curves.items():
+    for curve, column in curves.items():
         for d, row in index_of.items():
             table[row, column] = momentary_dislike(d, probe[curve])
     rows = np.array([index_of[d] for d in distances], dtype=np.intp)
@@ -197,7 +217,12 @@ def _simulate_group(
             idx = np.flatnonzero(fire)
             intensity = np.minimum(s[idx] / max_dislike[idx], 1.0)
             until[idx] = t + avoidance_frames(
-                speed_min[idx], speed_max[idx], speed_gain[idx], speed_cap[idx], total_s[idx], intensity
+                speed_min[idx],
+                speed_max[idx],
+                speed_gain[idx],
+                speed_cap[idx],
+                total_s[idx],
+                intensity,
             )
             intensity_sum[idx] += intensity
             avoid_count[idx] += 1
@@ -212,7 +237,9 @@ def _simulate_group(
         {
             "first_avoid_frame": int(first[i]) if first[i] else None,
             "avoid_count": int(avoid_count[i]),
-            "mean_intensity": float(intensity_sum[i]) / int(avoid_count[i]) if avoid_count[i] else None,
+            "mean_intensity": float(intensity_sum[i]) / int(avoid_count[i])
+            if avoid_count[i]
+            else None,
             "endurance_share": int(endurance[i]) / frames,
         }
         for i in range(count)
@@ -242,5 +269,11 @@ def run_sweep(
     rows = []
     for log in logs:
         for combo, stats in zip(combos, simulate(pipelines, log.readings, advance), strict=True):
-            rows.append({**{p.key: v for p, v in zip(params, combo, strict=True)}, "log": str(log.path), **stats})
+            rows.append(
+                {
+                    **{p.key: v for p, v in zip(params, combo, strict=True)},
+                    "log": str(log.path),
+                    **stats,
+                }
+            )
     return rows

@@ -1,0 +1,305 @@
+"""Figures, comparisons and sweeps: figure objects, and exact agreement with replay."""
+
+from __future__ import annotations
+
+import csv
+import json
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from avoidctl.log import read_distance_log
+from avoidctl.pipeline import Pipeline, load
+from avoidctl.profile import Dominance, RelationshipName
+from avoidctl.replay import replay, trace
+from avoidctl.sweep import avoidance_frames, parse_param, run_sweep
+from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
+
+STATS = ("first_avoid_frame", "avoid_count", "mean_intensity", "endurance_share")
+
+
+def walk_log(path: Path, frames: int, seed: int) -> Path:
+    """A person wandering near the sensor, with blanks and glitches."""
+    rng = random.Random(seed)
+    d = rng.uniform(20, 300)
+    lines = ["distance_cm"]
+    for _ in range(frames):
+        d = min(max(d + rng.gauss(0, 8), 1), 460)
+        roll = rng.random()
+        lines.append(
+            "" if roll < 0.02 else "0" if roll < 0.03 else "3312.5" if roll < 0.04 else f"{d:.2f}"
+        )
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+SWEEP_PARAMS = [
+    "decay=0.5:0.9:0.1",
+    "friend.tolerance=0.5:1.2:0.35",
+    "friend.max_dislike=1.5,3",
+    "friend.b=-0.03:-0.01:0.01",
+    "friend.speed_gain=0.5,1.5",
+    "median_window=1,3",
+    "missing_reading.hold_s=0,0.5",
+]
+
+
+def test_sweep_agrees_exactly_with_replay_on_random_samples(tmp_path: Path) -> None:
+    logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
+    setup = load(str(DEFAULT_PROFILE))
+    params = [parse_param(spec) for spec in SWEEP_PARAMS]
+    rows = run_sweep(setup, params, RelationshipName.friend, Dominance.high, logs)
+    assert len(rows) == 2 * 5 * 3 * 2 * 3 * 2 * 2 * 2
+    assert any(r["avoid_count"] > 3 for r in rows) and any(r["avoid_count"] == 0 for r in rows)
+    rng = random.Random(3)
+    by_log = {str(log.path): log for log in logs}
+    for row in rng.sample(rows, 40):
+        overrides = [f"{p.key}={row[p.key]}" for p in params]
+        pipe = Pipeline.build(
+            load(str(DEFAULT_PROFILE), overrides), RelationshipName.friend, Dominance.high
+        )
+        stats = replay(pipe, by_log[row["log"]]).stats()
+        assert {k: row[k] for k in STATS} == {k: stats[k] for k in STATS}, overrides
+
+
+def test_sweep_cli_row_equals_replay_cli_json(tmp_path: Path) -> None:
+    log = walk_log(tmp_path / "walk.csv", 600, seed=11)
+    out = tmp_path / "results.csv"
+    result = run_cli(
+        "sweep",
+        str(log),
+        "-r",
+        "acquaintance",
+        "--param",
+        "acquaintance.tolerance=1.2:2.0:0.4",
+        "--param",
+        "decay=0.6,0.8",
+        "--out",
+        str(out),
+    )
+    assert result.returncode == 0, result.stderr
+    with out.open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [r["acquaintance.tolerance"] for r in rows] == ["1.2", "1.2", "1.6", "1.6", "2", "2"]
+    assert list(rows[0]) == ["acquaintance.tolerance", "decay", "log", *STATS]
+    for row in rows:
+        replayed = json.loads(
+            run_cli(
+                "replay",
+                str(log),
+                "-r",
+                "acquaintance",
+                "--json",
+                "--set",
+                f"acquaintance.tolerance={row['acquaintance.tolerance']}",
+                "--set",
+                f"decay={row['decay']}",
+            ).stdout
+        )
+        assert row["first_avoid_frame"] == (
+            "" if replayed["first_avoid_frame"] is None else str(replayed["first_avoid_frame"])
+        )
+        assert int(row["avoid_count"]) == replayed["avoid_count"]
+        assert (float(row["mean_intensity"]) if row["mean_intensity"] else None) == replayed[
+            "mean_intensity"
+        ]
+        assert float(row["endurance_share"]) == replayed["endurance_share"]
+
+
+@settings(max_examples=300)
+@given(
+    st.floats(min_value=0, max_value=3),
+    st.sampled_from(["low", "medium", "high"]),
+    st.floats(0.1, 3),
+)
+def test_vector_avoidance_frames_equals_the_scalar_one(
+    intensity: float, dom: str, gain: float
+) -> None:
+    av = pipeline("friend", dom, [f"friend.speed_gain={gain}"]).animator.avoidance
+    vector = avoidance_frames(
+        np.array([float(av.speed_min)]),
+        np.array([float(av.speed_max)]),
+        np.array([av.speed_gain]),
+        np.array([float(av.speed_cap)]),
+        np.array([av.curve.end_s + av.return_s]),
+        np.array([intensity]),
+    )
+    assert int(vector[0]) == av.frames(intensity)
+
+
+@pytest.mark.parametrize(
+    ("spec", "values"),
+    [
+        ("decay=0.5:0.7:0.1", ["0.5", "0.6", "0.7"]),
+        ("decay=0.5:0.75:0.1", ["0.5", "0.6", "0.7"]),
+        ("friend.tolerance=0.1:0.3:0.1", ["0.1", "0.2", "0.3"]),
+        ("median_window=1:5:2", ["1", "3", "5"]),
+        ("decay=0.6,0.8", ["0.6", "0.8"]),
+        ("decay=0.7", ["0.7"]),
+    ],
+)
+def test_param_ranges_include_stop_when_a_step_lands_on_it(spec: str, values: list[str]) -> None:
+    assert parse_param(spec).texts == values
+
+
+@pytest.mark.parametrize(
+    ("param", "words"),
+    [
+        ("friend.tolerance=2:1:0.1", ["STOP 1 is below START 2"]),
+        ("friend.tolerance=1:2:0", ["STEP must be a positive"]),
+        ("friend.tolerance=a:b:c", ["finite numbers"]),
+        ("friend.tolernace=1:2:0.5", ["relationships.friend.tolernace", "unknown key"]),
+        ("decay=0.5:1.2:0.35", ["decay=1.2", "not a valid profile", "less than 1"]),
+        ("nokey", ["expected KEY=START:STOP:STEP"]),
+    ],
+)
+def test_bad_sweep_params_exit_2(param: str, words: list[str]) -> None:
+    result = run_cli(
+        "sweep", str(EXAMPLES / "friend_hand_stays.csv"), "-r", "friend", "--param", param
+    )
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    for word in words:
+        assert word in result.stderr, result.stderr
+
+
+def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> None:
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    one = run_cli(
+        "sweep",
+        log,
+        "-r",
+        "friend",
+        "--param",
+        "decay=0.5:0.9:0.1",
+        "--plot",
+        str(tmp_path / "h.png"),
+    )
+    assert one.returncode == 2 and "exactly two --param" in one.stderr
+    from avoidctl.plots import heatmap_figure
+
+    setup = load(str(DEFAULT_PROFILE))
+    params = [parse_param("decay=0.5:0.9:0.1"), parse_param("friend.tolerance=0.5:1:0.25")]
+    rows = run_sweep(setup, params, RelationshipName.friend, None, [read_distance_log(Path(log))])
+    fig = heatmap_figure(rows, "decay", "friend.tolerance", "first_avoid_frame")
+    grid = fig.axes[0].images[0].get_array()
+    assert grid.shape == (3, 5)
+    assert fig.axes[0].get_xlabel() == "decay" and fig.axes[0].get_ylabel() == "friend.tolerance"
+    out = tmp_path / "heat.png"
+    two = run_cli(
+        "sweep",
+        log,
+        "-r",
+        "friend",
+        "--param",
+        "decay=0.5:0.9:0.1",
+        "--param",
+        "friend.tolerance=0.5:1:0.25",
+        "--plot",
+        str(out),
+        "--json",
+    )
+    assert two.returncode == 0 and out.read_bytes().startswith(b"\x89PNG")
+    assert len(json.loads(two.stdout)) == 15
+
+
+def test_dislike_figure_has_the_papers_artists() -> None:
+    from avoidctl.plots import dislike_figure
+
+    log = read_distance_log(EXAMPLES / "friend_hand_stays.csv")
+    summary, frames = trace(pipeline("friend", "high"), log, "x")
+    fig = dislike_figure(frames, "profile default, friend, Dominance high")
+    ax_d, _ax_n, ax_s = fig.axes[:3]
+    assert ax_d.get_ylabel() == "distance (cm)" and ax_s.get_xlabel() == "time (s)"
+    labels = [line.get_label() for line in ax_s.get_lines()]
+    assert (
+        "$e_{th}$ (tolerance)" in labels
+        and "$e_{max}$" in labels
+        and "accumulated dislike $s_t$" in labels
+    )
+    markers = next(line for line in ax_s.get_lines() if line.get_label() == "avoidance")
+    assert len(markers.get_xdata()) == len(summary.avoidances) == 2
+    notes = [t.get_text() for t in ax_s.texts]
+    assert notes == [f"strike {a.intensity:.2f}" for a in summary.avoidances]
+    assert ax_s.collections, "endurance is shaded"
+    assert "friend" in fig.get_suptitle() and "high" in fig.get_suptitle()
+
+
+def test_curves_figure_shows_zones_cutoffs_and_range(tmp_path: Path) -> None:
+    out = tmp_path / "curves.svg"
+    result = run_cli("profiles", "curves", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert b"<svg" in out.read_bytes()[:2000]
+    from avoidctl.plots import curves_figure
+
+    fig = curves_figure(
+        [("friend", 0.5, -0.02, 76.0), ("partner", 0.4, -0.06, 46.0)], (2, 450), "t"
+    )
+    ax = fig.axes[0]
+    texts = [t.get_text() for t in ax.texts]
+    assert {"intimate", "personal", "social", "public"} <= set(texts)
+    assert any("sensor's range" in t for t in texts)
+    curve = next(line for line in ax.get_lines() if line.get_label().startswith("friend"))
+    xs, ys = curve.get_xdata(), curve.get_ydata()
+    assert ys[list(xs).index(75.5)] > 0 and ys[list(xs).index(76.0)] == 0
+    assert ax.get_xlabel() == "distance $d$ (cm)"
+
+
+def test_compare_relationships_table_json_and_plot(tmp_path: Path) -> None:
+    log = EXAMPLES / "approach_retreat_glitches.csv"
+    out = tmp_path / "cmp.png"
+    result = run_cli(
+        "replay", str(log), "--compare", "relationship", "-d", "low", "--json", "--plot", str(out)
+    )
+    assert result.returncode == 0, result.stderr
+    rows = json.loads(result.stdout)
+    assert [r["setting"] for r in rows] == ["stranger", "acquaintance", "friend", "partner"]
+    for r in rows:
+        single = json.loads(
+            run_cli("replay", str(log), "-r", r["setting"], "-d", "low", "--json").stdout
+        )
+        assert {k: r[k] for k in STATS} == {k: single[k] for k in STATS}
+    assert out.read_bytes().startswith(b"\x89PNG")
+    text = run_cli("replay", str(log), "--compare", "dominance", "-r", "friend")
+    assert text.returncode == 0 and "low" in text.stdout and "endurance share" in text.stdout
+
+
+def test_compare_profiles(tmp_path: Path) -> None:
+    mine = tmp_path / "patient.yaml"
+    mine.write_text(
+        DEFAULT_PROFILE.read_text().replace("    tolerance: 0.75 ", "    tolerance: 2.0  ", 1)
+    )
+    result = run_cli(
+        "replay",
+        str(EXAMPLES / "friend_hand_stays.csv"),
+        "--compare-profiles",
+        f"default,{mine}",
+        "--json",
+    )
+    assert result.returncode == 0, result.stderr
+    rows = json.loads(result.stdout)
+    assert rows[0]["avoid_count"] > 0 and rows[1]["avoid_count"] == 0
+
+
+def test_compare_figure_overlays_each_setting() -> None:
+    from avoidctl.plots import compare_figure
+
+    log = read_distance_log(EXAMPLES / "friend_hand_stays.csv")
+    traces = [trace(pipeline(r, "high"), log, r)[1] for r in ("friend", "acquaintance")]
+    fig = compare_figure(traces, "t")
+    labels = [line.get_label() for line in fig.axes[0].get_lines()]
+    assert "friend: $s_t$" in labels and "acquaintance: $s_t$" in labels
+
+
+def test_replay_plot_cli(tmp_path: Path) -> None:
+    out = tmp_path / "fig.pdf"
+    result = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--plot", str(out))
+    assert result.returncode == 0 and out.read_bytes().startswith(b"%PDF")
+    bad = run_cli(
+        "replay", str(EXAMPLES / "friend_hand_stays.csv"), "--plot", str(tmp_path / "fig.jpg")
+    )
+    assert bad.returncode == 2 and ".png" in bad.stderr
