@@ -45,6 +45,25 @@ profiles_app = typer.Typer(
     help="List, show, check and create personality profiles.", no_args_is_help=True
 )
 app.add_typer(profiles_app, name="profiles")
+
+
+def _version(show: bool) -> None:
+    if show:
+        from avoidctl import __version__
+
+        print(f"avoidctl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """Run a myCobot 280 that endures, then avoids, a hand coming too close."""
+
+
 motions_app = typer.Typer(help="List, show, check and preview motion files.", no_args_is_help=True)
 app.add_typer(motions_app, name="motions")
 sim_app = typer.Typer(
@@ -145,7 +164,15 @@ def replay(
             help="Distance log CSV: a header with distance_cm or distance_raw_cm, optional time_s."
         ),
     ],
-    profile: ProfileOpt = "default",
+    profile: Annotated[
+        str | None,
+        typer.Option(
+            "--profile",
+            "-p",
+            help="Profile name or YAML path; default: the run's own (from the log's sidecar "
+            ".json), else default.",
+        ),
+    ] = None,
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
@@ -167,20 +194,28 @@ def replay(
     ] = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Run the live loop's per-frame step over a recorded distance log, with no hardware."""
+    """Run the live loop's per-frame step over a recorded distance log, with no hardware.
+
+    A run's log replays under the run's own settings: the profile, --set values,
+    relationship and Dominance recorded in its sidecar .json are used for any of them not
+    given here.
+    """
+    from avoidctl.errors import check_output_path
     from avoidctl.log import read_distance_log
 
     if plot is not None:
         from avoidctl.plots import check_output
 
-        check_output(plot)
+        check_output(plot, "--plot")
+    if out is not None:
+        check_output_path(out, "--out", not_same_as=log)
     distance_log = read_distance_log(log)
     if compare is not None or compare_profiles is not None:
         if out is not None:
             raise _usage("--out writes one replay's frames; it does not go with a comparison")
         _compare(
             distance_log,
-            profile,
+            profile or "default",
             relationship,
             dominance,
             set_,
@@ -193,7 +228,13 @@ def replay(
     from avoidctl.replay import replay as run_replay
     from avoidctl.replay import trace
 
-    pipeline = _pipeline(_load(profile, set_), relationship, dominance)
+    side = _run_settings(log)
+    if side:
+        profile = profile or side.get("profile")
+        set_ = set_ if set_ is not None else side["overrides"]
+        relationship = relationship or RelationshipOpt(side["relationship"])
+        dominance = dominance or DominanceOpt(side["dominance"])
+    pipeline = _pipeline(_load(profile or "default", set_), relationship, dominance)
     if plot is not None:
         from avoidctl.plots import dislike_figure, save
 
@@ -220,6 +261,24 @@ def replay(
     print_summary(_console(), pipeline, summary, log, out)
     if plot is not None:
         _console().print(f"figure written to {plot}")
+
+
+def _run_settings(log: Path) -> dict[str, Any]:
+    """The settings a run recorded beside its log (profile path, overrides, relationship,
+    Dominance), or {} when the log has no readable sidecar."""
+    try:
+        side = json.loads(log.with_suffix(".json").read_text(encoding="utf-8"))
+        settings = {
+            "relationship": RelationshipOpt(side["relationship"]).value,
+            "dominance": DominanceOpt(side["dominance"]).value,
+            "overrides": [str(x) for x in side.get("overrides", [])],
+        }
+        path = Path(side["profile"]["path"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    if path.is_file():
+        settings["profile"] = str(path)
+    return settings
 
 
 def _compare(
@@ -290,17 +349,20 @@ def run(
     ] = None,
     sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
     arm: Annotated[
-        str,
+        str | None,
         typer.Option(
-            help="myCobot 280 port (the Pi's /dev/ttyAMA0), or 'none' to run without an arm."
+            help="myCobot 280 port, or 'none' to run without an arm; default /dev/ttyAMA0 "
+            "(the myCobot 280 Pi's own)."
         ),
-    ] = "/dev/ttyAMA0",
+    ] = None,
     arm_baud: Annotated[
         int, typer.Option(help="Arm baud rate (1000000 on the myCobot 280 Pi).")
     ] = 1_000_000,
     duration: Annotated[
         float | None,
-        typer.Option(min=0.0, help="End after this many seconds of loop, from the first frame."),
+        typer.Option(
+            min=0.1, help="End after this many seconds of loop, from the first frame (>= 0.1)."
+        ),
     ] = None,
     log: Annotated[
         Path | None,
@@ -327,14 +389,17 @@ def run(
     sensor is lost, 4 when the arm is lost, 2 for bad input. On every stop the arm
     returns slowly to neutral and stays powered with its servos held.
     """
-    from avoidctl.run import RunOptions
+    from avoidctl.run import DEFAULT_ARM_PORT, RunOptions
     from avoidctl.run import run as run_loop
+
+    if sim and (sensor is not None or arm is not None):
+        raise _usage("--sim brings its own virtual sensor and arm: leave out --sensor and --arm")
 
     pipeline = _pipeline(_load(profile, set_), relationship, dominance)
     options = RunOptions(
         sensor=sensor,
         sensor_baud=sensor_baud,
-        arm=arm,
+        arm=arm or DEFAULT_ARM_PORT,
         arm_baud=arm_baud,
         duration_s=duration,
         log=log,
@@ -389,12 +454,17 @@ def sweep(
     from avoidctl.sweep import METRICS, parse_param, run_sweep
 
     params = [parse_param(spec) for spec in param]
+    if out is not None:
+        from avoidctl.errors import check_output_path
+
+        for path in logs:
+            check_output_path(out, "--out", not_same_as=path)
     if metric not in METRICS:
         raise _usage(f"--metric must be one of {', '.join(METRICS)}")
     if plot is not None:
         from avoidctl.plots import check_output
 
-        check_output(plot)
+        check_output(plot, "--plot")
         if len(params) != 2:
             raise _usage("--plot draws a heatmap of two parameters: give exactly two --param")
     setup = _load(profile, set_)

@@ -8,6 +8,7 @@ traceback.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,6 +26,25 @@ class Problem:
             where = f"{where}:{self.line}"
         parts = [p for p in (where, self.field) if p]
         return ": ".join([*parts, self.message])
+
+
+def check_output_path(path: Path, option: str, *, not_same_as: Path | None = None) -> None:
+    """A file the user asked us to write: not a folder, in a folder that exists, and not
+    the input it is computed from."""
+    if path.is_dir():
+        raise InputError(Problem("is a folder; give a file name", source=str(path), field=option))
+    if not path.parent.is_dir():
+        raise InputError(
+            Problem(f"the folder {path.parent} does not exist", source=str(path), field=option)
+        )
+    if not_same_as is not None and path.resolve() == not_same_as.resolve():
+        raise InputError(
+            Problem(
+                "is the input file itself; writing it would destroy it",
+                source=str(path),
+                field=option,
+            )
+        )
 
 
 class InputError(Exception):

@@ -1,8 +1,9 @@
 """CSV files: distance logs in, frame logs out.
 
 A distance log is any CSV with a header holding ``distance_raw_cm`` or ``distance_cm``
-(raw wins when both are there, so a run's own frame log replays from what the sensor
-said) and optionally ``time_s``. A blank cell is a missing reading. The frame log is
+(in any case; raw wins when both are there, so a run's own frame log replays from what
+the sensor said) and optionally ``time_s``. A blank cell, or ``none`` (the sketch's
+no-echo line), is a missing reading. The frame log is
 what run and replay write, one row per frame, floats printed so they read back exactly.
 """
 
@@ -75,7 +76,7 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
         raise InputError(
             Problem("empty file: expected a header with distance_cm", source=source, line=1)
         )
-    names = [h.strip() for h in header]
+    names = [h.strip().lower() for h in header]
     column = next((c for c in ("distance_raw_cm", "distance_cm") if c in names), None)
     if column is None:
         raise InputError(
@@ -108,7 +109,7 @@ def _number(
     row: Sequence[str], index: int, column: str, source: str, line: int, *, blank_ok: bool
 ) -> float | None:
     cell = row[index].strip() if index < len(row) else ""
-    if not cell:
+    if not cell or (blank_ok and cell.lower() == "none"):
         if blank_ok:
             return None
         raise InputError(

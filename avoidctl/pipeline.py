@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from avoidctl.animate import Animator, Avoidance, Endurance, Pose
 from avoidctl.envelope import Command, Envelope
-from avoidctl.errors import InputError
+from avoidctl.errors import InputError, Problem
 from avoidctl.model import Frame, Params, State, step
 from avoidctl.motion import (
     Kind,
@@ -53,7 +53,13 @@ def with_overrides(setup: Setup, overrides: list[str]) -> Setup:
     loaded = setup.loaded
     if overrides:
         doc = loaded.doc
-        profile = validate(Profile, doc, apply_overrides(doc.data, overrides))
+        try:
+            profile = validate(Profile, doc, apply_overrides(doc.data, overrides))
+        except InputError as exc:  # the file itself validated: the overrides are at fault
+            given = "--set " + " ".join(overrides)
+            raise InputError(
+                [Problem(e.message, source=given, field=e.field) for e in exc.problems]
+            ) from None
         loaded = LoadedProfile(profile, loaded.path, doc)
     p, doc = loaded.profile, loaded.doc
     motions = dict(setup.motions)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from avoidctl.envelope import Command
-from avoidctl.errors import InputError, Problem
+from avoidctl.errors import InputError, Problem, check_output_path
 from avoidctl.kinematics import joint_positions
 from avoidctl.rate import FRAME_S
 
@@ -29,13 +29,15 @@ def _pyplot() -> Any:
     return plt
 
 
-def check_output(out: Path) -> None:
+def check_output(out: Path, option: str = "--out") -> None:
+    """A figure file the user named: a known format, somewhere it can be written."""
     if out.suffix.lower() not in FORMATS:
         raise InputError(
             Problem(
-                f"expected a file ending in {', '.join(FORMATS)}", field="--out", source=str(out)
+                f"expected a file ending in {', '.join(FORMATS)}", field=option, source=str(out)
             )
         )
+    check_output_path(out, option)
 
 
 def _stick(ax: Any, target: tuple[float, ...], plane: tuple[int, int], **style: Any) -> Any:

@@ -75,7 +75,7 @@ class Relationship(StrictModel):
         tolerance = info.data.get("tolerance")
         if tolerance is not None and value <= tolerance:
             raise ValueError(
-                f"max_dislike (e_max) must be greater than tolerance (e_th) {tolerance}"
+                f"max_dislike (e_max) must be greater than tolerance (e_th = {tolerance:g})"
             )
         return value
 
@@ -216,19 +216,26 @@ class Profile(StrictModel):
     median_window: Annotated[int, Field(ge=1, le=99)] = Field(
         1, description="median over the last N raw readings; 1 = off"
     )
-    robot: Robot
     safety: Safety
+    robot: Robot
     relationships: Relationships
     motions: MotionsByDominance
 
-    @model_validator(mode="after")
-    def _neutral_inside(self) -> Profile:
+    @field_validator("robot")
+    @classmethod
+    def _neutral_inside(cls, robot: Robot, info: Any) -> Robot:
+        safety = info.data.get("safety")
+        if safety is None:
+            return robot
         for j, (angle, (lo, hi)) in enumerate(
-            zip(self.robot.neutral_deg, self.safety.joint_limits_deg, strict=True)
+            zip(robot.neutral_deg, safety.joint_limits_deg, strict=True)
         ):
             if not lo <= angle <= hi:
-                raise ValueError(f"robot.neutral_deg J{j + 1} = {angle} is outside [{lo}, {hi}]")
-        return self
+                raise ValueError(
+                    f"neutral_deg J{j + 1} = {angle:g} is outside the joint limits "
+                    f"[{lo:g}, {hi:g}] in safety"
+                )
+        return robot
 
 
 class LoadedProfile:
@@ -368,6 +375,7 @@ def new_profile(name: str, folder: Path, *, force: bool = False) -> Path:
     """Copy the shipped default profile as NAME.yaml, keeping its comments to guide edits."""
     import re
 
+    name = name.removesuffix(".yaml").removesuffix(".yml")
     if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
         raise InputError(Problem("use letters, digits, '-', '_' or '.' only", field="NAME"))
     target = folder / f"{name}.yaml"

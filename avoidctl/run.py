@@ -35,6 +35,7 @@ from avoidctl.reload import ProfileWatcher
 from avoidctl.summary import Summary
 from avoidctl.timing import Ticker, Timing
 
+DEFAULT_ARM_PORT = "/dev/ttyAMA0"
 EXIT_OK = 0
 EXIT_SENSOR_LOST = 3
 EXIT_ARM_LOST = 4
@@ -47,7 +48,7 @@ RELOAD_EVERY_FRAMES = 10
 class RunOptions:
     sensor: str | None = None
     sensor_baud: int = 115200
-    arm: str = "/dev/ttyAMA0"
+    arm: str = DEFAULT_ARM_PORT
     arm_baud: int = 1_000_000
     duration_s: float | None = None
     log: Path | None = None
@@ -109,13 +110,24 @@ class Sidecar:
 
 
 def run(pipeline: Pipeline, options: RunOptions) -> int:
-    """Run until the duration ends, a signal arrives or a device is lost; the exit status."""
+    """Run until the duration ends, a signal arrives or a device is lost; the exit status.
+
+    Everything the user could have got wrong (ports, the log path) is checked before the
+    log is created or the arm is powered."""
     log_path = options.log or default_log_path(pipeline)
-    writer = _open_log(log_path)
-    sidecar = Sidecar(log_path)
+    if log_path.exists():
+        raise InputError(
+            Problem(
+                "already exists; choose another --log (a run log is never overwritten)",
+                source=str(log_path),
+                field="--log",
+            )
+        )
     sims: list[Any] = []
     sensor: Sensor | None = None
     arm: Arm = NoArm()
+    writer: FrameWriter | None = None
+    sidecar = Sidecar(log_path)
     stop = _Stop()
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     view: View | None = None
@@ -126,6 +138,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     summary = Summary()
     timing = Timing()
     ticker = Ticker()
+    reloads: list[dict[str, Any]] = []
     try:
         sensor_port, sensor_serial, arm_port = _ports(pipeline, options, sims)
         sensor = Sensor(sensor_port, options.sensor_baud)
@@ -135,6 +148,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             arm = MyCobotArm(
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
             )
+        arm.open()
+        writer = _open_log(log_path)
         lines = briefing(pipeline)
         print("\n".join(lines), flush=True)
         sidecar.write(
@@ -145,6 +160,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             ports={"sensor": sensor_port, "sensor_serial_number": sensor_serial, "arm": arm_port},
             simulated=options.sim,
             profile=resolved(pipeline.setup.loaded),
+            overrides=options.overrides,
             relationship=pipeline.relationship.value,
             dominance=pipeline.dominance.value,
             briefing=lines,
@@ -155,7 +171,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             sim.rewind()
         view = make_view(options.live)
         code, reason, last_pose = _loop(
-            pipeline, options, sensor, arm, writer, view, summary, timing, ticker, stop
+            pipeline, options, sensor, arm, writer, view, summary, timing, ticker, stop, reloads
         )
     except ArmLost as exc:
         arm_ok = False
@@ -175,7 +191,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
                 print(f"avoidctl: {reason}", file=sys.stderr)
-        writer.close()
+        if writer is not None:
+            writer.close()
         if sidecar.data:
             sidecar.write(
                 ended_at=datetime.now(UTC).isoformat(),
@@ -185,6 +202,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 avoidances=len(summary.avoidances),
                 timing={**timing.summary(), "skipped_deadlines": ticker.skipped},
                 sensor=sensor.reader.stats.as_json() if sensor is not None else None,
+                reloads=reloads,
             )
         if sensor is not None:
             sensor.close()
@@ -193,7 +211,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             sim.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    _print_end(summary, timing, reason, log_path)
+    if writer is not None:
+        _print_end(summary, timing, reason, log_path)
     return code
 
 
@@ -240,6 +259,7 @@ def _loop(
     timing: Timing,
     ticker: Ticker,
     stop: _Stop,
+    reloads: list[dict[str, Any]],
 ) -> tuple[int, str, Pose]:
     """The frames, until a stop; the exit status, why, and the arm's last pose."""
     watcher = ProfileWatcher(pipeline, options.overrides)
@@ -288,8 +308,13 @@ def _loop(
         outcome = watcher.take()
         if isinstance(outcome, Pipeline):
             pipeline = outcome
-            status = f"profile reloaded from {watcher.file}"
+            status = f"profile reloaded from {watcher.file} at frame {frame.frame}"
             view.message(status)
+            for line in briefing(pipeline)[1:-1]:
+                view.message(f"  now: {line}")
+            reloads.append(
+                {"frame": frame.frame, "time_s": time_s, "profile": resolved(pipeline.setup.loaded)}
+            )
         elif isinstance(outcome, InputError):
             status = "profile edit rejected; running on the previous version"
             view.message(f"{status}: {outcome}")
@@ -312,7 +337,8 @@ def _loop(
 def _print_end(summary: Summary, timing: Timing, reason: str, log: Path) -> None:
     t = timing.summary()
     print(
-        f"run ended ({reason}): {summary.frames} frames, {len(summary.avoidances)} avoidances; "
+        f"run ended ({reason}): {summary.frames} frames, {len(summary.avoidances)} "
+        f"avoidance{'' if len(summary.avoidances) == 1 else 's'}; "
         f"{t['achieved_hz']:.2f} Hz, period error p99 {t['period_error_p99_ms']:.2f} ms, "
         f"overruns {t['overruns']}, worst frame {t['worst_frame_ms']:.1f} ms; log {log}",
         flush=True,

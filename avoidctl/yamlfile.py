@@ -131,11 +131,34 @@ def validate(model: type[M], doc: YamlDocument, data: Any | None = None) -> M:
     try:
         return model.model_validate(payload)
     except ValidationError as exc:
-        raise InputError(
-            [doc.problem(_clean_loc(e["loc"]), _describe(e)) for e in exc.errors()]
-        ) from None
+        raise InputError(_problems(doc, exc.errors())) from None
     except RecursionError:
         raise InputError(doc.problem((), "nested too deeply")) from None
+
+
+def _problems(doc: YamlDocument, errors: list[Any]) -> list[Problem]:
+    """One problem per error; an unknown key next to a missing one it resembles becomes a
+    single "did you mean" (a typo such as ``tolernace`` for ``tolerance``)."""
+    import difflib
+
+    located = [(_clean_loc(e["loc"]), e) for e in errors]
+    missing = [loc for loc, e in located if e["type"] == "missing" and loc]
+    meant: dict[tuple[int | str, ...], str] = {}
+    paired: set[tuple[int | str, ...]] = set()
+    for loc, e in located:
+        if e["type"] == "extra_forbidden" and loc:
+            names = [str(m[-1]) for m in missing if m[:-1] == loc[:-1] and m not in paired]
+            close = difflib.get_close_matches(str(loc[-1]), names, n=1)
+            if close:
+                meant[loc] = close[0]
+                paired.add((*loc[:-1], close[0]))
+    problems = []
+    for loc, e in located:
+        if loc in meant:
+            problems.append(doc.problem(loc, f"unknown key (did you mean {meant[loc]!r}?)"))
+        elif loc not in paired or e["type"] != "missing":
+            problems.append(doc.problem(loc, _describe(e)))
+    return problems
 
 
 def _clean_loc(loc: tuple[int | str, ...]) -> tuple[int | str, ...]:

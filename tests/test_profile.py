@@ -237,3 +237,45 @@ def test_help_does_not_import_heavy_modules() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_typo_suggests_the_key_it_resembles(tmp_path: Path) -> None:
+    path = edited(tmp_path, "    tolerance: 0.75 ", "    tolernace: 0.75 ")
+    with pytest.raises(InputError) as err:
+        load_profile(str(path))
+    assert [str(p) for p in err.value.problems] == [
+        f"{path}:{line_of(path, 'tolernace')}: relationships.friend.tolernace: "
+        "unknown key (did you mean 'tolerance'?)"
+    ]
+
+
+def test_override_errors_name_the_override_not_the_file() -> None:
+    result = run_cli(
+        "replay", str(EXAMPLES / "friend_hand_stays.csv"), "--set", "friend.tolerance=5"
+    )
+    assert result.returncode == 2
+    assert "--set friend.tolerance=5: relationships.friend.max_dislike: " in result.stderr
+    assert "e_th = 5" in result.stderr and "default.yaml" not in result.stderr
+
+
+def test_neutral_outside_limits_points_at_the_robot_section(tmp_path: Path) -> None:
+    path = edited(
+        tmp_path, "neutral_deg: [0, -10, -50, -30, 0, 0]", "neutral_deg: [0, -10, -50, -30, 0, 175]"
+    )
+    result = run_cli("profiles", "validate", str(path))
+    assert result.returncode == 2
+    robot_line = next(
+        i for i, line in enumerate(path.read_text().splitlines(), 1) if line.startswith("robot:")
+    )
+    assert f"{path}:{robot_line}: robot: " in result.stderr
+    assert "neutral_deg J6 = 175 is outside the joint limits [-170, 170]" in result.stderr
+
+
+def test_new_profile_name_may_end_in_yaml(tmp_path: Path) -> None:
+    assert run_cli("profiles", "new", "shy.yaml", cwd=tmp_path).returncode == 0
+    assert (tmp_path / "personalities" / "shy.yaml").is_file()
+
+
+def test_version() -> None:
+    result = run_cli("--version")
+    assert result.returncode == 0 and result.stdout.startswith("avoidctl 0.")

@@ -170,3 +170,26 @@ def test_missing_and_binary_logs(tmp_path: Path) -> None:
     binary.write_bytes(b"distance_cm\n\xff\xfe\x00\x81\n")
     result = run_cli("replay", str(binary))
     assert result.returncode == 2 and "not a text CSV" in result.stderr
+
+
+def test_header_case_and_none_cells(tmp_path: Path) -> None:
+    log = write_log(tmp_path / "c.csv", "Time_s,Distance_CM", ["0.1,10", "0.2,none", "0.3,10"])
+    data = replay_json(str(log))
+    assert data["frames"] == 3 and data["avoidances"][0]["frame"] == 3
+
+
+@pytest.mark.parametrize(
+    ("out", "words"),
+    [("nodir/x.csv", "the folder nodir does not exist"), (".", "is a folder")],
+)
+def test_bad_output_paths_exit_2(tmp_path: Path, out: str, words: str) -> None:
+    result = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--out", out, cwd=tmp_path)
+    assert result.returncode == 2 and words in result.stderr and "Traceback" not in result.stderr
+
+
+def test_out_never_overwrites_its_input(tmp_path: Path) -> None:
+    log = tmp_path / "mine.csv"
+    log.write_bytes((EXAMPLES / "friend_hand_stays.csv").read_bytes())
+    result = run_cli("replay", str(log), "--out", str(log))
+    assert result.returncode == 2 and "is the input file itself" in result.stderr
+    assert log.read_bytes() == (EXAMPLES / "friend_hand_stays.csv").read_bytes()

@@ -336,3 +336,61 @@ def test_sim_arduino_command_streams_the_scene(tmp_path: Path) -> None:
     finally:
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=5) == 0
+
+
+def test_run_log_replays_under_the_runs_own_settings(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        proc = start_run(
+            sensor.path, arm.path, log, "--duration", "3", "--set", "friend.max_dislike=2"
+        )
+        assert finish(proc)[0] == 0
+    data = json.loads(run_cli("replay", str(log), "--json").stdout)  # no -r, -d, --set given
+    assert (data["relationship"], data["dominance"]) == ("friend", "high")
+    motions = {r["motion"] for r in rows(log) if r["event"] == "avoid"}
+    assert motions == {"strike"} and data["avoidances"][0]["motion"] == "strike"
+    first = next(r for r in rows(log) if r["event"] == "avoid")
+    assert data["avoidances"][0]["intensity"] == float(first["intensity"])  # e_max 2 from --set
+
+
+def test_unopenable_arm_port_exits_2_before_logging(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        code, _out, err = finish(
+            start_run(sensor.path, str(tmp_path / "no-arm"), log, "--duration", "1")
+        )
+    assert code == 2 and "cannot open the arm port" in err and "--arm none" in err
+    assert not log.exists() and not log.with_suffix(".json").exists()
+
+
+def test_existing_log_is_never_overwritten(tmp_path: Path) -> None:
+    log = tmp_path / "run.csv"
+    log.write_text("precious\n")
+    result = run_cli("run", "--sim", "--duration", "1", "--log", str(log))
+    assert result.returncode == 2 and "already exists" in result.stderr
+    assert log.read_text() == "precious\n"
+
+
+def test_sim_refuses_ports_and_duration_must_be_positive() -> None:
+    result = run_cli("run", "--sim", "--arm", "/dev/ttyAMA0", "--duration", "1")
+    assert result.returncode == 2 and "leave out --sensor and --arm" in result.stderr
+    result = run_cli("run", "--sim", "--duration", "0")
+    assert result.returncode == 2 and "--duration" in result.stderr
+
+
+def test_reloads_are_recorded_in_the_sidecar(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    profile = tmp_path / "mine.yaml"
+    text = DEFAULT_PROFILE.read_text()
+    profile.write_text(text)
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(30.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), "--duration", "4")
+        wait_rows(log, 10)
+        profile.write_text(text.replace("    tolerance: 0.75 ", "    tolerance: 2.9  ", 1))
+        code, out, _err = finish(proc)
+    assert code == 0 and "now: A hand held at 30 cm" in out
+    reloads = json.loads(log.with_suffix(".json").read_text())["reloads"]
+    assert (
+        len(reloads) == 1 and reloads[0]["profile"]["relationships"]["friend"]["tolerance"] == 2.9
+    )
+    assert 10 <= reloads[0]["frame"] <= 25

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 from avoidctl.devices import atom
 from avoidctl.envelope import Command
+from avoidctl.errors import InputError, Problem
 from avoidctl.profile import Joints
 
 HEARTBEAT_S = 1.0
@@ -32,6 +33,7 @@ class Arm(Protocol):
 
     port: str | None
 
+    def open(self) -> None: ...
     def connect(self) -> Joints | None: ...
     def send(self, command: Command) -> None: ...
     def check(self) -> None: ...
@@ -44,6 +46,9 @@ class NoArm:
     """``--arm none``: the pipeline runs and logs its targets, nothing moves."""
 
     port: str | None = None
+
+    def open(self) -> None:
+        pass
 
     def connect(self) -> Joints | None:
         return None
@@ -132,16 +137,27 @@ class MyCobotArm:
         return self._await(cmd, self.reply_timeout_s)
 
     # --- the interface --------------------------------------------------------------
-    def connect(self) -> Joints | None:
-        """Open the port, power on, hold the servos, fresh mode; where the arm is now."""
+    def open(self) -> None:
+        """Open the port through pymycobot's MyCobot280 (a port that is not there is the
+        user's input to fix: exit 2, before anything is written or moved)."""
         import serial
         from pymycobot import MyCobot280
 
         try:
             self._mc = MyCobot280(self.port, self.baud)
-        except (serial.SerialException, OSError) as exc:
-            raise ArmLost(f"cannot open the arm port {self.port}: {exc}") from None
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise InputError(
+                Problem(
+                    f"cannot open the arm port: {exc}; give --arm PORT, or --arm none to run "
+                    "without an arm",
+                    source=self.port,
+                    field="--arm",
+                )
+            ) from None
         self._mc._serial_port.write_timeout = 0.05
+
+    def connect(self) -> Joints | None:
+        """Power on, hold the servos, fresh mode; where the arm is now."""
         self._request(atom.POWER_ON)
         self._request(atom.FOCUS_SERVO, 0)
         self._request(atom.SET_FRESH_MODE, 1)

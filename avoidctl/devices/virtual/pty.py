@@ -14,9 +14,17 @@ import select
 import tty
 from pathlib import Path
 
+from avoidctl.errors import InputError, Problem
+
 
 class Pty:
     def __init__(self, link: Path | None = None) -> None:
+        if link is not None and (link.exists() or link.is_symlink()):
+            raise InputError(
+                Problem("already exists; choose a free path for --link", source=str(link))
+            )
+        if link is not None and not link.parent.is_dir():
+            raise InputError(Problem(f"the folder {link.parent} does not exist", source=str(link)))
         self.link = link
         self.master = -1
         self.slave = -1
