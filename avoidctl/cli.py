@@ -40,6 +40,7 @@ app = typer.Typer(
     ),
     no_args_is_help=True,
     add_completion=False,
+    rich_markup_mode=None,
 )
 profiles_app = typer.Typer(
     help="List, show, check and create personality profiles.", no_args_is_help=True

@@ -58,8 +58,13 @@ def _child(node: yaml.Node, part: int | str) -> tuple[yaml.Node, yaml.Node] | No
     return None
 
 
-def _check_tree(node: yaml.Node, source: str, depth: int = 0) -> None:
-    """Reject what safe_load would accept silently: duplicate keys and absurd nesting."""
+def _check_tree(node: yaml.Node, source: str, depth: int = 0, seen: set[int] | None = None) -> None:
+    """Reject what safe_load would accept silently: duplicate keys and absurd nesting.
+    Each node is visited once, so aliases (``*a``) cannot make the walk explode."""
+    seen = set() if seen is None else seen
+    if id(node) in seen:
+        return
+    seen.add(id(node))
     if depth > _MAX_DEPTH:
         raise InputError(
             Problem(
@@ -82,10 +87,10 @@ def _check_tree(node: yaml.Node, source: str, depth: int = 0) -> None:
                         )
                     )
                 seen.add(key.value)
-            _check_tree(value, source, depth + 1)
+            _check_tree(value, source, depth + 1, seen)
     elif isinstance(node, yaml.SequenceNode):
         for item in node.value:
-            _check_tree(item, source, depth + 1)
+            _check_tree(item, source, depth + 1, seen)
 
 
 def parse_yaml(text: str, source: str) -> YamlDocument:

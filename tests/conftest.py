@@ -5,10 +5,12 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.model import Params
 from avoidctl.pipeline import Pipeline, load
 from avoidctl.profile import Dominance, RelationshipName
@@ -46,6 +48,15 @@ def params(
     relationship: str = "friend", dominance: str = "medium", overrides: list[str] | None = None
 ) -> Params:
     return pipeline(relationship, dominance, overrides).params
+
+
+@pytest.fixture
+def arm() -> Iterator[VirtualMyCobot]:
+    """A virtual myCobot 280 already at the neutral pose."""
+    from harness import NEUTRAL
+
+    with VirtualMyCobot(angles=NEUTRAL) as device:
+        yield device
 
 
 @pytest.fixture(autouse=True)

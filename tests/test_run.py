@@ -6,84 +6,20 @@ from __future__ import annotations
 import csv
 import itertools
 import json
-import os
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 import serial
 
-from avoidctl.devices.atom import RELEASE_ALL
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.log import FRAME_COLUMNS
 from conftest import DEFAULT_PROFILE, run_cli
-
-NEUTRAL = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
-LIMITS = [(-160, 160), (-130, 130), (-140, 140), (-140, 140), (-145, 150), (-170, 170)]
-MAX_STEP = 8.0
-
-
-@pytest.fixture
-def arm() -> Iterator[VirtualMyCobot]:
-    with VirtualMyCobot(angles=NEUTRAL) as device:
-        yield device
-
-
-def hand_at(distance: float, seconds: float = 60) -> list[float | None]:
-    return [400.0] * 5 + [distance] * int(seconds * 10)
-
-
-def start_run(sensor: str, arm: str, log: Path, *args: str) -> subprocess.Popen[str]:
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(log.parent / "config")}
-    command = [sys.executable, "-m", "avoidctl", "run", "--sensor", sensor, "--arm", arm]
-    command += ["--no-live", "--log", str(log), "-r", "friend", "-d", "high", *args]
-    return subprocess.Popen(
-        command, cwd=log.parent, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-
-
-def rows(log: Path) -> list[dict[str, str]]:
-    if not log.exists():
-        return []
-    with log.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
-def wait_rows(log: Path, n: int, timeout_s: float = 20) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if len(rows(log)) >= n:
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"the log never reached {n} frames")
-
-
-def finish(proc: subprocess.Popen[str], timeout_s: float = 30) -> tuple[int, str, str]:
-    out, err = proc.communicate(timeout=timeout_s)
-    return proc.returncode, out, err
-
-
-def assert_arm_safe(arm: VirtualMyCobot, start: list[float] = NEUTRAL) -> None:
-    """No target outside the envelope or stepping too far from the one before (the
-    first from where the arm started); powered, held, at neutral at the end."""
-    targets = arm.sent_targets()
-    assert targets, "the arm received no target"
-    previous = start
-    for angles, speed in targets:
-        assert 1 <= speed <= 80
-        for j, (x, (lo, hi)) in enumerate(zip(angles, LIMITS, strict=True)):
-            assert lo <= x <= hi, f"J{j + 1} {x}"
-            assert abs(x - previous[j]) <= MAX_STEP + 0.011, f"J{j + 1} stepped {x - previous[j]}"
-        previous = angles
-    assert targets[-1][0] == NEUTRAL
-    assert RELEASE_ALL not in arm.commands(), "the servos were released"
-    assert arm.state.powered and arm.state.servos_held and arm.state.fresh_mode == 1
-    assert max(abs(a - n) for a, n in zip(arm.state.angles, NEUTRAL, strict=True)) <= 1.0
+from harness import MAX_STEP, NEUTRAL, assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
 
 
 def test_run_end_to_end_and_replay_matches(tmp_path: Path) -> None:
