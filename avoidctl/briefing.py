@@ -15,6 +15,23 @@ def _words(name: str) -> str:
     return name.replace("_", " ")
 
 
+def frames_to_avoidance(
+    pipeline: Pipeline, distances_cm: tuple[float, ...]
+) -> dict[str, int | None]:
+    """For a hand held still at each distance: the frame the first avoidance fires at
+    (within 30 s), or None when the robot endures it for good."""
+    out: dict[str, int | None] = {}
+    for distance in distances_cm:
+        state = State()
+        out[f"{distance:g}"] = None
+        for _ in range(HORIZON_S * FPS):
+            state, frame = step(pipeline.params, state, distance)
+            if frame.event:
+                out[f"{distance:g}"] = frame.frame
+                break
+    return out
+
+
 def briefing(pipeline: Pipeline) -> list[str]:
     p = pipeline.params
     profile = pipeline.setup.loaded.profile
@@ -24,26 +41,20 @@ def briefing(pipeline: Pipeline) -> list[str]:
         f"Closer than {p.personal_space_cm:g} cm it starts to mind; while it endures it shows "
         f"{_words(p.endurance_motion)}, and past its limit it will {_words(p.avoidance_motion)}.",
     ]
+    frames = frames_to_avoidance(pipeline, DISTANCES_CM)
     for distance in DISTANCES_CM:
         if distance >= p.personal_space_cm:
             lines.append(f"A hand held at {distance:g} cm: it stays calm.")
             continue
-        state = State()
-        fired = None
-        for _ in range(HORIZON_S * FPS):
-            state, frame = step(p, state, distance)
-            if frame.event:
-                fired = frame.frame / FPS
-                break
-        if fired is None:
+        first = frames[f"{distance:g}"]
+        if first is None:
             lines.append(
                 f"A hand held at {distance:g} cm: {_words(p.endurance_motion)}, "
                 "and it puts up with it."
             )
         else:
-            lines.append(
-                f"A hand held at {distance:g} cm: {_words(p.avoidance_motion)} after {fired:.1f} s."
-            )
+            after = f"after {first / FPS:.1f} s"
+            lines.append(f"A hand held at {distance:g} cm: {_words(p.avoidance_motion)} {after}.")
     lines.append(
         "To stop: Ctrl-C. The arm returns slowly to its neutral pose and stays powered and held."
     )

@@ -6,9 +6,10 @@ them, so ``avoidctl --help`` starts as fast as typer itself.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -72,6 +73,12 @@ sim_app = typer.Typer(
     no_args_is_help=True,
 )
 app.add_typer(sim_app, name="sim")
+calibrate_app = typer.Typer(
+    help="Calibrate the sensor and the neutral pose, and fit dislike curves. Alone: the "
+    "sensor, then the pose.",
+    invoke_without_command=True,
+)
+app.add_typer(calibrate_app, name="calibrate")
 
 ProfileOpt = Annotated[
     str,
@@ -125,6 +132,7 @@ def _pipeline(
     setup: Setup,
     relationship: RelationshipOpt | RelationshipName | None,
     dominance: DominanceOpt | Dominance | None,
+    calibration: tuple[float, float] = (1.0, 0.0),
 ) -> Pipeline:
     from avoidctl.pipeline import Pipeline
     from avoidctl.profile import Dominance, RelationshipName
@@ -133,6 +141,7 @@ def _pipeline(
         setup,
         RelationshipName(relationship.value) if relationship else None,
         Dominance(dominance.value) if dominance else None,
+        calibration,
     )
 
 
@@ -193,6 +202,12 @@ def replay(
     compare_profiles: Annotated[
         str | None, typer.Option(help="Replay under each of these profiles (A,B,...) and compare.")
     ] = None,
+    calibration: Annotated[
+        Path | None,
+        typer.Option(
+            help="Apply this sensor calibration (from `avoidctl calibrate sensor`) to raw readings."
+        ),
+    ] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Run the live loop's per-frame step over a recorded distance log, with no hardware.
@@ -230,12 +245,18 @@ def replay(
     from avoidctl.replay import trace
 
     side = _run_settings(log)
+    scale_offset = side.get("calibration", (1.0, 0.0))
     if side:
         profile = profile or side.get("profile")
         set_ = set_ if set_ is not None else side["overrides"]
         relationship = relationship or RelationshipOpt(side["relationship"])
         dominance = dominance or DominanceOpt(side["dominance"])
-    pipeline = _pipeline(_load(profile or "default", set_), relationship, dominance)
+    if calibration is not None:
+        from avoidctl.calibration import load as load_calibration
+
+        found = load_calibration(calibration)
+        scale_offset = (found.scale, found.offset_cm)
+    pipeline = _pipeline(_load(profile or "default", set_), relationship, dominance, scale_offset)
     if plot is not None:
         from avoidctl.plots import dislike_figure, save
 
@@ -269,7 +290,7 @@ def _run_settings(log: Path) -> dict[str, Any]:
     Dominance), or {} when the log has no readable sidecar."""
     try:
         side = json.loads(log.with_suffix(".json").read_text(encoding="utf-8"))
-        settings = {
+        settings: dict[str, Any] = {
             "relationship": RelationshipOpt(side["relationship"]).value,
             "dominance": DominanceOpt(side["dominance"]).value,
             "overrides": [str(x) for x in side.get("overrides", [])],
@@ -279,6 +300,9 @@ def _run_settings(log: Path) -> dict[str, Any]:
         return {}
     if path.is_file():
         settings["profile"] = str(path)
+    recorded = side.get("calibration")
+    if isinstance(recorded, dict):
+        settings["calibration"] = (float(recorded["scale"]), float(recorded["offset_cm"]))
     return settings
 
 
@@ -383,6 +407,13 @@ def run(
             "--sim", help="Use a virtual Arduino and myCobot with a scripted scene: no hardware."
         ),
     ] = False,
+    calibration: Annotated[
+        str | None,
+        typer.Option(
+            help="Sensor calibration file, or 'none'; default: the one saved by `avoidctl "
+            "calibrate sensor` for this sensor, if any."
+        ),
+    ] = None,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -407,6 +438,7 @@ def run(
         live=live,
         sim=sim,
         overrides=set_ or [],
+        calibration=calibration,
     )
     raise typer.Exit(run_loop(pipeline, options))
 
@@ -518,6 +550,304 @@ def _write_rows(rows: list[dict[str, Any]], out: Path | None) -> None:
         if out is not None:
             handle.close()
             print(f"wrote {len(rows)} rows to {out}", file=sys.stderr)
+
+
+SensorOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--sensor", help="Arduino port (device path or pyserial URL); default: found by USB."
+    ),
+]
+ArmPortOpt = Annotated[str, typer.Option("--arm", help="myCobot 280 port.")]
+YesOpt = Annotated[
+    bool, typer.Option("--yes", help="Do not ask before releasing the servos (scripts).")
+]
+
+
+@calibrate_app.callback()
+def calibrate(
+    ctx: typer.Context,
+    sensor: SensorOpt = None,
+    arm: ArmPortOpt = "/dev/ttyAMA0",
+    profile: ProfileOpt = "default",
+    yes: YesOpt = False,
+) -> None:
+    """Walk through the sensor calibration, then the neutral pose."""
+    if ctx.invoked_subcommand is not None:
+        return
+    calibrate_sensor(sensor=sensor)
+    calibrate_pose(arm=arm, profile=profile, yes=yes)
+
+
+@calibrate_app.command("sensor")
+def calibrate_sensor(
+    sensor: SensorOpt = None,
+    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
+    at: Annotated[
+        str, typer.Option(help="True distances to hold the object at, cm.")
+    ] = "10,30,60,120",
+    samples: Annotated[int, typer.Option(min=2, help="Readings per distance.")] = 20,
+    from_csv: Annotated[
+        Path | None, typer.Option(help="Fit from recorded pairs (columns true_cm, raw_cm) instead.")
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Where to save it; default: per sensor, in the config dir."
+        ),
+    ] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fit distance = scale * raw + offset: hold a flat object at each distance, press
+    Enter, and the Arduino's readings are taken (dropouts and outliers ignored)."""
+    from avoidctl import calibration as cal
+
+    serial_number = None
+    if from_csv is not None:
+        stations = cal.stations_from_csv(from_csv)
+    else:
+        try:
+            distances = [float(x) for x in at.split(",") if x.strip()]
+        except ValueError:
+            raise _usage(
+                "--at expects distances in cm separated by commas, e.g. 10,30,60"
+            ) from None
+        if len(distances) < 2 or any(d <= 0 for d in distances):
+            raise _usage("--at needs two positive distances at least")
+        stations, serial_number = _measure(sensor, sensor_baud, distances, samples, quiet=as_json)
+    result = cal.fit(stations, serial_number)
+    target = out or cal.default_path(serial_number)
+    cal.save(result, target)
+    if as_json:
+        print(json.dumps({k: v for k, v in result.as_json().items() if k != "sensor"}))
+        return
+    for station in stations:
+        st = station.summary()
+        mean = "-" if st["mean_cm"] is None else f"{st['mean_cm']:.2f}"
+        std = "-" if st["std_cm"] is None else f"{st['std_cm']:.2f}"
+        rate = "" if st["rate_hz"] is None else f", {st['rate_hz']:.1f} readings/s"
+        print(f"{st['true_cm']:g} cm: mean {mean} cm, std {std}, {st['dropouts']} dropouts{rate}")
+    print(f"distance = {result.scale:.5f} * raw + {result.offset_cm:.3f} cm")
+    for true, residual in result.residual_cm.items():
+        print(f"  residual at {true} cm: {residual:+.3f} cm")
+    print(f"saved to {target}")
+
+
+def _measure(
+    port: str | None, baud: int, distances: list[float], samples: int, quiet: bool
+) -> tuple[list[Any], str | None]:
+    import time
+
+    from avoidctl.calibration import Station
+    from avoidctl.devices.sensor import NoEcho, Sensor, detect_port
+
+    serial_number = None
+    if port is None:
+        port, serial_number = detect_port()
+    sensor = Sensor(port, baud)
+    sensor.open()
+    stations = []
+    out = sys.stderr if quiet else sys.stdout
+    try:
+        for distance in distances:
+            print(
+                f"Hold a flat object {distance:g} cm in front of the sensor, then press Enter.",
+                file=out,
+                flush=True,
+            )
+            sys.stdin.readline()
+            sensor.drain()
+            station = Station(distance)
+            start = time.monotonic()
+            deadline = start + 2.0 + samples * 0.5
+            while len(station.raw) < samples and time.monotonic() < deadline:
+                for value in sensor.lines():
+                    station.raw.append(None if isinstance(value, NoEcho) else value)
+                time.sleep(0.01)
+            station.raw.extend([None] * (samples - len(station.raw)))
+            station.raw = station.raw[:samples]
+            station.seconds = time.monotonic() - start
+            stations.append(station)
+    finally:
+        sensor.close()
+    return stations, serial_number
+
+
+@contextlib.contextmanager
+def _released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
+    """The arm with its servos released for hand-guiding, after a warning and a
+    confirmation; the servos are held again however the block ends."""
+    from avoidctl.devices.arm import MyCobotArm
+
+    print(
+        f"WARNING: to {what}, the servos will be released and the arm will go limp. "
+        "Hold the arm now so that it cannot fall.",
+        flush=True,
+    )
+    if not yes:
+        print("Type yes and Enter to release the servos: ", end="", flush=True)
+        if sys.stdin.readline().strip().lower() not in ("y", "yes"):
+            raise _usage("not confirmed: the servos were not released and nothing was changed")
+    arm = MyCobotArm(port, baud)
+    arm.open()
+    try:
+        arm.connect()
+        arm.release()
+        try:
+            yield arm
+        finally:
+            arm.hold()
+            print("servos held again", flush=True)
+    finally:
+        arm.close()
+
+
+@calibrate_app.command("pose")
+def calibrate_pose(
+    arm: ArmPortOpt = "/dev/ttyAMA0",
+    arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
+    profile: ProfileOpt = "default",
+    yes: YesOpt = False,
+) -> None:
+    """Set the neutral waiting pose by hand: the servos are released, you pose the arm,
+    Enter reads its angles, the servos are held again, and the pose (checked against the
+    envelope) is written into the profile, keeping its comments."""
+    from avoidctl.profile_edit import edit_profile
+
+    setup = _load(profile, None)
+    path = _writable_profile(setup)
+    limits = setup.loaded.profile.safety.joint_limits_deg
+    with _released_arm(arm, arm_baud, yes, "set the neutral pose") as cobot:
+        print("Put the arm in its neutral waiting pose, then press Enter.", flush=True)
+        sys.stdin.readline()
+        angles = [round(a, 2) for a in cobot.angles()]
+    outside = [
+        f"J{j + 1} = {a:g} outside [{lo:g}, {hi:g}]"
+        for j, (a, (lo, hi)) in enumerate(zip(angles, limits, strict=True))
+        if not lo <= a <= hi
+    ]
+    if outside:
+        raise _usage(f"the pose is outside the envelope ({'; '.join(outside)}): nothing written")
+    edit_profile(path, [(("robot", "neutral_deg", j), a) for j, a in enumerate(angles)])
+    print(f"neutral pose {angles} written to {path}")
+
+
+@calibrate_app.command("show")
+def calibrate_show(as_json: JsonOpt = False) -> None:
+    """List the saved sensor calibrations."""
+    from avoidctl import calibration as cal
+    from avoidctl.errors import InputError
+
+    folder = cal.default_path(None).parent
+    rows = []
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+        try:
+            rows.append({"path": str(path), **cal.load(path).as_json()})
+        except InputError as exc:
+            rows.append({"path": str(path), "error": str(exc)})
+    if as_json:
+        print(json.dumps(rows))
+        return
+    if not rows:
+        print(f"no saved calibration in {folder}; make one with: avoidctl calibrate sensor")
+    for row in rows:
+        if "error" in row:
+            print(f"{row['path']}: {row['error']}")
+        else:
+            print(f"{row['path']}: distance = {row['scale']:.5f} * raw + {row['offset_cm']:.3f} cm")
+
+
+@calibrate_app.command("curve")
+def calibrate_curve(
+    relationship: Annotated[
+        RelationshipOpt, typer.Option("--relationship", "-r", help="Whose curve.")
+    ],
+    point: Annotated[
+        list[str],
+        typer.Option(
+            "--point", help="DISTANCE_CM:N, twice: the curve passes exactly through both."
+        ),
+    ],
+    profile: ProfileOpt = "default",
+    write: Annotated[
+        bool, typer.Option("--write", help="Store the curve in the profile file.")
+    ] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fit n = a*exp(b*d) exactly through two points; show frames to avoidance at 10, 20,
+    30, 50 and 100 cm with the relationship's tolerance and decay; --write stores it,
+    keeping the file's comments and layout."""
+    from avoidctl.briefing import frames_to_avoidance
+    from avoidctl.profile import Anchor, Relationship, RelationshipName
+
+    if len(point) != 2:
+        raise _usage("--point is needed exactly twice: --point D1:N1 --point D2:N2")
+    try:
+        anchors = [
+            Anchor(distance_cm=float(p.split(":")[0]), n=float(p.split(":")[1])) for p in point
+        ]
+    except (ValueError, IndexError):
+        raise _usage("--point expects DISTANCE_CM:N with numbers, e.g. --point 30:0.25") from None
+    except Exception as exc:  # pydantic: negative or non-finite
+        raise _usage(f"--point: {exc}") from None
+    try:
+        rel = Relationship(
+            anchors=(anchors[0], anchors[1]), personal_space_cm=1, tolerance=1, max_dislike=2
+        )
+    except Exception as exc:
+        message = str(exc).split("\n")[-2].strip() if "\n" in str(exc) else str(exc)
+        raise _usage(
+            f"--point: no curve a*exp(b*d) with b < 0 passes through both: {message}"
+        ) from None
+    a, b = rel.curve()
+    name = relationship.value
+    setup = _load(profile, [f"{name}.a={a!r}", f"{name}.b={b!r}"])
+    table = frames_to_avoidance(
+        _pipeline(setup, RelationshipName(name), None), (10, 20, 30, 50, 100)
+    )
+    if write:
+        _write_curve(setup, name, a, b, anchors)
+    if as_json:
+        print(json.dumps({"relationship": name, "a": a, "b": b, "frames_to_avoidance": table}))
+        return
+    print(f"{name}: n = {a:.6g} * exp({b:.6g} * d)")
+    for distance, frames in table.items():
+        shown = "never (endures)" if frames is None else f"frame {frames} ({frames / 10:.1f} s)"
+        print(f"  a hand held at {distance} cm: avoidance at {shown}")
+    if write:
+        print(f"written to {setup.loaded.path}")
+
+
+def _writable_profile(setup: Setup) -> Path:
+    """The profile file to write into: never one shipped with avoidctl."""
+    from avoidctl import library
+
+    path = setup.loaded.path.resolve()
+    if path.is_relative_to(library.packaged_dir("personalities").resolve()):
+        raise _usage(
+            f"{path} is a profile shipped with avoidctl: copy it first with "
+            "`avoidctl profiles new NAME` and give --profile NAME"
+        )
+    return setup.loaded.path
+
+
+def _write_curve(setup: Setup, name: str, a: float, b: float, anchors: list[Any]) -> None:
+    """a and b into the profile; a relationship given by anchors gets the two points as
+    its anchors (the same curve), so that no line of the file, nor its comment, is lost."""
+    from avoidctl.profile_edit import edit_profile
+
+    path = _writable_profile(setup)
+    given = setup.loaded.doc.data["relationships"][name]
+    where: tuple[str | int, ...] = ("relationships", name)
+    changes: list[tuple[tuple[str | int, ...], Any]]
+    if "anchors" in given:
+        changes = []
+        for i, anchor in enumerate(anchors):
+            changes.append(((*where, "anchors", i, "distance_cm"), anchor.distance_cm))
+            changes.append(((*where, "anchors", i, "n"), anchor.n))
+    else:
+        changes = [((*where, "a"), a), ((*where, "b"), b)]
+    edit_profile(path, changes)
 
 
 @sim_app.command("arduino")
@@ -751,6 +1081,56 @@ def motions_validate(
 
     prof = _load(profile, None).loaded.profile
     _validate_each(files, lambda path: check_in_envelope(load_motion(str(path)), prof))
+
+
+@motions_app.command("record")
+def motions_record(
+    name: Annotated[str, typer.Argument(help="Name of the new motion (motions/NAME.yaml).")],
+    kind: Annotated[str, typer.Option(help="endurance or avoidance.")],
+    arm: ArmPortOpt = "/dev/ttyAMA0",
+    arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
+    profile: ProfileOpt = "default",
+    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path("motions"),
+    yes: YesOpt = False,
+) -> None:
+    """Author a motion by hand: the servos are released, you pose the arm; Enter captures
+    a keyframe (timed since the last one), u undoes the last, q finishes. The file is
+    written as offsets from neutral, checked against the envelope; the servos are held
+    again whatever happens, and nothing half-done is written."""
+    from avoidctl.recording import capture_time, write_recorded
+
+    if kind not in ("endurance", "avoidance"):
+        raise _usage("--kind must be endurance or avoidance")
+    target = folder / f"{name.removesuffix('.yaml')}.yaml"
+    if target.exists():
+        raise _usage(f"{target} already exists: choose another name")
+    if not folder.is_dir():
+        raise _usage(f"the folder {folder} does not exist (--dir)")
+    setup = _load(profile, None)
+    frames: list[tuple[float, list[float]]] = []
+    with _released_arm(arm, arm_baud, yes, "record a motion") as cobot:
+        print("Pose the arm. Enter: keyframe; u: undo the last; q: finish.", flush=True)
+        last = capture_time()
+        while True:
+            line = sys.stdin.readline()
+            command = line.strip().lower()
+            if line == "" or command == "q":
+                break
+            if command == "u":
+                if frames:
+                    frames.pop()
+                print(f"{len(frames)} keyframes", flush=True)
+                continue
+            now = capture_time()
+            frames.append((now - last, [round(a, 2) for a in cobot.angles()]))
+            last = now
+            print(
+                f"keyframe {len(frames)} after {frames[-1][0]:.1f} s: {frames[-1][1]}", flush=True
+            )
+    if not frames:
+        raise _usage("no keyframe captured: nothing written")
+    write_recorded(target, name.removesuffix(".yaml"), kind, frames, setup.loaded.profile)
+    print(f"wrote {target}; see it with: avoidctl motions preview {target}")
 
 
 @motions_app.command("preview")

@@ -1,6 +1,6 @@
 """The paper's internal state, one 10 fps frame at a time (the Step).
 
-    clamp -> n_t = a*exp(b*d_t) -> s_t = n_t + c*s_{t-1} -> phase
+    calibration -> median -> clamp -> n_t = a*exp(b*d_t) -> s_t = n_t + c*s_{t-1} -> phase
 
 ``step`` is pure: the parameters, the previous state and one reading (or None for a
 missing one) give the next state and the frame's record. No clock, no I/O, no
@@ -49,6 +49,8 @@ class Params:
     avoidance_frames: Callable[[float], int]
     endurance_motion: str
     avoidance_motion: str
+    scale: float = 1.0
+    offset_cm: float = 0.0
 
     @classmethod
     def from_profile(
@@ -57,8 +59,10 @@ class Params:
         relationship: RelationshipName,
         dominance: Dominance,
         avoidance_frames: Callable[[float], int],
+        calibration: tuple[float, float] = (1.0, 0.0),
     ) -> Params:
-        """``avoidance_frames(intensity)``: how long the avoidance motion plays at it."""
+        """``avoidance_frames(intensity)``: how long the avoidance motion plays at it;
+        ``calibration``: (scale, offset_cm) applied to every raw reading before the clamp."""
         rel = profile.relationships.get(relationship)
         a, b = rel.curve()
         motions = profile.motions.get(dominance)
@@ -80,6 +84,8 @@ class Params:
             avoidance_frames=avoidance_frames,
             endurance_motion=motions.endurance,
             avoidance_motion=motions.avoidance,
+            scale=calibration[0],
+            offset_cm=calibration[1],
         )
 
 
@@ -132,11 +138,12 @@ def step(p: Params, state: State, raw_cm: float | None) -> tuple[State, Frame]:
     frame = state.frame + 1
     recent = state.recent_raw
     if raw_cm is not None:
+        measured = p.scale * raw_cm + p.offset_cm
         if p.median_window > 1:
-            recent = (*recent, raw_cm)[-p.median_window :]
+            recent = (*recent, measured)[-p.median_window :]
             distance = clamp(median(recent), p)
         else:
-            distance = clamp(raw_cm, p)
+            distance = clamp(measured, p)
         held: float | None = distance
         missing_run = 0
     else:

@@ -153,7 +153,9 @@ class Pipeline:
         setup: Setup,
         relationship: RelationshipName | None = None,
         dominance: Dominance | None = None,
+        calibration: tuple[float, float] = (1.0, 0.0),
     ) -> Pipeline:
+        """``calibration``: the sensor's (scale, offset_cm), applied to raw readings."""
         p = setup.loaded.profile
         rel = relationship or p.relationship
         dom = dominance or p.dominance
@@ -161,7 +163,7 @@ class Pipeline:
         animator = make_animator(
             p, rel, setup.motions[pair.endurance].motion, setup.motions[pair.avoidance].motion
         )
-        params = Params.from_profile(p, rel, dom, animator.avoidance.frames)
+        params = Params.from_profile(p, rel, dom, animator.avoidance.frames, calibration)
         return cls(setup, rel, dom, params, animator)
 
     def start(self) -> StepState:

@@ -17,6 +17,7 @@ class ProfileWatcher:
         self.overrides = overrides
         self.relationship = pipeline.relationship
         self.dominance = pipeline.dominance
+        self.calibration = (pipeline.params.scale, pipeline.params.offset_cm)
         self._mtime = self._stat()
         self._result: Pipeline | InputError | None = None
         self._lock = threading.Lock()
@@ -40,7 +41,9 @@ class ProfileWatcher:
     def _load(self) -> None:
         try:
             setup = load(str(self.path), self.overrides)
-            result: Pipeline | InputError = Pipeline.build(setup, self.relationship, self.dominance)
+            result: Pipeline | InputError = Pipeline.build(
+                setup, self.relationship, self.dominance, self.calibration
+            )
         except InputError as exc:
             result = exc
         except Exception as exc:  # a file caught mid-write, for one; the next poll retries

@@ -55,6 +55,7 @@ class RunOptions:
     live: bool = True
     sim: bool = False
     overrides: list[str] = field(default_factory=list)
+    calibration: str | None = None  # a file, "none", or None for the sensor's saved one
     sensor_reconnect_s: float = 3.0
     arm_reply_timeout_s: float = 1.0
     command_line: list[str] = field(default_factory=lambda: list(sys.argv))
@@ -144,6 +145,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         sensor = Sensor(sensor_port, options.sensor_baud)
         sensor.serial_number = sensor_serial
         sensor.open()
+        pipeline, calibration = _calibrated(pipeline, options, sensor_serial)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
@@ -161,6 +163,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             simulated=options.sim,
             profile=resolved(pipeline.setup.loaded),
             overrides=options.overrides,
+            calibration=calibration,
             relationship=pipeline.relationship.value,
             dominance=pipeline.dominance.value,
             briefing=lines,
@@ -214,6 +217,26 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     if writer is not None:
         _print_end(summary, timing, reason, log_path)
     return code
+
+
+def _calibrated(
+    pipeline: Pipeline, options: RunOptions, serial_number: str | None
+) -> tuple[Pipeline, dict[str, Any] | None]:
+    """The pipeline with the sensor's calibration applied before the clamp: the file given,
+    none, or the one saved for this sensor (by USB serial number) if there is one."""
+    from avoidctl import calibration as cal
+
+    if options.calibration == "none" or options.sim:
+        return pipeline, None
+    path = Path(options.calibration) if options.calibration else cal.find_for(serial_number)
+    if path is None:
+        return pipeline, None
+    found = cal.load(path)
+    scale_offset = (found.scale, found.offset_cm)
+    rebuilt = Pipeline.build(
+        pipeline.setup, pipeline.relationship, pipeline.dominance, scale_offset
+    )
+    return rebuilt, {"path": str(path), "scale": found.scale, "offset_cm": found.offset_cm}
 
 
 def _ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str, str | None, str]:

@@ -133,6 +133,8 @@ def _distances(p: Params, readings: Sequence[float | None]) -> list[float]:
 
 def _group_key(p: Params) -> tuple[object, ...]:
     return (
+        p.scale,
+        p.offset_cm,
         p.min_cm,
         p.below_min_cm,
         p.max_cm,

@@ -74,10 +74,10 @@ def _check_tree(node: yaml.Node, source: str, depth: int = 0, seen: set[int] | N
             )
         )
     if isinstance(node, yaml.MappingNode):
-        seen: set[str] = set()
+        keys: set[str] = set()
         for key, value in node.value:
             if isinstance(key, yaml.ScalarNode):
-                if key.value in seen:
+                if key.value in keys:
                     raise InputError(
                         Problem(
                             f"duplicate key {key.value!r}",
@@ -86,7 +86,7 @@ def _check_tree(node: yaml.Node, source: str, depth: int = 0, seen: set[int] | N
                             field=key.value,
                         )
                     )
-                seen.add(key.value)
+                keys.add(key.value)
             _check_tree(value, source, depth + 1, seen)
     elif isinstance(node, yaml.SequenceNode):
         for item in node.value:

@@ -133,3 +133,15 @@ def test_truncated_last_line_and_huge_fields(tmp_path: Path) -> None:
     huge.write_text("distance_cm\n" + "9" * 200_000 + "\n")
     result = run_cli("replay", str(huge))
     assert result.returncode == 2 and "broken CSV" in result.stderr
+
+
+def test_mapping_alias_bomb_is_quick_and_clear(tmp_path: Path) -> None:
+    levels = ["m0: &m0 {a: 1, b: 2, c: 3, d: 4, e: 5, f: 6, g: 7, h: 8}"]
+    keys = "abcdefgh"
+    levels += [
+        f"m{i}: &m{i} {{" + ", ".join(f"{k}: *m{i - 1}" for k in keys) + "}" for i in range(1, 10)
+    ]
+    path = tmp_path / "bomb.yaml"
+    path.write_text(DEFAULT_PROFILE.read_text() + "\n".join(levels) + "\n")
+    result = run_cli("profiles", "validate", str(path))
+    assert result.returncode == 2 and "m0: unknown key" in result.stderr

@@ -192,6 +192,15 @@ class MyCobotArm:
     def angles(self) -> list[float]:
         return atom.decode_angles(self._request(atom.GET_ANGLES))
 
+    def release(self) -> None:
+        """Let the servos go limp, for hand-guiding (only ever after a confirmation, and
+        always followed by ``hold``)."""
+        self._request(atom.RELEASE_ALL)
+
+    def hold(self) -> None:
+        """Hold all servos again where they are."""
+        self._request(atom.FOCUS_SERVO, 0)
+
     def halt(self) -> None:
         """Stop the current motion where it is (servos stay powered and held)."""
         self._request(atom.STOP)

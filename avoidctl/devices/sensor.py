@@ -92,10 +92,10 @@ class LineReader:
     stats: LineStats = field(default_factory=LineStats)
     _buffer: bytes = b""
 
-    def feed(self, data: bytes) -> float | NoEcho | None:
-        """Parse every complete line in ``data``; the newest reading or no-echo, or None."""
+    def feed_all(self, data: bytes) -> list[float | NoEcho]:
+        """Parse every complete line in ``data``: its readings and no-echoes, in order."""
         self._buffer += data
-        newest: float | NoEcho | None = None
+        values: list[float | NoEcho] = []
         *lines, self._buffer = self._buffer.split(b"\n")
         if len(self._buffer) > MAX_LINE:  # a line that never ends is garbage
             lines.append(self._buffer)
@@ -111,11 +111,16 @@ class LineReader:
                 self.stats.last_bad = text[:40]
             elif isinstance(value, NoEcho):
                 self.stats.no_echo += 1
-                newest = value
+                values.append(value)
             else:
                 self.stats.readings += 1
-                newest = value
-        return newest
+                values.append(value)
+        return values
+
+    def feed(self, data: bytes) -> float | NoEcho | None:
+        """Parse every complete line in ``data``; the newest reading or no-echo, or None."""
+        values = self.feed_all(data)
+        return values[-1] if values else None
 
 
 class Sensor:
@@ -138,19 +143,34 @@ class Sensor:
                 Problem(f"cannot open the sensor port: {exc}", field="--sensor", source=self.port)
             ) from None
 
-    def read(self) -> float | None:
-        """The newest reading since the last call (no echo counts as missing), or None.
-
-        Raises SensorLost when the port fails; the caller decides to ``reopen``."""
+    def _bytes(self) -> bytes:
         import serial
 
         try:
             waiting = self._serial.in_waiting
-            data = self._serial.read(waiting or 1)
+            data: bytes = self._serial.read(waiting or 1)
         except (serial.SerialException, OSError) as exc:
             raise SensorLost(str(exc)) from None
+        return data
+
+    def read(self) -> float | None:
+        """The newest reading since the last call (no echo counts as missing), or None.
+
+        Raises SensorLost when the port fails; the caller decides to ``try_reopen``."""
+        data = self._bytes()
         value = self.reader.feed(data) if data else None
         return value if isinstance(value, float) else None
+
+    def lines(self) -> list[float | NoEcho]:
+        """Every reading and no-echo that arrived since the last call (calibration)."""
+        data = self._bytes()
+        return self.reader.feed_all(data) if data else []
+
+    def drain(self) -> None:
+        """Forget what arrived so far (readings taken before the object was in place)."""
+        while self._bytes():
+            pass
+        self.reader = LineReader(self.reader.stats)
 
     def try_reopen(self) -> bool:
         """One attempt to reopen the port (the loop calls it once a frame while lost)."""

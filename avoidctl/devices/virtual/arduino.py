@@ -73,6 +73,11 @@ class VirtualArduino:
         """Start the scene again from its first frame (when the run's loop starts)."""
         self._start = time.monotonic()
 
+    def hold(self, distance: float | None) -> None:
+        """From now on the sensor sees an object held at ``distance`` cm (None: nothing)."""
+        self.scene = [distance]
+        self.rewind()
+
     # faults, for tests
     def stall(self, seconds: float) -> None:
         self.stalled_until = time.monotonic() + seconds
