@@ -16,22 +16,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from avoidctl.names import Dominance, RelationshipName
+
 if TYPE_CHECKING:
     from avoidctl.pipeline import Pipeline, Setup
-    from avoidctl.profile import Dominance, RelationshipName
-
-
-class RelationshipOpt(StrEnum):
-    stranger = "stranger"
-    acquaintance = "acquaintance"
-    friend = "friend"
-    partner = "partner"
-
-
-class DominanceOpt(StrEnum):
-    low = "low"
-    medium = "medium"
-    high = "high"
 
 
 app = typer.Typer(
@@ -92,13 +80,13 @@ ProfileOpt = Annotated[
     ),
 ]
 RelOpt = Annotated[
-    RelationshipOpt | None,
+    RelationshipName | None,
     typer.Option(
         "--relationship", "-r", help="Who approaches; default: the profile's own `relationship`."
     ),
 ]
 DomOpt = Annotated[
-    DominanceOpt | None,
+    Dominance | None,
     typer.Option(
         "--dominance", "-d", help="The robot's Dominance; default: the profile's own `dominance`."
     ),
@@ -130,19 +118,13 @@ def _load(profile: str, sets: list[str] | None) -> Setup:
 
 def _pipeline(
     setup: Setup,
-    relationship: RelationshipOpt | RelationshipName | None,
-    dominance: DominanceOpt | Dominance | None,
+    relationship: RelationshipName | None,
+    dominance: Dominance | None,
     calibration: tuple[float, float] = (1.0, 0.0),
 ) -> Pipeline:
     from avoidctl.pipeline import Pipeline
-    from avoidctl.profile import Dominance, RelationshipName
 
-    return Pipeline.build(
-        setup,
-        RelationshipName(relationship.value) if relationship else None,
-        Dominance(dominance.value) if dominance else None,
-        calibration,
-    )
+    return Pipeline.build(setup, relationship, dominance, calibration)
 
 
 def _validate_each(files: list[Path], check: Callable[[Path], object]) -> None:
@@ -249,8 +231,8 @@ def replay(
     if side:
         profile = profile or side.get("profile")
         set_ = set_ if set_ is not None else side["overrides"]
-        relationship = relationship or RelationshipOpt(side["relationship"])
-        dominance = dominance or DominanceOpt(side["dominance"])
+        relationship = relationship or RelationshipName(side["relationship"])
+        dominance = dominance or Dominance(side["dominance"])
     if calibration is not None:
         from avoidctl.calibration import load as load_calibration
 
@@ -291,8 +273,8 @@ def _run_settings(log: Path) -> dict[str, Any]:
     try:
         side = json.loads(log.with_suffix(".json").read_text(encoding="utf-8"))
         settings: dict[str, Any] = {
-            "relationship": RelationshipOpt(side["relationship"]).value,
-            "dominance": DominanceOpt(side["dominance"]).value,
+            "relationship": RelationshipName(side["relationship"]).value,
+            "dominance": Dominance(side["dominance"]).value,
             "overrides": [str(x) for x in side.get("overrides", [])],
         }
         path = Path(side["profile"]["path"])
@@ -309,8 +291,8 @@ def _run_settings(log: Path) -> dict[str, Any]:
 def _compare(
     distance_log: Any,
     profile: str,
-    relationship: RelationshipOpt | None,
-    dominance: DominanceOpt | None,
+    relationship: RelationshipName | None,
+    dominance: Dominance | None,
     sets: list[str] | None,
     compare: CompareOpt | None,
     compare_profiles: str | None,
@@ -326,10 +308,10 @@ def _compare(
             settings.append((name, _pipeline(_load(name, sets), relationship, dominance)))
     elif compare is CompareOpt.relationship:
         setup = _load(profile, sets)
-        settings = [(r.value, _pipeline(setup, r, dominance)) for r in RelationshipOpt]
+        settings = [(r.value, _pipeline(setup, r, dominance)) for r in RelationshipName]
     else:
         setup = _load(profile, sets)
-        settings = [(d.value, _pipeline(setup, relationship, d)) for d in DominanceOpt]
+        settings = [(d.value, _pipeline(setup, relationship, d)) for d in Dominance]
     rows, traces = [], []
     for label, pipe in settings:
         summary, frames = trace(pipe, distance_log, label)
@@ -447,7 +429,7 @@ def run(
 def sweep(
     logs: Annotated[list[Path], typer.Argument(help="One or more distance logs (CSV).")],
     relationship: Annotated[
-        RelationshipOpt, typer.Option("--relationship", "-r", help="Who approaches (required).")
+        RelationshipName, typer.Option("--relationship", "-r", help="Who approaches (required).")
     ],
     param: Annotated[
         list[str],
@@ -483,7 +465,6 @@ def sweep(
     row per combination and log: the values, first_avoid_frame, avoid_count,
     mean_intensity, endurance_share — exactly what replay --set ... --json reports."""
     from avoidctl.log import read_distance_log
-    from avoidctl.profile import Dominance, RelationshipName
     from avoidctl.sweep import METRICS, parse_param, run_sweep
 
     params = [parse_param(spec) for spec in param]
@@ -509,8 +490,8 @@ def sweep(
         rows = run_sweep(
             setup,
             params,
-            RelationshipName(relationship.value),
-            Dominance(dominance.value) if dominance else None,
+            relationship,
+            dominance,
             distance_logs,
             lambda done, total: bar.update(task, completed=done, total=total),
         )
@@ -760,7 +741,7 @@ def calibrate_show(as_json: JsonOpt = False) -> None:
 @calibrate_app.command("curve")
 def calibrate_curve(
     relationship: Annotated[
-        RelationshipOpt, typer.Option("--relationship", "-r", help="Whose curve.")
+        RelationshipName, typer.Option("--relationship", "-r", help="Whose curve.")
     ],
     point: Annotated[
         list[str],
@@ -778,7 +759,7 @@ def calibrate_curve(
     30, 50 and 100 cm with the relationship's tolerance and decay; --write stores it,
     keeping the file's comments and layout."""
     from avoidctl.briefing import frames_to_avoidance
-    from avoidctl.profile import Anchor, Relationship, RelationshipName
+    from avoidctl.profile import Anchor, Relationship
 
     if len(point) != 2:
         raise _usage("--point is needed exactly twice: --point D1:N1 --point D2:N2")
@@ -802,9 +783,7 @@ def calibrate_curve(
     a, b = rel.curve()
     name = relationship.value
     setup = _load(profile, [f"{name}.a={a!r}", f"{name}.b={b!r}"])
-    table = frames_to_avoidance(
-        _pipeline(setup, RelationshipName(name), None), (10, 20, 30, 50, 100)
-    )
+    table = frames_to_avoidance(_pipeline(setup, relationship, None), (10, 20, 30, 50, 100))
     if write:
         _write_curve(setup, name, a, b, anchors)
     if as_json:
@@ -967,7 +946,6 @@ def profiles_curves(
     """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,
     with Hall's zones, the sensor's range and each personal-space cut-off (plot extra)."""
     from avoidctl.plots import check_output, curves_figure, save
-    from avoidctl.profile import RelationshipName
 
     check_output(out)
     p = _load(name, set_).loaded.profile
@@ -1010,7 +988,6 @@ def motions_list(profile: ProfileOpt = "default", as_json: JsonOpt = False) -> N
     from avoidctl import library
     from avoidctl.errors import InputError
     from avoidctl.motion import load_motion
-    from avoidctl.profile import Dominance
 
     used: dict[str, list[str]] = {}
     prof = _load(profile, None).loaded.profile
@@ -1154,7 +1131,6 @@ def motions_preview(
     from avoidctl.motion import check_in_envelope, load_motion
     from avoidctl.pipeline import animator_for
     from avoidctl.plots import check_output, save_motion_preview
-    from avoidctl.profile import RelationshipName
 
     target = out or Path(f"{Path(name).stem}.png")
     check_output(target)
@@ -1162,8 +1138,7 @@ def motions_preview(
     loaded = load_motion(name)
     check_in_envelope(loaded, setup.loaded.profile)
     motion = loaded.motion
-    rel = RelationshipName(relationship.value) if relationship else None
-    animator = animator_for(setup, motion, rel)
+    animator = animator_for(setup, motion, relationship)
     if motion.kind.value == "endurance":
         rate = animator.endurance.tempo(intensity)
         seconds = motion.duration_s / rate

@@ -64,3 +64,24 @@ def find(kind: Kind, name: str) -> Path | None:
 
 def looks_like_path(text: str) -> bool:
     return os.sep in text or "/" in text or text.endswith((".yaml", ".yml"))
+
+
+def resolve(kind: Kind, name_or_path: str, option: str) -> Path:
+    """A path as given, or a name looked up in the search folders; an unknown name is the
+    user's error, listing where we looked and what there is."""
+    if looks_like_path(name_or_path) or Path(name_or_path).is_file():
+        return Path(name_or_path)
+    found = find(kind, name_or_path)
+    if found is None:
+        from avoidctl.errors import InputError, Problem
+
+        names = ", ".join(e.name for e in entries(kind)) or "none"
+        looked = ", ".join(str(d) for d in search_dirs(kind))
+        what = "profile" if kind == "personalities" else kind.removesuffix("s")
+        raise InputError(
+            Problem(
+                f"no {what} named {name_or_path!r} (looked in {looked}); available: {names}",
+                field=option,
+            )
+        )
+    return found

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from enum import StrEnum
 from statistics import median
 
-from avoidctl.profile import Dominance, Profile, RelationshipName
+from avoidctl.names import Dominance, RelationshipName
+from avoidctl.profile import Profile
 from avoidctl.rate import FPS
 
 

@@ -18,7 +18,8 @@ from pydantic import Field, field_validator, model_validator
 
 from avoidctl import library
 from avoidctl.errors import InputError, Problem
-from avoidctl.profile import Joints, Profile, RelationshipName, StrictModel
+from avoidctl.names import RelationshipName
+from avoidctl.profile import Joints, Profile, StrictModel
 from avoidctl.rate import FPS
 from avoidctl.yamlfile import YamlDocument, read_yaml, validate
 
@@ -172,13 +173,7 @@ class LoadedMotion:
 
 
 def resolve_motion_path(name_or_path: str) -> Path:
-    if library.looks_like_path(name_or_path) or Path(name_or_path).is_file():
-        return Path(name_or_path)
-    found = library.find("motions", name_or_path)
-    if found is None:
-        names = ", ".join(e.name for e in library.entries("motions")) or "none"
-        raise InputError(Problem(f"no motion named {name_or_path!r}; available: {names}"))
-    return found
+    return library.resolve("motions", name_or_path, "motion")
 
 
 def load_motion(name_or_path: str) -> LoadedMotion:

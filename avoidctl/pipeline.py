@@ -22,14 +22,8 @@ from avoidctl.motion import (
     load_motion,
     resolve_motion_path,
 )
-from avoidctl.profile import (
-    Dominance,
-    LoadedProfile,
-    Profile,
-    RelationshipName,
-    apply_overrides,
-    load_profile,
-)
+from avoidctl.names import Dominance, RelationshipName
+from avoidctl.profile import LoadedProfile, Profile, apply_overrides, load_profile
 from avoidctl.yamlfile import validate
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import copy
 import math
-from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -18,20 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from avoidctl import library
 from avoidctl.errors import InputError, Problem
+from avoidctl.names import Dominance, RelationshipName
 from avoidctl.yamlfile import YamlDocument, read_yaml, validate
-
-
-class RelationshipName(StrEnum):
-    stranger = "stranger"
-    acquaintance = "acquaintance"
-    friend = "friend"
-    partner = "partner"
-
-
-class Dominance(StrEnum):
-    low = "low"
-    medium = "medium"
-    high = "high"
 
 
 class StrictModel(BaseModel):
@@ -248,20 +235,7 @@ class LoadedProfile:
 
 
 def resolve_profile_path(name_or_path: str) -> Path:
-    """A path as given, or a profile name looked up in the search folders."""
-    if library.looks_like_path(name_or_path) or Path(name_or_path).is_file():
-        return Path(name_or_path)
-    found = library.find("personalities", name_or_path)
-    if found is None:
-        names = ", ".join(e.name for e in library.entries("personalities")) or "none"
-        looked = ", ".join(str(d) for d in library.search_dirs("personalities"))
-        raise InputError(
-            Problem(
-                f"no profile named {name_or_path!r} (looked in {looked}); available: {names}",
-                field="--profile",
-            )
-        )
-    return found
+    return library.resolve("personalities", name_or_path, "--profile")
 
 
 def load_profile(name_or_path: str = "default") -> LoadedProfile:

@@ -23,8 +23,8 @@ import numpy as np
 from avoidctl.errors import InputError, Problem
 from avoidctl.log import DistanceLog
 from avoidctl.model import Params, State, momentary_dislike, step
+from avoidctl.names import Dominance, RelationshipName
 from avoidctl.pipeline import Pipeline, Setup, with_overrides
-from avoidctl.profile import Dominance, RelationshipName
 from avoidctl.rate import FPS
 
 MAX_COMBINATIONS = 1_000_000

@@ -12,8 +12,8 @@ import pytest
 
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.model import Params
+from avoidctl.names import Dominance, RelationshipName
 from avoidctl.pipeline import Pipeline, load
-from avoidctl.profile import Dominance, RelationshipName
 
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"

@@ -13,8 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.log import read_distance_log
+from avoidctl.names import Dominance, RelationshipName
 from avoidctl.pipeline import Pipeline, load
-from avoidctl.profile import Dominance, RelationshipName
 from avoidctl.replay import replay, trace
 from avoidctl.sweep import avoidance_frames, parse_param, run_sweep
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli

@@ -363,3 +363,31 @@ def test_writing_into_a_shipped_profile_is_refused(tmp_path: Path) -> None:
         cwd=tmp_path,
     )
     assert result.returncode == 2 and "shipped with avoidctl" in result.stderr
+
+
+def test_ctrl_c_while_recording_holds_the_servos_and_writes_nothing(tmp_path: Path) -> None:
+    import signal
+
+    (tmp_path / "motions").mkdir()
+    with VirtualMyCobot(angles=NEUTRAL) as cobot:
+        proc = interactive(
+            "motions",
+            "record",
+            "half",
+            "--kind",
+            "endurance",
+            "--arm",
+            cobot.path,
+            "--yes",
+            cwd=tmp_path,
+            config=tmp_path / "config",
+        )
+        wait_for(proc, "Enter: keyframe")
+        say(proc, "\n")
+        wait_for(proc, "keyframe 1")
+        assert not cobot.state.servos_held
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=30)
+        assert proc.returncode != 0
+        assert cobot.state.servos_held
+    assert list((tmp_path / "motions").iterdir()) == []

@@ -94,7 +94,9 @@ def test_vanished_sensor_exits_3_with_the_arm_at_neutral(
     tmp_path: Path, arm: VirtualMyCobot
 ) -> None:
     log = tmp_path / "run.csv"
-    sensor = VirtualArduino(hand_at(10.0)).start()
+    # through a link, as a USB device has a name of its own: a pty number freed by the
+    # unplug may be handed to another pty, which the run must not take for the sensor
+    sensor = VirtualArduino(hand_at(10.0), link=tmp_path / "ttyACM-virtual").start()
     try:
         proc = start_run(sensor.path, arm.path, log)
         wait_rows(log, 25)

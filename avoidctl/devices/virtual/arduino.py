@@ -15,13 +15,15 @@ import threading
 import time
 from pathlib import Path
 
-from avoidctl.devices.virtual.pty import Pty
+from avoidctl.devices.virtual.pty import PtyDevice
 from avoidctl.rate import FPS
 
 PING_PERIOD_S = 0.06
 
 
-class VirtualArduino:
+class VirtualArduino(PtyDevice):
+    name = "virtual-arduino"
+
     def __init__(
         self,
         scene: list[float | None],
@@ -36,7 +38,6 @@ class VirtualArduino:
         self.noise = noise
         self.loop = loop
         self.line_format = line_format
-        self.pty = Pty(link)
         self.random = random.Random(seed)
         self.period_s = PING_PERIOD_S
         self.stalled_until = 0.0
@@ -45,29 +46,8 @@ class VirtualArduino:
         self.lines_sent = 0
         self.streaming = True
         self._start = time.monotonic()
-        self._stop = threading.Event()
         self._lock = threading.Lock()
-        self._thread = threading.Thread(target=self._serve, name="virtual-arduino", daemon=True)
-
-    @property
-    def path(self) -> str:
-        return self.pty.path
-
-    def start(self) -> VirtualArduino:
-        self._start = time.monotonic()
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2)
-        self.pty.close()
-
-    def __enter__(self) -> VirtualArduino:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
+        super().__init__(link)
 
     def rewind(self) -> None:
         """Start the scene again from its first frame (when the run's loop starts)."""

@@ -30,7 +30,7 @@ from avoidctl.devices.atom import (
     encode_angles,
     split_frames,
 )
-from avoidctl.devices.virtual.pty import Pty
+from avoidctl.devices.virtual.pty import PtyDevice
 
 MAX_DEG_PER_S = 150.0
 TICK_S = 0.005
@@ -53,9 +53,10 @@ class ArmState:
     fresh_mode: int = 0
 
 
-class VirtualMyCobot:
+class VirtualMyCobot(PtyDevice):
+    name = "virtual-mycobot"
+
     def __init__(self, *, angles: list[float] | None = None, link: Path | None = None) -> None:
-        self.pty = Pty(link)
         self.state = ArmState()
         if angles is not None:
             self.state.angles = list(angles)
@@ -66,31 +67,8 @@ class VirtualMyCobot:
         self._pending: list[tuple[float, bytes]] = []
         self._buffer = b""
         self._start = time.monotonic()
-        self._stop = threading.Event()
         self.lock = threading.Lock()
-        self._thread = threading.Thread(target=self._serve, name="virtual-mycobot", daemon=True)
-
-    @property
-    def path(self) -> str:
-        return self.pty.path
-
-    def start(self) -> VirtualMyCobot:
-        self._thread.start()
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2)
-        self.pty.close()
-
-    def __enter__(self) -> VirtualMyCobot:
-        return self.start()
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
-
-    def rewind(self) -> None:
-        """Nothing to restart: the arm has no script."""
+        super().__init__(link)
 
     def vanish(self) -> None:
         with self.lock:

@@ -11,8 +11,10 @@ from __future__ import annotations
 import contextlib
 import os
 import select
+import threading
 import tty
 from pathlib import Path
+from typing import Self
 
 from avoidctl.errors import InputError, Problem
 
@@ -81,3 +83,40 @@ class Pty:
 
     def close(self) -> None:
         self.unplug()
+
+
+class PtyDevice:
+    """A virtual device: a pty and a thread serving it, started and stopped together."""
+
+    name = "virtual-device"
+
+    def __init__(self, link: Path | None = None) -> None:
+        self.pty = Pty(link)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name=self.name, daemon=True)
+
+    @property
+    def path(self) -> str:
+        return self.pty.path
+
+    def start(self) -> Self:
+        self.rewind()
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.pty.close()
+
+    def rewind(self) -> None:
+        """Start the device's script again (when a run's loop starts); none by default."""
+
+    def __enter__(self) -> Self:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def _serve(self) -> None:
+        raise NotImplementedError
