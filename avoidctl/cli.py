@@ -744,11 +744,19 @@ def calibrate_curve(
         RelationshipName, typer.Option("--relationship", "-r", help="Whose curve.")
     ],
     point: Annotated[
-        list[str],
+        list[str] | None,
         typer.Option(
             "--point", help="DISTANCE_CM:N, twice: the curve passes exactly through both."
         ),
-    ],
+    ] = None,
+    zone: Annotated[
+        str | None,
+        typer.Option(
+            help="Instead of --point: a Hall zone (intimate, personal, social, public); the "
+            "curve passes through the profile's zone_n.near at its near bound and "
+            "zone_n.far at its far bound."
+        ),
+    ] = None,
     profile: ProfileOpt = "default",
     write: Annotated[
         bool, typer.Option("--write", help="Store the curve in the profile file.")
@@ -759,10 +767,19 @@ def calibrate_curve(
     30, 50 and 100 cm with the relationship's tolerance and decay; --write stores it,
     keeping the file's comments and layout."""
     from avoidctl.briefing import frames_to_avoidance
+    from avoidctl.names import HALL_ZONES_CM
     from avoidctl.profile import Anchor, Relationship
 
-    if len(point) != 2:
-        raise _usage("--point is needed exactly twice: --point D1:N1 --point D2:N2")
+    if zone is not None:
+        if point:
+            raise _usage("give either --zone or two --point, not both")
+        if zone not in HALL_ZONES_CM:
+            raise _usage(f"--zone must be one of {', '.join(HALL_ZONES_CM)}")
+        near, far = HALL_ZONES_CM[zone]
+        convention = _load(profile, None).loaded.profile.zone_n
+        point = [f"{near:g}:{convention.near!r}", f"{far:g}:{convention.far!r}"]
+    if not point or len(point) != 2:
+        raise _usage("--point is needed exactly twice: --point D1:N1 --point D2:N2 (or --zone)")
     try:
         anchors = [
             Anchor(distance_cm=float(p.split(":")[0]), n=float(p.split(":")[1])) for p in point
@@ -791,8 +808,12 @@ def calibrate_curve(
         return
     print(f"{name}: n = {a:.6g} * exp({b:.6g} * d)")
     for distance, frames in table.items():
-        shown = "never (endures)" if frames is None else f"frame {frames} ({frames / 10:.1f} s)"
-        print(f"  a hand held at {distance} cm: avoidance at {shown}")
+        shown = (
+            "endured, never avoided"
+            if frames is None
+            else f"avoided at frame {frames} ({frames / 10:.1f} s)"
+        )
+        print(f"  a hand held at {distance} cm: {shown}")
     if write:
         print(f"written to {setup.loaded.path}")
 

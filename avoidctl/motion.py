@@ -218,6 +218,9 @@ def check_in_envelope(loaded: LoadedMotion, profile: Profile) -> None:
                 "an endurance loop must end at the neutral pose (where it starts again)",
             )
         )
+    if len(problems) > 4:  # the first few say what is wrong; the rest would drown them
+        more = len(problems) - 3
+        problems = [*problems[:3], Problem(f"... and {more} more like these", source=str(loaded.path))]
     if problems:
         raise InputError(problems)
 

@@ -1,5 +1,5 @@
-"""The relationships and Dominance levels, as plain enums: shared by the profile models
-and the CLI's options without importing pydantic at start-up."""
+"""Names shared by the models, the CLI and the figures without importing pydantic at
+start-up: the relationships, the Dominance levels, and Hall's proxemic zones."""
 
 from enum import StrEnum
 
@@ -15,3 +15,12 @@ class Dominance(StrEnum):
     low = "low"
     medium = "medium"
     high = "high"
+
+
+# Hall's proxemic zones, near and far bound in cm.
+HALL_ZONES_CM: dict[str, tuple[float, float]] = {
+    "intimate": (0.0, 46.0),
+    "personal": (46.0, 122.0),
+    "social": (122.0, 366.0),
+    "public": (366.0, 762.0),
+}

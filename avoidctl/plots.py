@@ -10,6 +10,7 @@ from typing import Any
 from avoidctl.envelope import Command
 from avoidctl.errors import InputError, Problem, check_output_path
 from avoidctl.kinematics import joint_positions
+from avoidctl.names import HALL_ZONES_CM
 from avoidctl.rate import FRAME_S
 
 FORMATS = (".png", ".svg", ".gif", ".pdf")
@@ -140,13 +141,6 @@ def _save_gif(fig: Any, out: Path, commands: list[Command]) -> None:
 
 # --- the paper's figures from logs and profiles ------------------------------------
 
-HALL_ZONES = (
-    ("intimate", 0, 46),
-    ("personal", 46, 122),
-    ("social", 122, 366),
-    ("public", 366, 762),
-)
-
 
 @dataclass(frozen=True)
 class Trace:
@@ -275,7 +269,7 @@ def curves_figure(
     far = 500.0
     shades = ("#f4d6d6", "#f7e7cf", "#e3efd9", "#dbe6f3")
     top = max(a for _, a, _, _ in curves) * 1.15
-    for (zone, start, end), colour in zip(HALL_ZONES, shades, strict=True):
+    for (zone, (start, end)), colour in zip(HALL_ZONES_CM.items(), shades, strict=True):
         ax.axvspan(start, min(end, far), color=colour, zorder=0)
         ax.text(
             (start + min(end, far)) / 2,

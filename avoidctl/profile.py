@@ -158,6 +158,19 @@ JointRange = tuple[float, float]
 Joints = tuple[float, float, float, float, float, float]
 
 
+class ZoneConvention(StrictModel):
+    """n at the near and far bound of a Hall zone (``calibrate curve --zone``)."""
+
+    near: Positive = 0.8
+    far: Positive = 0.2
+
+    @model_validator(mode="after")
+    def _falls(self) -> ZoneConvention:
+        if self.far >= self.near:
+            raise ValueError("near must be greater than far: dislike grows closer")
+        return self
+
+
 class Safety(StrictModel):
     """The envelope every joint target passes through before it reaches the arm."""
 
@@ -202,6 +215,10 @@ class Profile(StrictModel):
     missing_reading: MissingReading = MissingReading()
     median_window: Annotated[int, Field(ge=1, le=99)] = Field(
         1, description="median over the last N raw readings; 1 = off"
+    )
+    zone_n: ZoneConvention = Field(
+        ZoneConvention(),
+        description="n at a Hall zone's near and far bound (calibrate curve --zone)",
     )
     safety: Safety
     robot: Robot

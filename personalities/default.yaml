@@ -21,6 +21,9 @@ missing_reading:
   hold_s: 0.5           # a lost reading keeps the last one for 5 frames (10 fps)
   then_cm: 700          # then counts as nobody there (same as above_max_cm)
 median_window: 1        # median over the last N raw readings; 1 = off, as in the paper
+zone_n:                 # `calibrate curve --zone Z` fits n through Z's bounds (Hall):
+  near: 0.8             # n at the zone's near bound (as the stranger's anchor at 46 cm)
+  far: 0.2              # n at its far bound
 
 robot:
   # Neutral waiting pose, J1..J6 degrees: leaning a little toward the sensor side (+x),

@@ -391,3 +391,27 @@ def test_ctrl_c_while_recording_holds_the_servos_and_writes_nothing(tmp_path: Pa
         assert proc.returncode != 0
         assert cobot.state.servos_held
     assert list((tmp_path / "motions").iterdir()) == []
+
+
+def test_curve_from_a_hall_zone_uses_the_profiles_convention() -> None:
+    by_zone = json.loads(
+        run_cli("calibrate", "curve", "-r", "stranger", "--zone", "personal", "--json").stdout
+    )
+    by_points = json.loads(
+        run_cli(
+            "calibrate",
+            "curve",
+            "-r",
+            "stranger",
+            "--point",
+            "46:0.8",
+            "--point",
+            "122:0.2",
+            "--json",
+        ).stdout
+    )
+    assert (by_zone["a"], by_zone["b"]) == (by_points["a"], by_points["b"])
+    text = run_cli("calibrate", "curve", "-r", "stranger", "--zone", "personal")
+    assert "a hand held at 100 cm: endured, never avoided" in text.stdout
+    bad = run_cli("calibrate", "curve", "-r", "stranger", "--zone", "outer")
+    assert bad.returncode == 2 and "intimate, personal, social, public" in bad.stderr
