@@ -145,6 +145,17 @@ class Animator:
 
     def animate(self, pose: Pose, frame: Frame) -> tuple[Pose, Command]:
         phase = frame.phase
+        if (
+            phase is Phase.idle
+            and pose.source is Phase.idle
+            and pose.blend_left == 0
+            and pose.tau == 0.0
+            and pose.amplitude == 0.0
+            and pose.offset == ZERO
+            and pose.sent == self.neutral
+        ):  # resting at neutral: the full computation below would give this very pose
+            neutral = self.neutral
+            return pose, self.envelope.enforce(neutral, neutral, self.neutral_speed, False)
         tau, amplitude = pose.tau, pose.amplitude
         avoid_t, scale, avoid_speed = pose.avoid_t, pose.avoid_scale, pose.avoid_speed
         # the endurance clock and amplitude

@@ -4,8 +4,6 @@ Heavy modules (pydantic, pymycobot, numpy) are imported inside the commands that
 them, so ``avoidctl --help`` starts as fast as typer itself.
 """
 
-from __future__ import annotations
-
 import contextlib
 import json
 import sys
@@ -110,18 +108,18 @@ def _console() -> Any:
     return Console()
 
 
-def _load(profile: str, sets: list[str] | None) -> Setup:
+def _load(profile: str, sets: list[str] | None) -> "Setup":
     from avoidctl.pipeline import load
 
     return load(profile, sets or [])
 
 
 def _pipeline(
-    setup: Setup,
+    setup: "Setup",
     relationship: RelationshipName | None,
     dominance: Dominance | None,
     calibration: tuple[float, float] = (1.0, 0.0),
-) -> Pipeline:
+) -> "Pipeline":
     from avoidctl.pipeline import Pipeline
 
     return Pipeline.build(setup, relationship, dominance, calibration)
@@ -818,7 +816,7 @@ def calibrate_curve(
         print(f"written to {setup.loaded.path}")
 
 
-def _writable_profile(setup: Setup) -> Path:
+def _writable_profile(setup: "Setup") -> Path:
     """The profile file to write into: never one shipped with avoidctl."""
     from avoidctl import library
 
@@ -831,7 +829,7 @@ def _writable_profile(setup: Setup) -> Path:
     return setup.loaded.path
 
 
-def _write_curve(setup: Setup, name: str, a: float, b: float, anchors: list[Any]) -> None:
+def _write_curve(setup: "Setup", name: str, a: float, b: float, anchors: list[Any]) -> None:
     """a and b into the profile; a relationship given by anchors gets the two points as
     its anchors (the same curve), so that no line of the file, nor its comment, is lost."""
     from avoidctl.profile_edit import edit_profile

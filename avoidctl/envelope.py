@@ -46,13 +46,21 @@ class Envelope:
         """The target moved at most ``max_step`` from ``previous`` per joint, then clipped to
         the limits (``previous`` is inside them, so the step bound still holds), and the
         speed made an int within 1..cap."""
+        cap = self.speed_cap(approaches_person)
+        sent_speed = min(max(round(speed), 1), cap) if math.isfinite(speed) else 1
+        if wanted == previous:  # holding still: previous is already inside the envelope
+            return Command(previous, sent_speed)
         step = self.max_step
         out = []
         for want, prev, (lo, hi) in zip(wanted, previous, self.limits, strict=True):
-            if not math.isfinite(want):  # never happens by design; hold the joint if it does
-                want = prev
-            x = min(max(want, prev - step), prev + step)
-            out.append(min(max(x, lo), hi))
-        cap = self.speed_cap(approaches_person)
-        sent_speed = min(max(round(speed), 1), cap) if math.isfinite(speed) else 1
+            x = want if math.isfinite(want) else prev  # never happens by design; hold if it does
+            if x > prev + step:
+                x = prev + step
+            elif x < prev - step:
+                x = prev - step
+            if x < lo:
+                x = lo
+            elif x > hi:
+                x = hi
+            out.append(x)
         return Command((out[0], out[1], out[2], out[3], out[4], out[5]), sent_speed)

@@ -220,7 +220,8 @@ def check_in_envelope(loaded: LoadedMotion, profile: Profile) -> None:
         )
     if len(problems) > 4:  # the first few say what is wrong; the rest would drown them
         more = len(problems) - 3
-        problems = [*problems[:3], Problem(f"... and {more} more like these", source=str(loaded.path))]
+        tail = Problem(f"... and {more} more like these", source=str(loaded.path))
+        problems = [*problems[:3], tail]
     if problems:
         raise InputError(problems)
 
