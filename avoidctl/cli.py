@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from avoidctl.names import Dominance, RelationshipName
+from avoidctl.names import PI_ARM_PORT, Dominance, RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.pipeline import Pipeline, Setup
@@ -100,6 +100,16 @@ SetOpt = Annotated[
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs instead of tables.")]
+SensorOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--sensor", help="Arduino port (device path or pyserial URL); default: found by USB."
+    ),
+]
+ArmPortOpt = Annotated[str, typer.Option("--arm", help="myCobot 280 port.")]
+YesOpt = Annotated[
+    bool, typer.Option("--yes", help="Do not ask before releasing the servos (scripts).")
+]
 
 
 def _console() -> Any:
@@ -346,12 +356,7 @@ def run(
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    sensor: Annotated[
-        str | None,
-        typer.Option(
-            help="Arduino port: a device path or any pyserial URL; default: found by USB VID/PID."
-        ),
-    ] = None,
+    sensor: SensorOpt = None,
     sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
     arm: Annotated[
         str | None,
@@ -401,7 +406,7 @@ def run(
     sensor is lost, 4 when the arm is lost, 2 for bad input. On every stop the arm
     returns slowly to neutral and stays powered with its servos held.
     """
-    from avoidctl.run import DEFAULT_ARM_PORT, RunOptions
+    from avoidctl.run import RunOptions
     from avoidctl.run import run as run_loop
 
     if sim and (sensor is not None or arm is not None):
@@ -411,7 +416,7 @@ def run(
     options = RunOptions(
         sensor=sensor,
         sensor_baud=sensor_baud,
-        arm=arm or DEFAULT_ARM_PORT,
+        arm=arm or PI_ARM_PORT,
         arm_baud=arm_baud,
         duration_s=duration,
         log=log,
@@ -531,23 +536,11 @@ def _write_rows(rows: list[dict[str, Any]], out: Path | None) -> None:
             print(f"wrote {len(rows)} rows to {out}", file=sys.stderr)
 
 
-SensorOpt = Annotated[
-    str | None,
-    typer.Option(
-        "--sensor", help="Arduino port (device path or pyserial URL); default: found by USB."
-    ),
-]
-ArmPortOpt = Annotated[str, typer.Option("--arm", help="myCobot 280 port.")]
-YesOpt = Annotated[
-    bool, typer.Option("--yes", help="Do not ask before releasing the servos (scripts).")
-]
-
-
 @calibrate_app.callback()
 def calibrate(
     ctx: typer.Context,
     sensor: SensorOpt = None,
-    arm: ArmPortOpt = "/dev/ttyAMA0",
+    arm: ArmPortOpt = PI_ARM_PORT,
     profile: ProfileOpt = "default",
     yes: YesOpt = False,
 ) -> None:
@@ -683,7 +676,7 @@ def _released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
 
 @calibrate_app.command("pose")
 def calibrate_pose(
-    arm: ArmPortOpt = "/dev/ttyAMA0",
+    arm: ArmPortOpt = PI_ARM_PORT,
     arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
     profile: ProfileOpt = "default",
     yes: YesOpt = False,
@@ -1083,7 +1076,7 @@ def motions_validate(
 def motions_record(
     name: Annotated[str, typer.Argument(help="Name of the new motion (motions/NAME.yaml).")],
     kind: Annotated[str, typer.Option(help="endurance or avoidance.")],
-    arm: ArmPortOpt = "/dev/ttyAMA0",
+    arm: ArmPortOpt = PI_ARM_PORT,
     arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
     profile: ProfileOpt = "default",
     folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path("motions"),

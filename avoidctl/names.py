@@ -24,3 +24,6 @@ HALL_ZONES_CM: dict[str, tuple[float, float]] = {
     "social": (122.0, 366.0),
     "public": (366.0, 762.0),
 }
+
+# The myCobot 280 Pi talks to its Atom controller on this port (pymycobot's PI_PORT).
+PI_ARM_PORT = "/dev/ttyAMA0"

@@ -29,13 +29,13 @@ from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, Problem
 from avoidctl.liveview import Snapshot, View, make_view
 from avoidctl.log import FrameWriter, frame_row
+from avoidctl.names import PI_ARM_PORT
 from avoidctl.pipeline import Pipeline, StepState
 from avoidctl.profile import resolved
 from avoidctl.reload import ProfileWatcher
 from avoidctl.summary import Summary
 from avoidctl.timing import Ticker, Timing
 
-DEFAULT_ARM_PORT = "/dev/ttyAMA0"
 EXIT_OK = 0
 EXIT_SENSOR_LOST = 3
 EXIT_ARM_LOST = 4
@@ -48,7 +48,7 @@ RELOAD_EVERY_FRAMES = 10
 class RunOptions:
     sensor: str | None = None
     sensor_baud: int = 115200
-    arm: str = DEFAULT_ARM_PORT
+    arm: str = PI_ARM_PORT
     arm_baud: int = 1_000_000
     duration_s: float | None = None
     log: Path | None = None
