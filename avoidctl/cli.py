@@ -645,6 +645,11 @@ def _measure(
     return stations, serial_number
 
 
+class Interrupted(Exception):
+    """Ctrl-C while the servos are released: they are held again, nothing is written,
+    and the command ends with status 130 (click would turn a KeyboardInterrupt into 1)."""
+
+
 @contextlib.contextmanager
 def _released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
     """The arm with its servos released for hand-guiding, after a warning and a
@@ -660,8 +665,14 @@ def _released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
         print("Type yes and Enter to release the servos: ", end="", flush=True)
         if sys.stdin.readline().strip().lower() not in ("y", "yes"):
             raise _usage("not confirmed: the servos were not released and nothing was changed")
+    import signal
+
+    def interrupted(signum: int, _frame: object) -> None:
+        raise Interrupted(signum)
+
     arm = MyCobotArm(port, baud)
     arm.open()
+    previous = signal.signal(signal.SIGINT, interrupted)
     try:
         arm.connect()
         arm.release()
@@ -671,6 +682,7 @@ def _released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
             arm.hold()
             print("servos held again", flush=True)
     finally:
+        signal.signal(signal.SIGINT, previous)
         arm.close()
 
 
@@ -1177,3 +1189,6 @@ def main() -> None:
     except InputError as exc:
         print(f"avoidctl: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except Interrupted:
+        print("avoidctl: interrupted: the servos are held, nothing was written", file=sys.stderr)
+        sys.exit(130)

@@ -387,8 +387,8 @@ def test_ctrl_c_while_recording_holds_the_servos_and_writes_nothing(tmp_path: Pa
         wait_for(proc, "keyframe 1")
         assert not cobot.state.servos_held
         proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=30)
-        assert proc.returncode != 0
+        _out, err = proc.communicate(timeout=30)
+        assert proc.returncode == 130 and "servos are held" in err
         assert cobot.state.servos_held
     assert list((tmp_path / "motions").iterdir()) == []
 
