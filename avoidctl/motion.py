@@ -179,6 +179,10 @@ def resolve_motion_path(name_or_path: str) -> Path:
 def load_motion(name_or_path: str) -> LoadedMotion:
     path = resolve_motion_path(name_or_path)
     doc = read_yaml(path)
+    if isinstance(doc.data, dict) and "relationships" in doc.data and "keyframes" not in doc.data:
+        raise InputError(
+            doc.problem((), "this is a profile, not a motion file: try avoidctl profiles validate")
+        )
     return LoadedMotion(validate(Motion, doc), path, doc)
 
 

@@ -259,6 +259,10 @@ def load_profile(name_or_path: str = "default") -> LoadedProfile:
     """Load and validate a profile (overrides and motions: see ``pipeline.load``)."""
     path = resolve_profile_path(name_or_path)
     doc = read_yaml(path)
+    if isinstance(doc.data, dict) and "keyframes" in doc.data and "relationships" not in doc.data:
+        raise InputError(
+            doc.problem((), "this is a motion file, not a profile: try avoidctl motions validate")
+        )
     return LoadedProfile(validate(Profile, doc), path, doc)
 
 

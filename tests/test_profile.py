@@ -279,3 +279,11 @@ def test_new_profile_name_may_end_in_yaml(tmp_path: Path) -> None:
 def test_version() -> None:
     result = run_cli("--version")
     assert result.returncode == 0 and result.stdout.startswith("avoidctl 0.")
+
+
+def test_a_motion_file_given_as_a_profile_and_the_reverse() -> None:
+    motion = REPO / "motions" / "strike.yaml"
+    result = run_cli("profiles", "validate", str(motion))
+    assert result.returncode == 2 and "this is a motion file, not a profile" in result.stderr
+    result = run_cli("motions", "validate", str(DEFAULT_PROFILE))
+    assert result.returncode == 2 and "this is a profile, not a motion file" in result.stderr
