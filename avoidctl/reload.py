@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import threading
-from pathlib import Path
 
 from avoidctl.errors import InputError
 from avoidctl.pipeline import Pipeline, load
@@ -58,6 +57,3 @@ class ProfileWatcher:
             result, self._result = self._result, None
         return result
 
-    @property
-    def file(self) -> Path:
-        return self.path

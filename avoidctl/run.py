@@ -331,7 +331,7 @@ def _loop(
         outcome = watcher.take()
         if isinstance(outcome, Pipeline):
             pipeline = outcome
-            status = f"profile reloaded from {watcher.file} at frame {frame.frame}"
+            status = f"profile reloaded from {watcher.path} at frame {frame.frame}"
             view.message(status)
             for line in briefing(pipeline)[1:-1]:
                 view.message(f"  now: {line}")

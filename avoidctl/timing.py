@@ -11,15 +11,15 @@ from avoidctl.rate import FRAME_S
 
 
 class Ticker:
-    """Frame k starts at t0 + k * period on the monotonic clock: no drift. A frame that
-    starts late is counted as an overrun; when the loop falls a whole period behind,
-    the missed deadlines are skipped (and counted), never silently stretched."""
+    """Frame k starts at t0 + k * period on the monotonic clock: no drift. A frame whose
+    work runs past the next deadline is an overrun (Timing counts it); when the loop
+    falls a whole period behind, the missed deadlines are skipped and counted here,
+    never silently stretched."""
 
     def __init__(self, period_s: float = FRAME_S) -> None:
         self.period_s = period_s
         self.t0 = 0.0
         self.index = -1
-        self.overruns = 0
         self.skipped = 0
 
     def start(self) -> None:
@@ -37,7 +37,6 @@ class Ticker:
         elif now - deadline > self.period_s:
             behind = int((now - deadline) / self.period_s)
             self.skipped += behind
-            self.overruns += 1
             self.index += behind
             deadline = self.t0 + self.index * self.period_s
         return deadline, now

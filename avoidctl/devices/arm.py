@@ -87,8 +87,6 @@ class MyCobotArm:
         self._pending: list[tuple[int, float]] = []  # (cmd, time sent), oldest first
         self._last: Command | None = None
         self._last_write = 0.0
-        self.sent = 0
-        self.unexpected_replies = 0
 
     # --- writing once, reading replies ourselves ------------------------------------
     def _write(self, cmd: int, call: Any) -> None:
@@ -114,8 +112,7 @@ class MyCobotArm:
         replies = []
         for cmd, payload in frames:
             index = next((i for i, (c, _) in enumerate(self._pending) if c == cmd), None)
-            if index is None:
-                self.unexpected_replies += 1
+            if index is None:  # a reply to nothing pending: not ours to take
                 continue
             del self._pending[index]
             replies.append((cmd, payload))
@@ -173,7 +170,6 @@ class MyCobotArm:
             lambda: self._mc.send_angles(list(command.target), command.speed, _async=True),
         )
         self._last = command
-        self.sent += 1
 
     def check(self) -> None:
         """Take the replies that arrived; raise ArmLost when one is overdue. A heartbeat

@@ -43,7 +43,6 @@ class VirtualArduino(PtyDevice):
         self.stalled_until = 0.0
         self.garbage = False
         self.spikes = False
-        self.lines_sent = 0
         self.streaming = True
         self._start = time.monotonic()
         self._lock = threading.Lock()
@@ -118,7 +117,6 @@ class VirtualArduino(PtyDevice):
                     line = self.line()
                     if line is not None:
                         self.pty.write(line)
-                        self.lines_sent += 1
             if due:
                 next_ping += self.period_s
                 if next_ping < now:
