@@ -56,4 +56,3 @@ class ProfileWatcher:
         with self._lock:
             result, self._result = self._result, None
         return result
-
