@@ -21,7 +21,7 @@ from avoidctl.errors import InputError, Problem
 from avoidctl.names import RelationshipName
 from avoidctl.profile import Joints, Profile, StrictModel
 from avoidctl.rate import FPS
-from avoidctl.yamlfile import YamlDocument, read_yaml, validate
+from avoidctl.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 
 ZERO: Joints = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -179,10 +179,7 @@ def resolve_motion_path(name_or_path: str) -> Path:
 def load_motion(name_or_path: str) -> LoadedMotion:
     path = resolve_motion_path(name_or_path)
     doc = read_yaml(path)
-    if isinstance(doc.data, dict) and "relationships" in doc.data and "keyframes" not in doc.data:
-        raise InputError(
-            doc.problem((), "this is a profile, not a motion file: try avoidctl profiles validate")
-        )
+    refuse_other_kind(doc, "motion file")
     return LoadedMotion(validate(Motion, doc), path, doc)
 
 

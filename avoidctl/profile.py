@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from avoidctl import library
 from avoidctl.errors import InputError, Problem
 from avoidctl.names import Dominance, RelationshipName
-from avoidctl.yamlfile import YamlDocument, read_yaml, validate
+from avoidctl.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 
 
 class StrictModel(BaseModel):
@@ -259,10 +259,7 @@ def load_profile(name_or_path: str = "default") -> LoadedProfile:
     """Load and validate a profile (overrides and motions: see ``pipeline.load``)."""
     path = resolve_profile_path(name_or_path)
     doc = read_yaml(path)
-    if isinstance(doc.data, dict) and "keyframes" in doc.data and "relationships" not in doc.data:
-        raise InputError(
-            doc.problem((), "this is a motion file, not a profile: try avoidctl motions validate")
-        )
+    refuse_other_kind(doc, "profile")
     return LoadedProfile(validate(Profile, doc), path, doc)
 
 

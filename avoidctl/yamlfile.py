@@ -128,6 +128,23 @@ def read_yaml(path: Path) -> YamlDocument:
     return parse_yaml(text, str(path))
 
 
+# what marks each kind of avoidctl file, and the command that checks it
+_KINDS = {"profile": ("relationships", "profiles"), "motion file": ("keyframes", "motions")}
+
+
+def refuse_other_kind(doc: YamlDocument, kind: str) -> None:
+    """A motion file given where a profile is expected (or the reverse) is said in one
+    line, instead of a dozen unknown and missing keys."""
+    mark = _KINDS[kind][0]
+    if not isinstance(doc.data, dict) or mark in doc.data:
+        return
+    for other, (other_mark, command) in _KINDS.items():
+        if other != kind and other_mark in doc.data:
+            raise InputError(
+                doc.problem((), f"this is a {other}, not a {kind}: try avoidctl {command} validate")
+            )
+
+
 def validate(model: type[M], doc: YamlDocument, data: Any | None = None) -> M:
     """Validate ``data`` (default: the document's own) and map errors to file lines."""
     payload = doc.data if data is None else data
