@@ -10,11 +10,13 @@ to the new trajectory, so nothing jumps; the envelope then bounds every step any
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from avoidctl.envelope import Command, Envelope
-from avoidctl.model import Frame, Phase
-from avoidctl.motion import ZERO, Curve, Motion, frames_for
+import numpy as np
+
+from avoidctl.envelope import Command, Commands, Envelope
+from avoidctl.model import AVOIDANCE, ENDURANCE, IDLE, PHASES, Frame, Frames, Phase
+from avoidctl.motion import ZERO, Curve, Motion, frames_for, min_jerk
 from avoidctl.profile import Joints
 from avoidctl.rate import FRAME_S
 
@@ -47,15 +49,20 @@ class Endurance:
         lo, hi = self.tempo_range
         return lo + (hi - lo) * min(amplitude, 1.0)
 
-    def offset(self, tau: float, amplitude: float) -> tuple[float, ...]:
-        """Intensity times the looped offset (times the relationship's gain). A motion whose
-        intensity scales only its tempo still fades in from neutral, reaching its full
-        amplitude at a quarter of e_th, so intensity 0 is always the neutral pose."""
-        level = min(amplitude, 1.0)
+    def offsets(self, tau: np.ndarray, amplitude: np.ndarray) -> np.ndarray:
+        """Intensity times the looped offset (times the relationship's gain), a row per
+        frame. A motion whose intensity scales only its tempo still fades in from neutral,
+        reaching its full amplitude at a quarter of e_th, so intensity 0 is always the
+        neutral pose."""
+        level = np.minimum(amplitude, 1.0)
         if not self.scales_amplitude:
-            level = min(level / TEMPO_ONLY_FULL_AT, 1.0)
+            level = np.minimum(level / TEMPO_ONLY_FULL_AT, 1.0)
         scale = self.amplitude_gain * level
-        return tuple(scale * x for x in self.curve.looped(tau))
+        rows: np.ndarray = scale[:, None] * self.curve.sample_looped(tau)
+        return rows
+
+    def offset(self, tau: float, amplitude: float) -> tuple[float, ...]:
+        return tuple(self.offsets(np.array([tau]), np.array([amplitude]))[0].tolist())
 
 
 @dataclass(frozen=True, slots=True)
@@ -107,9 +114,19 @@ class Avoidance:
         """How many frames the action plays at this intensity, return included."""
         return frames_for((self.curve.end_s + self.return_s) / self.time_scale(intensity))
 
-    def offset(self, t: float) -> tuple[float, ...]:
+    def offsets(self, t: np.ndarray, endurance: np.ndarray) -> np.ndarray:
+        """The action at its clock ``t``, a row per frame; after its last keyframe it
+        eases back to neutral, or into ``endurance``, the motion it interrupted."""
         g = self.amplitude_gain
-        return tuple(g * x for x in self.curve.at(t))
+        end = self.curve.end_s
+        rows: np.ndarray = g * self.curve.sample(t)
+        back = t > end
+        if back.any():
+            w = min_jerk(np.minimum((t[back] - end) / self.return_s, 1.0))
+            last = g * self.curve.sample(np.array([end]))[0]
+            dest = endurance[back] if self.return_to_endurance else np.zeros((len(w), 1))
+            rows[back] = last + (dest - last) * w[:, None]
+        return rows
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,8 +145,18 @@ class Pose:
     blend_left: int = 0
 
 
-def _smooth(u: float) -> float:
-    return u * u * u * (10 + u * (-15 + 6 * u))
+@dataclass
+class _Clocks:
+    """The animation's per-frame scalars, each frame depending on the one before: the
+    endurance clock and amplitude, the avoidance clock, and the cross-fades."""
+
+    amplitude: np.ndarray
+    tau: np.ndarray
+    avoid_t: np.ndarray
+    avoid_speed: np.ndarray
+    weight: np.ndarray  # the cross-fade's weight, NaN where none plays
+    fades: list[int]  # frames where a cross-fade starts
+    pose: Pose  # everything but offset and sent, as after the last frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,90 +171,138 @@ class Animator:
         return Pose(sent=self.neutral)
 
     def animate(self, pose: Pose, frame: Frame) -> tuple[Pose, Command]:
-        phase = frame.phase
-        if (
-            phase is Phase.idle
-            and pose.source is Phase.idle
-            and pose.blend_left == 0
-            and pose.tau == 0.0
-            and pose.amplitude == 0.0
-            and pose.offset == ZERO
-            and pose.sent == self.neutral
-        ):  # resting at neutral: the full computation below would give this very pose
-            neutral = self.neutral
-            return pose, self.envelope.enforce(neutral, neutral, self.neutral_speed, False)
+        """One frame (see ``play``)."""
+        pose, commands = self.play(pose, Frames.of([frame]))
+        return pose, commands.command(0)
+
+    def play(self, pose: Pose, frames: Frames) -> tuple[Pose, Commands]:
+        """The targets for consecutive frames, from the pose the last frame left.
+
+        The clocks go frame by frame (each depends on the one before); the offsets they
+        select, the cross-fades and the targets are computed for all frames at once, and
+        the envelope bounds every step.
+        """
+        count = len(frames)
+        if not count:
+            return pose, Commands(np.empty((0, 6)), np.empty(0, dtype=np.int64))
+        clocks = self._clocks(pose, frames)
+        phase = frames.phase
+        wanted = np.zeros((count, 6))
+        moving = phase != IDLE
+        endurance = self.endurance.offsets(clocks.tau[moving], clocks.amplitude[moving])
+        enduring = phase[moving] == ENDURANCE
+        avoiding = ~enduring
+        rows = np.where(enduring[:, None], endurance, 0.0)
+        if avoiding.any():
+            rows[avoiding] = self.avoidance.offsets(
+                clocks.avoid_t[moving][avoiding], endurance[avoiding]
+            )
+        wanted[moving] = rows
+        blend_from = self._cross_fade(pose, clocks, wanted)
+        av = phase == AVOIDANCE
+        speeds = np.where(
+            av,
+            clocks.avoid_speed,
+            np.where(phase == ENDURANCE, self.endurance.speed_pct, self.neutral_speed),
+        ).astype(float)
+        commands = self.envelope.enforce_all(
+            np.array(self.neutral) + wanted,
+            pose.sent if pose.sent is not None else self.neutral,
+            speeds,
+            av & self.avoidance.approaches_person,
+        )
+        next_pose = replace(
+            clocks.pose,
+            offset=tuple(wanted[-1].tolist()),
+            sent=commands.command(count - 1).target,
+            blend_from=blend_from,
+        )
+        return next_pose, commands
+
+    def _clocks(self, pose: Pose, frames: Frames) -> _Clocks:
+        count = len(frames)
+        amplitude_of, tau_of = np.zeros(count), np.zeros(count)
+        avoid_t_of, avoid_speed_of = np.zeros(count), np.zeros(count)
+        weight = np.full(count, np.nan)
+        fades: list[int] = []
         tau, amplitude = pose.tau, pose.amplitude
         avoid_t, scale, avoid_speed = pose.avoid_t, pose.avoid_scale, pose.avoid_speed
-        # the endurance clock and amplitude
-        if phase is Phase.endurance:
-            goal = frame.intensity
-        elif phase is Phase.idle:
-            goal = 0.0
-        else:
-            goal = amplitude  # held while an avoidance plays
-        step = AMPLITUDE_SLEW_PER_FRAME
-        amplitude = min(max(goal, amplitude - step), amplitude + step)
-        if phase is Phase.idle and pose.source is Phase.idle:
-            tau = 0.0
-        else:
-            tau += FRAME_S * self.endurance.tempo(amplitude)
-        # the avoidance clock
-        fired = frame.event == "avoid"
-        if fired:
-            avoid_t, scale = 0.0, self.avoidance.time_scale(frame.intensity)
-            avoid_speed = self.avoidance.speed(frame.intensity)
-        elif phase is Phase.avoidance:
-            avoid_t += FRAME_S * scale
-        # the wanted offset for this frame
-        endurance = self.endurance.offset(tau, amplitude)
-        if phase is Phase.avoidance:
-            wanted = self._avoid_offset(avoid_t, endurance)
-            speed, approaches = avoid_speed, self.avoidance.approaches_person
-        elif phase is Phase.endurance:
-            wanted, speed, approaches = endurance, self.endurance.speed_pct, False
-        else:
-            wanted, speed, approaches = ZERO, self.neutral_speed, False
-        # cross-fade from where the arm was whenever the source changes
-        blend_from, blend_left = pose.blend_from, pose.blend_left
-        if fired or phase is not pose.source:
-            blend_from, blend_left = pose.offset, frames_for(BLEND_S)
-        if blend_left > 0:
-            w = _smooth(1.0 - (blend_left - 1) / frames_for(BLEND_S))
-            wanted = tuple(a + (b - a) * w for a, b in zip(blend_from, wanted, strict=True))
-            blend_left -= 1
-        target = tuple(n + x for n, x in zip(self.neutral, wanted, strict=True))
-        previous = pose.sent if pose.sent is not None else self.neutral
-        command = self.envelope.enforce(target, previous, speed, approaches)
-        next_pose = Pose(
-            wanted,
-            command.target,
-            phase,
-            tau,
-            amplitude,
-            avoid_t,
-            scale,
-            avoid_speed,
-            blend_from,
-            blend_left,
+        source, blend_left = PHASES.index(pose.source), pose.blend_left
+        fade_frames = frames_for(BLEND_S)
+        slew = AMPLITUDE_SLEW_PER_FRAME
+        phases, fired, levels = (
+            frames.phase.tolist(),
+            frames.fired.tolist(),
+            frames.intensity.tolist(),
         )
-        return next_pose, command
+        moving = np.flatnonzero(frames.phase != IDLE)
+        i = 0
+        while i < count:
+            phase = phases[i]
+            if phase == IDLE == source and not blend_left and tau == 0.0 and amplitude == 0.0:
+                # resting at neutral: nothing changes until a frame that is not idle
+                later = int(np.searchsorted(moving, i))
+                i = int(moving[later]) if later < len(moving) else count
+                continue
+            goal = levels[i] if phase == ENDURANCE else 0.0 if phase == IDLE else amplitude
+            amplitude = min(max(goal, amplitude - slew), amplitude + slew)
+            if phase == IDLE == source:
+                tau = 0.0
+            else:
+                tau += FRAME_S * self.endurance.tempo(amplitude)
+            if fired[i]:
+                avoid_t, scale = 0.0, self.avoidance.time_scale(levels[i])
+                avoid_speed = self.avoidance.speed(levels[i])
+            elif phase == AVOIDANCE:
+                avoid_t += FRAME_S * scale
+            if fired[i] or phase != source:  # cross-fade whenever the source changes
+                fades.append(i)
+                blend_left = fade_frames
+            if blend_left > 0:
+                weight[i] = min_jerk(1.0 - (blend_left - 1) / fade_frames)
+                blend_left -= 1
+            amplitude_of[i], tau_of[i], avoid_t_of[i] = amplitude, tau, avoid_t
+            avoid_speed_of[i] = avoid_speed
+            source = phase
+            i += 1
+        last = replace(
+            pose,
+            source=PHASES[source],
+            tau=tau,
+            amplitude=amplitude,
+            avoid_t=avoid_t,
+            avoid_scale=scale,
+            avoid_speed=avoid_speed,
+            blend_left=blend_left,
+        )
+        return _Clocks(amplitude_of, tau_of, avoid_t_of, avoid_speed_of, weight, fades, last)
 
-    def _avoid_offset(self, t: float, endurance: tuple[float, ...]) -> tuple[float, ...]:
-        av = self.avoidance
-        if t <= av.curve.end_s:
-            return av.offset(t)
-        u = min((t - av.curve.end_s) / av.return_s, 1.0)
-        w = _smooth(u)
-        last = av.offset(av.curve.end_s)
-        dest = endurance if av.return_to_endurance else ZERO
-        return tuple(a + (b - a) * w for a, b in zip(last, dest, strict=True))
+    @staticmethod
+    def _cross_fade(pose: Pose, clocks: _Clocks, wanted: np.ndarray) -> tuple[float, ...]:
+        """Blend ``wanted`` in place from where the arm was at each fade's start (a fade
+        carried over from before these frames blends from ``pose.blend_from``); returns
+        the last fade's origin."""
+        origin = pose.blend_from
+        starts = clocks.fades
+        if pose.blend_left and (not starts or starts[0] > 0):
+            starts = [-1, *starts]
+        for k, start in enumerate(starts):
+            first = max(start, 0)
+            stop = starts[k + 1] if k + 1 < len(starts) else len(wanted)
+            if start >= 0:
+                origin = tuple(wanted[start - 1].tolist()) if start else pose.offset
+            span = slice(first, stop)
+            w = clocks.weight[span]
+            on = ~np.isnan(w)
+            a = np.array(origin)
+            rows = wanted[span]
+            rows[on] = a + (rows[on] - a) * w[on][:, None]
+        return origin
 
 
 def sample(animator: Animator, kind: str, intensity: float, seconds: float) -> list[Command]:
     """The commands the arm would get for one motion alone at a constant intensity:
     endurance for ``seconds``; or one avoidance from neutral, then idle for ``seconds``."""
-    pose = animator.start()
-    commands = []
     if kind == "endurance":
         frames = [
             Frame(i, None, 0.0, 0.0, 0.0, Phase.endurance, "", intensity, "")
@@ -242,10 +317,8 @@ def sample(animator: Animator, kind: str, intensity: float, seconds: float) -> l
             Frame(length + i, None, 0.0, 0.0, 0.0, Phase.idle, "", 0.0, "")
             for i in range(frames_for(seconds))
         ]
-    for frame in frames:
-        pose, command = animator.animate(pose, frame)
-        commands.append(command)
-    return commands
+    _, commands = animator.play(animator.start(), Frames.of(frames))
+    return [commands.command(i) for i in range(len(commands))]
 
 
 def hold_neutral(animator: Animator, pose: Pose) -> tuple[Pose, Command]:

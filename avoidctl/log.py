@@ -4,21 +4,30 @@ A distance log is any CSV with a header holding ``distance_raw_cm`` or ``distanc
 (in any case; raw wins when both are there, so a run's own frame log replays from what
 the sensor said) and optionally ``time_s``. A blank cell, or ``none`` (the sketch's
 no-echo line), is a missing reading. The frame log is
-what run and replay write, one row per frame, floats printed so they read back exactly.
+what run and replay write, one row per frame, floats printed so they read back exactly
+(the shortest text that does: ``2.5e-05`` is written ``0.000025``).
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import multiprocessing
 from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
+from multiprocessing.queues import Queue
+from operator import itemgetter
 from pathlib import Path
+from queue import Empty
 from typing import TextIO
 
-from avoidctl.envelope import Command
+import numpy as np
+import orjson
+
+from avoidctl.envelope import Commands
 from avoidctl.errors import InputError, Problem
-from avoidctl.model import Frame
+from avoidctl.model import AVOID_EVENT, PHASES, Frames
 
 FRAME_COLUMNS = (
     "frame",
@@ -89,6 +98,12 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
         )
     d_index = names.index(column)
     t_index = names.index("time_s") if "time_s" in names else None
+    quick = _plain_numbers(rows, d_index, t_index)
+    if quick is not None:
+        return DistanceLog(path, column, *quick)
+    handle.seek(0)  # something is off: go again row by row, to say which line it is on
+    rows = csv.reader(handle)
+    next(rows)
     readings: list[float | None] = []
     times: list[float] = []
     for row in rows:
@@ -103,6 +118,40 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     if not readings:
         raise InputError(Problem("no readings after the header", source=source, line=2))
     return DistanceLog(path, column, readings, times if t_index is not None else None)
+
+
+def _plain_numbers(
+    rows: Iterator[list[str]], d_index: int, t_index: int | None
+) -> tuple[list[float | None], list[float] | None] | None:
+    """The log's readings and times when every row holds what it should, at C speed (a
+    million rows in a fraction of a second); None when any row does not."""
+    rows = filter(None, rows)  # blank lines
+    times = None
+    try:
+        cells: Sequence[str]
+        if t_index is None:
+            cells = list(map(itemgetter(d_index), rows))
+        else:
+            cells, time_cells = zip(*map(itemgetter(d_index, t_index), rows), strict=True)
+            times = list(map(float, time_cells))
+    except (IndexError, ValueError):
+        return None
+    try:
+        readings: list[float | None] = list(map(float, cells))
+    except ValueError:
+        try:
+            readings = [None if c.strip().lower() in MISSING else float(c) for c in cells]
+        except ValueError:
+            return None
+    missing = readings.count(None)
+    if not readings or (~np.isfinite(np.array(readings, dtype=float))).sum() != missing:
+        return None
+    if times is not None and not np.isfinite(np.array(times)).all():
+        return None
+    return readings, times
+
+
+MISSING = ("", "none")
 
 
 def _number(
@@ -129,26 +178,84 @@ def _number(
     return value
 
 
-def _cell(value: float | None) -> str:
-    return "" if value is None else repr(value)
+def _cells(values: np.ndarray) -> list[bytes]:
+    """Each number as the shortest text that reads back as the very same float, or int."""
+    text: bytes = orjson.dumps(np.ascontiguousarray(values), option=orjson.OPT_SERIALIZE_NUMPY)
+    return text[1:-1].split(b",")
 
 
-def frame_row(time_s: float, f: Frame, command: Command) -> list[str]:
-    """One frame as CSV cells: floats as repr, so n and s read back bit for bit."""
-    return [
-        str(f.frame),
-        repr(time_s),
-        _cell(f.distance_raw_cm),
-        repr(f.distance_cm),
-        repr(f.n),
-        repr(f.s),
-        f.phase.value,
-        f.motion,
-        repr(f.intensity),
-        f.event,
-        *(repr(x) for x in command.target),
-        str(command.speed),
+def _rows(values: np.ndarray, *, blank_null: bool = False) -> list[bytes]:
+    """Each row of a 2-D array as its numbers (as ``_cells`` prints them) and commas;
+    with ``blank_null``, NaN as a blank cell."""
+    text: bytes = orjson.dumps(np.ascontiguousarray(values), option=orjson.OPT_SERIALIZE_NUMPY)
+    if blank_null:
+        text = text.replace(b"null", b"")
+    return text[2:-2].split(b"],[")
+
+
+def _csv_cell(text: str) -> bytes:
+    """A text cell as the csv module writes it: quoted only when it must be."""
+    if any(c in text for c in ',"\r\n'):
+        text = '"' + text.replace('"', '""') + '"'
+    return text.encode()
+
+
+def frame_lines(times_s: Sequence[float], frames: Frames, commands: Commands) -> bytes:
+    """Frames as CSV lines, every number printed so that it reads back bit for bit.
+
+    Each column is printed at once (by orjson's shortest round-trip form) and the lines
+    are put together from them; the cells from the phase on are printed once for a run
+    of frames that repeat them (the arm resting at neutral): a million frames take well
+    under a second.
+    """
+    count = len(frames)
+    if not count:
+        return b""
+    # the phase, motion, intensity, event, target and speed: once per run of equal ones
+    targets, speeds, phase = commands.targets, commands.speeds, frames.phase
+    new = np.ones(count, dtype=bool)
+    new[1:] = (
+        (phase[1:] != phase[:-1])
+        | (frames.intensity[1:] != frames.intensity[:-1])
+        | frames.fired[1:]
+        | (targets[1:] != targets[:-1]).any(axis=1)
+        | (speeds[1:] != speeds[:-1])
+    )
+    labels = [
+        f"{phase.value},".encode() + _csv_cell(frames.motion(code))
+        for code, phase in enumerate(PHASES)
     ]
+    events = (b"", AVOID_EVENT.encode())
+    tails = list(
+        map(
+            b",".join,
+            zip(
+                [labels[code] for code in phase[new].tolist()],
+                _cells(frames.intensity[new]),
+                [events[fired] for fired in frames.fired[new].tolist()],
+                _rows(targets[new]),
+                _cells(speeds[new]),
+                strict=True,
+            ),
+        )
+    )
+    # the time, reading (None -> NaN -> null -> blank), distance, n and s: numbers only
+    numbers = np.column_stack(
+        [
+            np.array(times_s, dtype=float),
+            np.array(frames.distance_raw_cm, dtype=float),
+            frames.distance_cm,
+            frames.n,
+            frames.s,
+        ]
+    )
+    lines = zip(
+        _cells(np.arange(frames.first, frames.first + count)),
+        _rows(numbers, blank_null=None in frames.distance_raw_cm),
+        itemgetter(*(np.cumsum(new) - 1).tolist())(tails) if count > 1 else tails,
+        strict=True,
+    )
+    return b"\n".join(map(b",".join, lines)) + b"\n"
 
 
 class FrameWriter:
@@ -157,23 +264,103 @@ class FrameWriter:
     def __init__(self, path: Path, *, flush_each: bool = False) -> None:
         self.path = path
         self._flush_each = flush_each
-        self._handle = path.open("w", newline="", encoding="utf-8")
-        self._csv = csv.writer(self._handle, lineterminator="\n")
-        self._csv.writerow(FRAME_COLUMNS)
+        with self._reporting():
+            self._handle = path.open("wb")
+            self._handle.write(",".join(FRAME_COLUMNS).encode() + b"\n")
 
-    def write(self, cells: list[str]) -> None:
-        self._csv.writerow(cells)
-        if self._flush_each:
-            self._handle.flush()
+    def write(self, times_s: Sequence[float], frames: Frames, commands: Commands) -> None:
+        with self._reporting():
+            self._handle.write(frame_lines(times_s, frames, commands))
+            if self._flush_each:
+                self._handle.flush()
 
     def close(self) -> None:
-        self._handle.close()
+        with self._reporting():
+            self._handle.close()
+
+    @contextmanager
+    def _reporting(self) -> Iterator[None]:
+        try:
+            yield
+        except OSError as exc:
+            raise InputError(
+                Problem(f"cannot write the frame log: {exc.strerror}", source=str(self.path))
+            ) from None
 
     def __enter__(self) -> FrameWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class BackgroundFrameWriter:
+    """A FrameWriter in a second process: a long replay computes its next blocks of
+    frames while the last ones are printed, which on two cores takes most of the printing
+    out of its time. The file is the same to the byte; a problem writing it is raised
+    here, at ``close``."""
+
+    QUEUED_BLOCKS = 4  # bounds the memory held by blocks on their way
+
+    def __init__(self, path: Path) -> None:
+        methods = multiprocessing.get_all_start_methods()
+        context = (
+            multiprocessing.get_context("fork")
+            if "fork" in methods
+            else multiprocessing.get_context("spawn")
+        )
+        self._blocks: Queue[Block | None] = context.Queue(self.QUEUED_BLOCKS)
+        self._outcome: Queue[Problem | None] = context.Queue()
+        self._process = context.Process(
+            target=_write_blocks, args=(path, self._blocks, self._outcome), daemon=True
+        )
+        self._process.start()
+
+    def write(self, times_s: Sequence[float], frames: Frames, commands: Commands) -> None:
+        self._blocks.put((times_s, frames, commands))
+
+    def close(self) -> None:
+        """Wait for every block to be written; raise what went wrong, if anything did."""
+        self._blocks.put(None)
+        self._process.join()
+        try:
+            problem = self._outcome.get(timeout=1.0)
+        except Empty:
+            problem = Problem("the frame log writer stopped before the end")
+        if problem is not None:
+            raise InputError(problem)
+
+    def abandon(self) -> None:
+        """Stop at once (the replay itself failed or was interrupted)."""
+        self._blocks.cancel_join_thread()
+        self._process.terminate()
+        self._process.join()
+
+
+Block = tuple[Sequence[float], Frames, Commands]
+
+
+def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Problem | None]) -> None:
+    """The background writer's process: blocks in, until None; then the first problem
+    met (or None) out. After a problem it still takes every block, so no put waits."""
+    problem: Problem | None = None
+    writer: FrameWriter | None = None
+    try:
+        writer = FrameWriter(path)
+    except InputError as exc:
+        problem = exc.problems[0]
+    while (block := blocks.get()) is not None:
+        if writer is not None and problem is None:
+            try:
+                writer.write(*block)
+            except InputError as exc:
+                problem = exc.problems[0]
+    if writer is not None:
+        try:
+            writer.close()
+        except InputError as exc:
+            problem = problem or exc.problems[0]
+    outcome.put(problem)
 
 
 def read_frames(path: Path) -> Iterator[dict[str, str]]:

@@ -10,10 +10,13 @@ randomness, so the live run and a replay of its log compute the very same frames
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
-from statistics import median
+from itertools import accumulate
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from avoidctl.names import Dominance, RelationshipName
 from avoidctl.profile import Profile
@@ -136,48 +139,214 @@ def momentary_dislike(distance_cm: float, p: Params) -> float:
 
 def step(p: Params, state: State, raw_cm: float | None) -> tuple[State, Frame]:
     """Advance one frame. ``raw_cm`` is the sensor's reading, or None when it is missing."""
-    frame = state.frame + 1
+    state, frames = advance(p, state, [raw_cm])
+    return state, frames.frame(0)
+
+
+@dataclass(frozen=True, slots=True)
+class Frames:
+    """Consecutive frames column by column: what ``advance`` computes for a block of
+    readings. Frame ``i`` of the block is frame number ``first + i``."""
+
+    first: int
+    distance_raw_cm: list[float | None]
+    distance_cm: np.ndarray
+    n: np.ndarray
+    s: np.ndarray
+    phase: np.ndarray  # PHASES codes
+    intensity: np.ndarray
+    fired: np.ndarray  # bool: an avoidance fires at this frame
+    endurance_motion: str
+    avoidance_motion: str
+
+    @classmethod
+    def of(cls, frames: Sequence[Frame]) -> Frames:
+        """Frames made one by one (previews and tests) as a block."""
+        motions = {f.phase: f.motion for f in frames}
+        return cls(
+            frames[0].frame if frames else 1,
+            [f.distance_raw_cm for f in frames],
+            np.array([f.distance_cm for f in frames]),
+            np.array([f.n for f in frames]),
+            np.array([f.s for f in frames]),
+            np.array([PHASES.index(f.phase) for f in frames], dtype=np.int8),
+            np.array([f.intensity for f in frames]),
+            np.array([f.event == AVOID_EVENT for f in frames], dtype=bool),
+            motions.get(Phase.endurance, ""),
+            motions.get(Phase.avoidance, ""),
+        )
+
+    def __len__(self) -> int:
+        return len(self.distance_raw_cm)
+
+    def motion(self, code: int) -> str:
+        return (
+            self.avoidance_motion
+            if code == AVOIDANCE
+            else self.endurance_motion
+            if code == ENDURANCE
+            else ""
+        )
+
+    def frame(self, i: int) -> Frame:
+        code = int(self.phase[i])
+        return Frame(
+            self.first + i,
+            self.distance_raw_cm[i],
+            float(self.distance_cm[i]),
+            float(self.n[i]),
+            float(self.s[i]),
+            PHASES[code],
+            self.motion(code),
+            float(self.intensity[i]),
+            AVOID_EVENT if self.fired[i] else "",
+        )
+
+
+PHASES = (Phase.idle, Phase.endurance, Phase.avoidance)
+IDLE, ENDURANCE, AVOIDANCE = range(3)
+
+
+def advance(p: Params, state: State, readings: Sequence[float | None]) -> tuple[State, Frames]:
+    """Advance one frame per reading: the one implementation of the step, for a live
+    frame (a block of one) and a whole log alike, so both compute the very same numbers.
+
+    Each stage is elementwise where the paper's equations are (calibration, clamp, n) and a
+    loop only where a frame depends on the one before (s, the avoidance windows); n comes
+    from ``math.exp`` for every distinct distance, so no vector library's rounding differs
+    between a block of one and a block of a million.
+    """
+    count = len(readings)
+    raw = np.array(readings, dtype=float)  # None -> NaN; readings themselves are finite
+    present = ~np.isnan(raw)
+    measured = p.scale * raw[present] + p.offset_cm
     recent = state.recent_raw
-    if raw_cm is not None:
-        measured = p.scale * raw_cm + p.offset_cm
-        if p.median_window > 1:
-            recent = (*recent, measured)[-p.median_window :]
-            distance = clamp(median(recent), p)
-        else:
-            distance = clamp(measured, p)
-        held: float | None = distance
-        missing_run = 0
-    else:
-        missing_run = state.missing_run + 1
-        held = state.held_cm
-        distance = held if held is not None and missing_run <= p.hold_frames else p.missing_cm
-    n = momentary_dislike(distance, p)
-    s = n + p.decay * state.s
-    phase, intensity, event, avoid_until, avoid_intensity = _phase(p, state, frame, s)
-    motion = (
-        p.avoidance_motion
-        if phase is Phase.avoidance
-        else p.endurance_motion
-        if phase is Phase.endurance
-        else ""
+    if p.median_window > 1:
+        measured, recent = _medians(measured, recent, p.median_window)
+    sensed = np.where(
+        measured < p.min_cm,
+        p.below_min_cm,
+        np.where(measured > p.max_cm, p.above_max_cm, measured),
     )
-    next_state = State(frame, s, held, missing_run, recent, avoid_until, avoid_intensity)
-    return next_state, Frame(frame, raw_cm, distance, n, s, phase, motion, intensity, event)
+    distance, held, missing_run = _with_missing(p, state, present, sensed)
+    n = _dislike(p, distance)
+    decay = p.decay
+    s = np.array(list(accumulate(n.tolist(), lambda s, x: x + decay * s, initial=state.s))[1:])
+    phase, intensity, fired, avoid_until, avoid_intensity = _phases(p, state, s)
+    if count and phase[-1] != AVOIDANCE:
+        avoid_until, avoid_intensity = 0, 0.0
+    next_state = State(
+        state.frame + count,
+        float(s[-1]) if count else state.s,
+        held,
+        missing_run,
+        recent,
+        avoid_until,
+        avoid_intensity,
+    )
+    frames = Frames(
+        state.frame + 1,
+        list(readings),
+        distance,
+        n,
+        s,
+        phase,
+        intensity,
+        fired,
+        p.endurance_motion,
+        p.avoidance_motion,
+    )
+    return next_state, frames
 
 
-def _phase(p: Params, state: State, frame: int, s: float) -> tuple[Phase, float, str, int, float]:
+def _medians(
+    measured: np.ndarray, recent: tuple[float, ...], window: int
+) -> tuple[np.ndarray, tuple[float, ...]]:
+    """The median of each reading with the ones before it (up to ``window``), as
+    ``statistics.median`` gives it: the middle one, or the mean of the middle two."""
+    history = np.concatenate([np.array(recent, dtype=float), measured])
+    before = len(recent)
+    out = np.empty(len(measured))
+    for k in range(min(len(measured), max(window - 1 - before, 0))):  # short windows
+        out[k] = _middle(np.sort(history[: before + k + 1]))
+    full = max(window - 1 - before, 0)
+    if full < len(measured):
+        start = before + full - window + 1
+        rows = np.sort(sliding_window_view(history[start:], window), axis=1)
+        out[full:] = _middle(rows)
+    return out, tuple(history[-window:].tolist())
+
+
+def _middle(rows: np.ndarray) -> np.ndarray:
+    size = rows.shape[-1]
+    middle: np.ndarray = (
+        rows[..., size // 2] if size % 2 else (rows[..., size // 2 - 1] + rows[..., size // 2]) / 2
+    )
+    return middle
+
+
+def _with_missing(
+    p: Params, state: State, present: np.ndarray, sensed: np.ndarray
+) -> tuple[np.ndarray, float | None, int]:
+    """Distances for every frame: a missing reading holds the last distance for
+    ``hold_frames``, then reads as ``missing_cm``; and the held distance and missing run
+    to carry on."""
+    count = len(present)
+    distance = np.empty(count)
+    distance[present] = sensed
+    if not count:
+        return distance, state.held_cm, state.missing_run
+    if present.all():
+        return distance, float(sensed[-1]), 0
+    index = np.arange(count)
+    last = np.maximum.accumulate(np.where(present, index, -1))
+    missing = ~present
+    run = np.where(last >= 0, index - last, state.missing_run + index + 1)
+    inside = last >= 0
+    held_value = np.where(
+        inside, distance[np.maximum(last, 0)], np.nan if state.held_cm is None else state.held_cm
+    )
+    holding = missing & (run <= p.hold_frames) & ~np.isnan(held_value)
+    distance[missing] = p.missing_cm
+    distance[holding] = held_value[holding]
+    held = float(distance[last[-1]]) if last[-1] >= 0 else state.held_cm
+    return distance, held, int(run[-1]) if missing[-1] else 0
+
+
+def _dislike(p: Params, distance: np.ndarray) -> np.ndarray:
+    if not len(distance):
+        return np.empty(0)
+    unique, where = np.unique(distance, return_inverse=True)
+    table = np.array([momentary_dislike(d, p) for d in unique.tolist()])
+    result: np.ndarray = table[where.reshape(-1)]
+    return result
+
+
+def _phases(
+    p: Params, state: State, s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float]:
     """Every phase transition in one place.
 
     An avoidance fires when s exceeds e_th and none is playing; it plays for its whole
     length at the intensity it fired with. When it ends it fires again if s is still above
     e_th; otherwise the robot is back in endurance (or idle) and the next crossing fires.
     """
-    if frame < state.avoid_until:
-        return Phase.avoidance, state.avoid_intensity, "", state.avoid_until, state.avoid_intensity
-    if s > p.tolerance:
-        intensity = min(s / p.max_dislike, 1.0)
-        until = frame + p.avoidance_frames(intensity)
-        return Phase.avoidance, intensity, AVOID_EVENT, until, intensity
-    if s > p.idle_floor:
-        return Phase.endurance, s / p.tolerance, "", 0, 0.0
-    return Phase.idle, 0.0, "", 0, 0.0
+    count = len(s)
+    enduring = s > p.idle_floor
+    phase = np.where(enduring, ENDURANCE, IDLE).astype(np.int8)
+    intensity = np.where(enduring, s / p.tolerance, 0.0)
+    fired = np.zeros(count, dtype=bool)
+    first = state.frame + 1  # frame number of s[0]
+    until, level = state.avoid_until, state.avoid_intensity
+    if until > first:  # an avoidance from before this block is still playing
+        end = min(until - first, count)
+        phase[:end], intensity[:end] = AVOIDANCE, level
+    for i in np.flatnonzero(s > p.tolerance).tolist():
+        if first + i < until:
+            continue
+        level = min(float(s[i]) / p.max_dislike, 1.0)
+        until = first + i + p.avoidance_frames(level)
+        end = min(until - first, count)
+        phase[i:end], intensity[i:end] = AVOIDANCE, level
+        fired[i] = True
+    return phase, intensity, fired, until, level

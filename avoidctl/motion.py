@@ -12,8 +12,9 @@ from __future__ import annotations
 import math
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeVar
 
+import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from avoidctl import library
@@ -24,6 +25,7 @@ from avoidctl.rate import FPS
 from avoidctl.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 
 ZERO: Joints = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+FloatOrArray = TypeVar("FloatOrArray", float, np.ndarray)
 
 
 class Kind(StrEnum):
@@ -126,8 +128,14 @@ class Motion(StrictModel):
         return end + (self.returns.duration_s if self.returns else 0.0)
 
 
-def _min_jerk(u: float) -> float:
-    return u * u * u * (10 + u * (-15 + 6 * u))
+def min_jerk(u: FloatOrArray) -> FloatOrArray:
+    """The minimum-jerk easing 10u^3 - 15u^4 + 6u^5, for a number or elementwise."""
+    eased: FloatOrArray = u * u * u * (10 + u * (-15 + 6 * u))
+    return eased
+
+
+def _linear(u: FloatOrArray) -> FloatOrArray:
+    return u
 
 
 class Curve:
@@ -144,24 +152,27 @@ class Curve:
         else:
             self.points = [tuple(k.joints) for k in frames]
         self.end_s = self.times[-1]
-        self._ease = _min_jerk if motion.interpolation is Interpolation.smooth else (lambda u: u)
+        self._times = np.array(self.times)
+        self._points = np.array(self.points, dtype=float)
+        self._ease = min_jerk if motion.interpolation is Interpolation.smooth else _linear
 
-    def at(self, t: float) -> tuple[float, ...]:
-        """The offset at time t, held at the ends."""
-        times, points = self.times, self.points
-        if t <= 0:
-            return points[0]
-        if t >= self.end_s:
-            return points[-1]
-        k = 1
-        while times[k] < t:
-            k += 1
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """The offsets at each of the times ``t``, one row each, held at the ends."""
+        times, points = self._times, self._points
+        k = np.clip(np.searchsorted(times, t, side="left"), 1, len(times) - 1)
         u = self._ease((t - times[k - 1]) / (times[k] - times[k - 1]))
         a, b = points[k - 1], points[k]
-        return tuple(x + (y - x) * u for x, y in zip(a, b, strict=True))
+        out: np.ndarray = a + (b - a) * u[:, None]
+        out[t <= 0] = points[0]
+        out[t >= self.end_s] = points[-1]
+        return out
 
-    def looped(self, t: float) -> tuple[float, ...]:
-        return self.at(math.fmod(t, self.end_s))
+    def sample_looped(self, t: np.ndarray) -> np.ndarray:
+        return self.sample(np.fmod(t, self.end_s))
+
+    def at(self, t: float) -> tuple[float, ...]:
+        """The offset at one time."""
+        return tuple(self.sample(np.array([t]))[0].tolist())
 
 
 class LoadedMotion:

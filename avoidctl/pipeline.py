@@ -1,19 +1,21 @@
 """The one pipeline every command runs: a profile and its motions, resolved for one
 relationship and Dominance, stepped one frame at a time.
 
-    reading -> model.step (clamp, n, s, phase) -> Animator (target) -> Envelope -> Command
+    reading -> model.advance (clamp, n, s, phase) -> Animator (target) -> Envelope -> Command
 
-Run and replay both call ``Pipeline.step``; it is pure, so a run's log replays exactly.
+Run steps it one frame at a time and replay a whole log at once, through the same
+``Pipeline.advance``; it is pure, so a run's log replays exactly.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from avoidctl.animate import Animator, Avoidance, Endurance, Pose
-from avoidctl.envelope import Command, Envelope
+from avoidctl.envelope import Command, Commands, Envelope
 from avoidctl.errors import InputError, Problem
-from avoidctl.model import Frame, Params, State, step
+from avoidctl.model import Frame, Frames, Params, State, advance
 from avoidctl.motion import (
     Kind,
     LoadedMotion,
@@ -164,6 +166,14 @@ class Pipeline:
         return StepState(State(), self.animator.start())
 
     def step(self, state: StepState, raw_cm: float | None) -> tuple[StepState, Frame, Command]:
-        dislike, frame = step(self.params, state.dislike, raw_cm)
-        pose, command = self.animator.animate(state.pose, frame)
-        return StepState(dislike, pose), frame, command
+        """One live frame."""
+        state, frames, commands = self.advance(state, [raw_cm])
+        return state, frames.frame(0), commands.command(0)
+
+    def advance(
+        self, state: StepState, readings: Sequence[float | None]
+    ) -> tuple[StepState, Frames, Commands]:
+        """A frame per reading: the model, then the motion generator and the envelope."""
+        dislike, frames = advance(self.params, state.dislike, readings)
+        pose, commands = self.animator.play(state.pose, frames)
+        return StepState(dislike, pose), frames, commands

@@ -2,60 +2,78 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from avoidctl.log import DistanceLog, FrameWriter, frame_row
-from avoidctl.model import Frame
+from avoidctl.log import BackgroundFrameWriter, DistanceLog, FrameWriter
+from avoidctl.model import PHASES, Frames
 from avoidctl.pipeline import Pipeline
 from avoidctl.plots import Trace
 from avoidctl.rate import FPS
 from avoidctl.summary import Summary
+
+BLOCK_FRAMES = 1 << 16  # frames stepped and written at a time: bounded memory
 
 
 def replay(
     pipeline: Pipeline,
     log: DistanceLog,
     out: Path | None = None,
-    on_frame: Callable[[float, Frame], None] | None = None,
+    on_frames: Callable[[Sequence[float], Frames], None] | None = None,
 ) -> Summary:
     """Run every reading through the pipeline; write the frame CSV to ``out`` when given.
 
     Frame times are the log's own ``time_s`` when it has them (a run log replays with its
-    measured times), else frame * 0.1 s, so frame 7 is at 0.7 s as in the paper.
+    measured times), else frame * 0.1 s, so frame 7 is at 0.7 s as in the paper. The log
+    goes through in blocks, each continuing from the state the one before left, which
+    gives the very frames a frame-by-frame pass would.
     """
     summary = Summary()
     state = pipeline.start()
-    times = log.times_s
-    writer = FrameWriter(out) if out is not None else None
+    readings = log.readings
+    writer: FrameWriter | BackgroundFrameWriter | None = None
+    if out is not None:
+        long = len(readings) > BLOCK_FRAMES and (os.cpu_count() or 1) > 1
+        writer = BackgroundFrameWriter(out) if long else FrameWriter(out)
     try:
-        for i, raw in enumerate(log.readings):
-            state, frame, command = pipeline.step(state, raw)
-            time_s = times[i] if times is not None else frame.frame / FPS
-            summary.add(time_s, frame)
-            if on_frame is not None:
-                on_frame(time_s, frame)
+        for start in range(0, len(readings), BLOCK_FRAMES):
+            block = readings[start : start + BLOCK_FRAMES]
+            state, frames, commands = pipeline.advance(state, block)
+            times = (
+                log.times_s[start : start + len(block)]
+                if log.times_s is not None
+                else [frame / FPS for frame in range(frames.first, frames.first + len(block))]
+            )
+            summary.add(times, frames)
+            if on_frames is not None:
+                on_frames(times, frames)
             if writer is not None:
-                writer.write(frame_row(time_s, frame, command))
-    finally:
-        if writer is not None:
+                writer.write(times, frames, commands)
+    except BaseException:
+        if isinstance(writer, BackgroundFrameWriter):
+            writer.abandon()
+        elif writer is not None:
             writer.close()
+        raise
+    if writer is not None:
+        writer.close()
     return summary
 
 
 def trace(pipeline: Pipeline, log: DistanceLog, label: str) -> tuple[Summary, Trace]:
     """Replay a log and keep its columns for a figure."""
-    frames: list[tuple[float, Frame]] = []
-    summary = replay(pipeline, log, on_frame=lambda time_s, f: frames.append((time_s, f)))
+    blocks: list[tuple[Sequence[float], Frames]] = []
+    summary = replay(pipeline, log, on_frames=lambda times, frames: blocks.append((times, frames)))
     p = pipeline.params
     return summary, Trace(
         label=label,
-        times_s=[t for t, _ in frames],
-        distance_cm=[f.distance_cm for _, f in frames],
-        n=[f.n for _, f in frames],
-        s=[f.s for _, f in frames],
-        phases=[f.phase.value for _, f in frames],
-        intensity=[f.intensity for _, f in frames],
+        times_s=[t for times, _ in blocks for t in times],
+        distance_cm=[d for _, f in blocks for d in f.distance_cm.tolist()],
+        n=[x for _, f in blocks for x in f.n.tolist()],
+        s=[x for _, f in blocks for x in f.s.tolist()],
+        phases=[PHASES[code].value for _, f in blocks for code in f.phase.tolist()],
+        intensity=[x for _, f in blocks for x in f.intensity.tolist()],
         tolerance=p.tolerance,
         max_dislike=p.max_dislike,
         personal_space_cm=p.personal_space_cm,

@@ -26,9 +26,10 @@ from avoidctl.animate import Animator, Pose, hold_neutral
 from avoidctl.briefing import briefing
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
+from avoidctl.envelope import Commands
 from avoidctl.errors import InputError, Problem
 from avoidctl.liveview import Snapshot, View, make_view
-from avoidctl.log import FrameWriter, frame_row
+from avoidctl.log import FrameWriter
 from avoidctl.names import PI_ARM_PORT
 from avoidctl.pipeline import Pipeline, StepState
 from avoidctl.profile import resolved
@@ -317,15 +318,17 @@ def _loop(
             return EXIT_SENSOR_LOST, "sensor lost", state.pose
         read_at = time.monotonic()
         sent_pose = state.pose
-        state, frame, command = pipeline.step(state, raw)
+        state, frames, commands = pipeline.advance(state, [raw])
+        frame, command = frames.frame(0), commands.command(0)
         if lost_since is not None:  # from what was really sent, not the step's new target
             pose, command = hold_neutral(pipeline.animator, sent_pose)
             state = StepState(state.dislike, pose)
+            commands = Commands.of([command])
         arm.send(command)
         arm.check()
         sent_at = time.monotonic()
-        writer.write(frame_row(time_s, frame, command))
-        summary.add(time_s, frame)
+        writer.write([time_s], frames, commands)
+        summary.add([time_s], frames)
         if frame.frame % RELOAD_EVERY_FRAMES == 0:
             watcher.poll()
         outcome = watcher.take()

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from avoidctl.model import AVOID_EVENT, Frame, Phase
+import numpy as np
+
+from avoidctl.model import AVOIDANCE, PHASES, Frames, Phase
 from avoidctl.rate import FRAME_S
 
 
@@ -20,7 +23,7 @@ class Avoidance:
 
 @dataclass(slots=True)
 class Summary:
-    """Accumulates frames one at a time, as the live loop and replay both produce them."""
+    """Accumulates frames as the live loop (one at a time) and replay (a log at once) make them."""
 
     frames: int = 0
     first_time_s: float | None = None
@@ -29,16 +32,29 @@ class Summary:
     avoidances: list[Avoidance] = field(default_factory=list)
     phase_frames: dict[Phase, int] = field(default_factory=lambda: dict.fromkeys(Phase, 0))
 
-    def add(self, time_s: float, f: Frame) -> None:
-        self.frames += 1
+    def add(self, times_s: Sequence[float], frames: Frames) -> None:
+        """Consecutive frames (a live frame, or a log's) at their times."""
+        if not len(frames):
+            return
+        self.frames += len(frames)
         if self.first_time_s is None:
-            self.first_time_s = time_s
-        self.last_time_s = time_s
-        if f.s > self.max_s:
-            self.max_s = f.s
-        self.phase_frames[f.phase] += 1
-        if f.event == AVOID_EVENT:
-            self.avoidances.append(Avoidance(f.frame, time_s, f.motion, f.intensity, f.s))
+            self.first_time_s = times_s[0]
+        self.last_time_s = times_s[-1]
+        self.max_s = max(self.max_s, float(frames.s.max()))
+        counts = np.bincount(frames.phase, minlength=len(PHASES)).tolist()
+        for phase, count in zip(PHASES, counts, strict=True):
+            self.phase_frames[phase] += count
+        motion = frames.motion(AVOIDANCE)
+        for i in np.flatnonzero(frames.fired).tolist():
+            self.avoidances.append(
+                Avoidance(
+                    frames.first + i,
+                    times_s[i],
+                    motion,
+                    float(frames.intensity[i]),
+                    float(frames.s[i]),
+                )
+            )
 
     @property
     def duration_s(self) -> float:
