@@ -61,9 +61,6 @@ class Endurance:
         rows: np.ndarray = scale[:, None] * self.curve.sample_looped(tau)
         return rows
 
-    def offset(self, tau: float, amplitude: float) -> tuple[float, ...]:
-        return tuple(self.offsets(np.array([tau]), np.array([amplitude]))[0].tolist())
-
 
 @dataclass(frozen=True, slots=True)
 class Avoidance:
@@ -169,11 +166,6 @@ class Animator:
 
     def start(self) -> Pose:
         return Pose(sent=self.neutral)
-
-    def animate(self, pose: Pose, frame: Frame) -> tuple[Pose, Command]:
-        """One frame (see ``play``)."""
-        pose, commands = self.play(pose, Frames.of([frame]))
-        return pose, commands.command(0)
 
     def play(self, pose: Pose, frames: Frames) -> tuple[Pose, Commands]:
         """The targets for consecutive frames, from the pose the last frame left.

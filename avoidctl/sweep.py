@@ -22,7 +22,7 @@ import numpy as np
 
 from avoidctl.errors import InputError, Problem
 from avoidctl.log import DistanceLog
-from avoidctl.model import Params, State, momentary_dislike, step
+from avoidctl.model import Params, State, advance, momentary_dislike
 from avoidctl.names import Dominance, RelationshipName
 from avoidctl.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.rate import FPS
@@ -123,12 +123,9 @@ def avoidance_frames(
 
 
 def _distances(p: Params, readings: Sequence[float | None]) -> list[float]:
-    state = State()
-    out = []
-    for raw in readings:
-        state, frame = step(p, state, raw)
-        out.append(frame.distance_cm)
-    return out
+    _, frames = advance(p, State(), readings)
+    distances: list[float] = frames.distance_cm.tolist()
+    return distances
 
 
 def _group_key(p: Params) -> tuple[object, ...]:

@@ -6,13 +6,14 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.animate import Animator, Avoidance, Endurance, sample
-from avoidctl.envelope import Envelope
-from avoidctl.model import Frame, Phase
+from avoidctl.animate import Animator, Avoidance, Endurance, Pose, sample
+from avoidctl.envelope import Command, Envelope
+from avoidctl.model import Frame, Frames, Phase
 from avoidctl.motion import ZERO, Motion, load_motion
 from avoidctl.pipeline import Pipeline
 from avoidctl.profile import HARDWARE_LIMITS_DEG, Safety
@@ -114,6 +115,61 @@ frames_strategy = st.lists(
 )
 
 
+def play_in_blocks(
+    animator: Animator, frames: list[Frame], sizes: list[int]
+) -> tuple[Pose, list[Command]]:
+    """Play the frames in blocks of the given sizes (the last block takes the rest)."""
+    pose, commands, start = animator.start(), [], 0
+    for size in [*sizes, len(frames)]:
+        block = frames[start : start + size]
+        if block:
+            pose, played = animator.play(pose, Frames.of(block))
+            commands.extend(played.command(i) for i in range(len(played)))
+        start += size
+    return pose, commands
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    safeties(),
+    st.lists(
+        st.tuples(
+            st.sampled_from([0.0, 0.5, 3.0, 20.0, 400.0]),
+            st.lists(st.floats(-1, 1), min_size=6, max_size=6),
+            st.booleans(),
+        ),
+        min_size=1,
+        max_size=80,
+    ),
+)
+def test_the_envelope_on_many_targets_is_the_envelope_on_each(
+    safety: Safety, moves: list[tuple[float, list[float], bool]]
+) -> None:
+    """Targets that wander, jump and leave the limits: sent all at once, they come out
+    as they do sent one at a time, each from the one before; all within the envelope."""
+    envelope = Envelope.from_safety(safety)
+    neutral = tuple((lo + hi) / 2 for lo, hi in safety.joint_limits_deg)
+    wanted, at = [], list(neutral)
+    for size, direction, approaches in moves:
+        at = [x + size * u for x, u in zip(at, direction, strict=True)]
+        wanted.append((tuple(at), approaches))
+    one_by_one, previous = [], neutral
+    for target, approaches in wanted:
+        command = envelope.enforce(target, previous, 150.0, approaches)  # type: ignore[arg-type]
+        one_by_one.append(command)
+        previous = command.target
+    together = envelope.enforce_all(
+        np.array([t for t, _ in wanted]),
+        neutral,  # type: ignore[arg-type]
+        np.full(len(wanted), 150.0),
+        np.array([a for _, a in wanted]),
+    )
+    assert [together.command(i) for i in range(len(together))] == one_by_one
+    assert_in_envelope(envelope, neutral, [c.target for c in one_by_one])
+    for command, (_, approaches) in zip(one_by_one, wanted, strict=True):
+        assert command.speed == envelope.speed_cap(approaches)
+
+
 @settings(max_examples=150, deadline=None)
 @given(
     motions("endurance"),
@@ -122,6 +178,7 @@ frames_strategy = st.lists(
     frames_strategy,
     st.floats(0.1, 3),
     st.floats(0.1, 3),
+    st.lists(st.integers(1, 40), max_size=6),
 )
 def test_no_target_ever_leaves_the_envelope(
     endurance: Motion,
@@ -130,7 +187,11 @@ def test_no_target_ever_leaves_the_envelope(
     frames: list,
     amp_gain: float,
     speed_gain: float,
+    sizes: list[int],
 ) -> None:
+    """Whatever the motions, limits and frames, and however the frames are split into
+    blocks (the live loop plays blocks of one, replay whole logs), every target is inside
+    the envelope and the commands are the same."""
     envelope = Envelope.from_safety(safety)
     neutral = tuple((lo + hi) / 2 for lo, hi in safety.joint_limits_deg)
     animator = Animator(
@@ -140,13 +201,25 @@ def test_no_target_ever_leaves_the_envelope(
         Avoidance.of(avoidance, neutral, envelope, amp_gain, speed_gain),  # type: ignore[arg-type]
         20,
     )
-    pose = animator.start()
-    targets = []
-    for i, (phase, intensity, fire) in enumerate(frames, 1):
-        event = "avoid" if phase is Phase.avoidance and fire else ""
-        pose, command = animator.animate(
-            pose, Frame(i, None, 0.0, 0.0, 0.0, phase, "", intensity, event)
+    made = [
+        Frame(
+            i,
+            None,
+            0.0,
+            0.0,
+            0.0,
+            phase,
+            "",
+            intensity,
+            "avoid" if phase is Phase.avoidance and fire else "",
         )
+        for i, (phase, intensity, fire) in enumerate(frames, 1)
+    ]
+    pose, commands = play_in_blocks(animator, made, [len(made)])
+    assert play_in_blocks(animator, made, [1] * len(made)) == (pose, commands)
+    assert play_in_blocks(animator, made, sizes) == (pose, commands)
+    targets = []
+    for (phase, _intensity, _fire), command in zip(frames, commands, strict=True):
         targets.append(command.target)
         cap = (
             envelope.approach_max_speed
@@ -217,7 +290,8 @@ def test_shipped_motion_files(name: str) -> None:
         pipe = pipeline("friend", DOMINANCE_OF[name])
         assert pipe.animator.endurance.curve.motion.name == name
         for tau in (0.0, 0.3, 1.7, 2.5, 9.9):
-            assert pipe.animator.endurance.offset(tau, 0.0) == ZERO
+            rest = pipe.animator.endurance.offsets(np.array([tau]), np.array([0.0]))
+            assert tuple(rest[0]) == ZERO
     assert len(motion.description) > 60
 
 
@@ -257,8 +331,9 @@ def test_strike_never_exceeds_its_cap() -> None:
 def test_relationship_gains_change_motion() -> None:
     friend = pipeline("friend", "low").animator
     stranger = pipeline("stranger", "low").animator
-    assert stranger.endurance.offset(2.5, 1.0)[2] == pytest.approx(
-        0.7 * friend.endurance.offset(2.5, 1.0)[2]
+    tau, full = np.array([2.5]), np.array([1.0])
+    assert stranger.endurance.offsets(tau, full)[0, 2] == pytest.approx(
+        0.7 * friend.endurance.offsets(tau, full)[0, 2]
     )
     assert stranger.avoidance.speed(1.0) < friend.avoidance.speed(1.0)
 

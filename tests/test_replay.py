@@ -4,12 +4,21 @@ from __future__ import annotations
 
 import csv
 import json
+import random
+import struct
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from avoidctl.log import FRAME_COLUMNS, read_frames
-from conftest import EXAMPLES, run_cli
+from avoidctl.envelope import Commands
+from avoidctl.log import FRAME_COLUMNS, FrameWriter, read_distance_log, read_frames
+from avoidctl.model import Frames
+from avoidctl.pipeline import Pipeline
+from avoidctl.replay import BLOCK_FRAMES
+from conftest import EXAMPLES, pipeline, run_cli
 
 
 def write_log(path: Path, header: str, rows: list[str]) -> Path:
@@ -193,3 +202,160 @@ def test_out_never_overwrites_its_input(tmp_path: Path) -> None:
     result = run_cli("replay", str(log), "--out", str(log))
     assert result.returncode == 2 and "is the input file itself" in result.stderr
     assert log.read_bytes() == (EXAMPLES / "friend_hand_stays.csv").read_bytes()
+
+
+PIPELINES: dict[tuple[str, str, int, float], Pipeline] = {}
+
+
+def cached_pipeline(rel: str, dom: str, window: int, hold_s: float) -> Pipeline:
+    key = (rel, dom, window, hold_s)
+    if key not in PIPELINES:
+        PIPELINES[key] = pipeline(
+            rel, dom, [f"median_window={window}", f"missing_reading.hold_s={hold_s}"]
+        )
+    return PIPELINES[key]
+
+
+readings_strategy = st.lists(
+    st.one_of(
+        st.none(),
+        st.sampled_from([0.0, 5.0, 10.0, 30.0, 60.0, 700.0, -0.0]),
+        st.floats(min_value=-5, max_value=600),
+    ),
+    max_size=250,
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    readings_strategy,
+    st.sampled_from(["stranger", "acquaintance", "friend", "partner"]),
+    st.sampled_from(["low", "medium", "high"]),
+    st.sampled_from([1, 2, 3, 5]),
+    st.sampled_from([0.0, 0.3, 1.0]),
+    st.lists(st.integers(1, 60), max_size=8),
+)
+def test_a_log_in_blocks_gives_the_frames_of_one_at_a_time(
+    readings: list[float | None],
+    rel: str,
+    dom: str,
+    window: int,
+    hold_s: float,
+    sizes: list[int],
+) -> None:
+    """Replay steps a log in blocks, the live loop one frame at a time: the same frames,
+    commands and final state, whatever the split."""
+    pipe = cached_pipeline(rel, dom, window, hold_s)
+    state = pipe.start()
+    one_by_one = []
+    for raw in readings:
+        state, frame, command = pipe.step(state, raw)
+        one_by_one.append((frame, command))
+    blocked, start, blocks_state = [], 0, pipe.start()
+    for size in [*sizes, len(readings)]:
+        block = readings[start : start + size]
+        start += size
+        blocks_state, frames, commands = pipe.advance(blocks_state, block)
+        blocked.extend((frames.frame(i), commands.command(i)) for i in range(len(frames)))
+    assert blocked == one_by_one
+    assert blocks_state == state
+
+
+def read_cells(path: Path) -> list[list[str]]:
+    with path.open(newline="") as handle:
+        return list(csv.reader(handle))[1:]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.one_of(st.none(), st.floats(allow_nan=False, allow_infinity=False)),
+            st.floats(allow_nan=False, allow_infinity=False),
+            st.floats(allow_nan=False, allow_infinity=False),
+            st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=6, max_size=6),
+        ),
+        min_size=1,
+        max_size=40,
+    ),
+    st.sampled_from(["push_away", "a,b", 'say "no"']),
+)
+def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
+    tmp_path_factory: pytest.TempPathFactory, rows: list, motion: str
+) -> None:
+    """Whatever the values (-0.0, 5e-324, 1e308 ...), each cell reads back as the very
+    float written; a missing reading is a blank cell; a motion name with a comma or quote
+    is quoted as the csv module would."""
+    count = len(rows)
+    frames = Frames(
+        first=7,
+        distance_raw_cm=[r[0] for r in rows],
+        distance_cm=np.array([r[1] for r in rows]),
+        n=np.array([r[2] for r in rows]),
+        s=np.array([r[1] for r in rows]),
+        phase=np.array([i % 3 for i in range(count)], dtype=np.int8),
+        intensity=np.array([r[2] for r in rows]),
+        fired=np.array([i % 3 == 2 for i in range(count)]),
+        endurance_motion="breathe",
+        avoidance_motion=motion,
+    )
+    commands = Commands(np.array([r[3] for r in rows]), np.arange(1, count + 1, dtype=np.int64) % 3)
+    times = [r[2] for r in rows]
+    path = tmp_path_factory.mktemp("log") / "frames.csv"
+    with FrameWriter(path) as writer:
+        writer.write(times, frames, commands)
+
+    def same(cell: str, value: float) -> bool:
+        return struct.pack("<d", float(cell)) == struct.pack("<d", value)
+
+    cells = read_cells(path)
+    assert len(cells) == count
+    for i, (row, (raw, d, n, targets)) in enumerate(zip(cells, rows, strict=True)):
+        assert len(row) == len(FRAME_COLUMNS) and int(row[0]) == 7 + i
+        assert same(row[1], n) and same(row[3], d) and same(row[4], n) and same(row[5], d)
+        assert row[2] == "" if raw is None else same(row[2], raw)
+        assert row[6] == ("idle", "endurance", "avoidance")[i % 3]
+        assert row[7] == ("", "breathe", motion)[i % 3]
+        assert same(row[8], n) and row[9] == ("avoid" if i % 3 == 2 else "")
+        assert all(same(c, t) for c, t in zip(row[10:16], targets, strict=True))
+        assert int(row[16]) == (i + 1) % 3
+
+
+def long_log(path: Path, frames: int) -> Path:
+    """A hand that comes and goes for longer than one replay block."""
+    rng = random.Random(4)
+    d, lines = 200.0, ["distance_cm"]
+    for _ in range(frames):
+        d = min(max(d + rng.gauss(0, 8), 1.0), 500.0)
+        lines.append("none" if rng.random() < 0.01 else f"{d:.1f}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_a_long_replay_writes_the_same_frames_as_short_ones(tmp_path: Path) -> None:
+    """A log longer than a block is written from a second process: its frame CSV is the
+    one the frames give when written here, block by block."""
+    frames = BLOCK_FRAMES + 5_000
+    log = long_log(tmp_path / "long.csv", frames)
+    out = tmp_path / "frames.csv"
+    assert run_cli("replay", str(log), "-r", "friend", "--out", str(out)).returncode == 0
+    pipe = pipeline("friend", "medium")
+    here = tmp_path / "here.csv"
+    state = pipe.start()
+    readings = read_distance_log(log).readings
+    with FrameWriter(here) as writer:
+        for start in range(0, frames, 10_000):
+            state, block, commands = pipe.advance(state, readings[start : start + 10_000])
+            times = [f / 10 for f in range(block.first, block.first + len(block))]
+            writer.write(times, block, commands)
+    assert out.read_bytes() == here.read_bytes()
+    assert len(read_cells(out)) == frames
+
+
+@pytest.mark.parametrize("frames", [100, BLOCK_FRAMES + 10])
+def test_a_full_disk_is_one_clear_line(tmp_path: Path, frames: int) -> None:
+    log = long_log(tmp_path / "log.csv", frames)
+    result = run_cli("replay", str(log), "--out", "/dev/full")
+    assert result.returncode == 2, result.stderr
+    assert "/dev/full: cannot write the frame log: No space left on device" in result.stderr
+    assert "Traceback" not in result.stderr
