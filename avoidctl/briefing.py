@@ -3,7 +3,9 @@ is, who it thinks you are, and what it will do and when, in plain words from the
 
 from __future__ import annotations
 
-from avoidctl.model import State, step
+import numpy as np
+
+from avoidctl.model import State, advance
 from avoidctl.pipeline import Pipeline
 from avoidctl.rate import FPS
 
@@ -22,13 +24,9 @@ def frames_to_avoidance(
     (within 30 s), or None when the robot endures it for good."""
     out: dict[str, int | None] = {}
     for distance in distances_cm:
-        state = State()
-        out[f"{distance:g}"] = None
-        for _ in range(HORIZON_S * FPS):
-            state, frame = step(pipeline.params, state, distance)
-            if frame.event:
-                out[f"{distance:g}"] = frame.frame
-                break
+        _, frames = advance(pipeline.params, State(), [distance] * (HORIZON_S * FPS))
+        fired = np.flatnonzero(frames.fired)
+        out[f"{distance:g}"] = frames.first + int(fired[0]) if len(fired) else None
     return out
 
 

@@ -12,6 +12,8 @@ from avoidctl.motion import Motion
 from avoidctl.pipeline import Pipeline
 from avoidctl.summary import Summary
 
+AVOIDANCES_SHOWN = 20  # a long log's thousands would bury the summary
+
 
 def print_summary(
     console: Console, pipeline: Pipeline, summary: Summary, log: Path, out: Path | None
@@ -30,11 +32,17 @@ def print_summary(
     )
     if summary.avoidances:
         table = Table("frame", "time s", "motion", "intensity", "s", title="avoidances")
-        for a in summary.avoidances:
+        for a in summary.avoidances[:AVOIDANCES_SHOWN]:
             table.add_row(
                 str(a.frame), f"{a.time_s:.2f}", a.motion, f"{a.intensity:.3f}", f"{a.s:.4g}"
             )
         console.print(table)
+        more = len(summary.avoidances) - AVOIDANCES_SHOWN
+        if more > 0:
+            console.print(
+                f"... and {more} more avoidances ({len(summary.avoidances)} in all): --json "
+                "lists every one, and --out marks each in the frame CSV's event column"
+            )
     else:
         console.print("no avoidance: s never passed e_th")
     if out is not None:

@@ -2,9 +2,10 @@
 
     calibration -> median -> clamp -> n_t = a*exp(b*d_t) -> s_t = n_t + c*s_{t-1} -> phase
 
-``step`` is pure: the parameters, the previous state and one reading (or None for a
-missing one) give the next state and the frame's record. No clock, no I/O, no
-randomness, so the live run and a replay of its log compute the very same frames.
+``advance`` is pure: the parameters, the previous state and the readings (None for a
+missing one) give the next state and the frames' records. No clock, no I/O, no
+randomness, so the live run (one frame at a time) and a replay of its log (a block at a
+time) compute the very same frames.
 """
 
 from __future__ import annotations
@@ -135,12 +136,6 @@ def momentary_dislike(distance_cm: float, p: Params) -> float:
     if distance_cm >= p.personal_space_cm:
         return 0.0
     return p.a * math.exp(p.b * distance_cm)
-
-
-def step(p: Params, state: State, raw_cm: float | None) -> tuple[State, Frame]:
-    """Advance one frame. ``raw_cm`` is the sensor's reading, or None when it is missing."""
-    state, frames = advance(p, state, [raw_cm])
-    return state, frames.frame(0)
 
 
 @dataclass(frozen=True, slots=True)

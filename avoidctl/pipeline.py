@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from avoidctl.animate import Animator, Avoidance, Endurance, Pose
-from avoidctl.envelope import Command, Commands, Envelope
+from avoidctl.envelope import Commands, Envelope
 from avoidctl.errors import InputError, Problem
-from avoidctl.model import Frame, Frames, Params, State, advance
+from avoidctl.model import Frames, Params, State, advance
 from avoidctl.motion import (
     Kind,
     LoadedMotion,
@@ -164,11 +164,6 @@ class Pipeline:
 
     def start(self) -> StepState:
         return StepState(State(), self.animator.start())
-
-    def step(self, state: StepState, raw_cm: float | None) -> tuple[StepState, Frame, Command]:
-        """One live frame."""
-        state, frames, commands = self.advance(state, [raw_cm])
-        return state, frames.frame(0), commands.command(0)
 
     def advance(
         self, state: StepState, readings: Sequence[float | None]

@@ -93,9 +93,13 @@ def _check_tree(node: yaml.Node, source: str, depth: int = 0, seen: set[int] | N
             _check_tree(item, source, depth + 1, seen)
 
 
+SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def parse_yaml(text: str, source: str) -> YamlDocument:
-    """Parse YAML text safely (no Python tags), keeping the node tree for line lookups."""
-    loader = yaml.SafeLoader(text)
+    """Parse YAML text safely (no Python tags), keeping the node tree for line lookups;
+    with libyaml's C parser where PyYAML has it (several times faster)."""
+    loader = SafeLoader(text)
     try:
         root = loader.get_single_node()
         if root is not None:

@@ -5,7 +5,8 @@
 - loop: `avoidctl run` for 60 s against the virtual devices (bench/loop.py);
 - replay: frames per second of `avoidctl replay LOG --out FRAMES.csv` on a 1,000,000-frame
   log, next to a plain baseline in the same run: the stdlib csv module and the two
-  equations (n = a*exp(b*d), s = n + c*s) in a Python loop, also writing a CSV;
+  equations (n = a*exp(b*d), s = n + c*s) in a Python loop, also writing a CSV (each
+  three times, taking turns; the medians);
 - startup: `avoidctl --help` against `python -c "import typer, rich"`;
 - sweep: the cost of one combination in `avoidctl sweep` (10,000 combinations over an
   hour of log) against one `avoidctl replay` of the same log.
@@ -18,6 +19,7 @@ about half a minute.
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import random
 import statistics
@@ -67,15 +69,24 @@ def timed(command: list[str]) -> float:
 AVOIDCTL = [sys.executable, "-m", "avoidctl"]
 
 
-def bench_replay(folder: Path, frames: int) -> dict[str, Any]:
+def bench_replay(folder: Path, frames: int, runs: int) -> dict[str, Any]:
+    """Each command ``runs`` times, taking turns, and the median of each: one slow run
+    of either (the machine busy elsewhere) does not decide the ratio."""
     log = write_log(folder / "replay.csv", frames)
-    ours = timed([*AVOIDCTL, "replay", str(log), "-r", "friend", "--out", str(folder / "ours.csv")])
-    base = timed([sys.executable, "-c", BASELINE, str(log), str(folder / "base.csv")])
+    ours_runs, base_runs = [], []
+    for _ in range(runs):
+        out = str(folder / "ours.csv")
+        ours_runs.append(timed([*AVOIDCTL, "replay", str(log), "-r", "friend", "--out", out]))
+        base_runs.append(timed([sys.executable, "-c", BASELINE, str(log), str(folder / "b.csv")]))
+    ours, base = statistics.median(ours_runs), statistics.median(base_runs)
     return {
         "frames": frames,
+        "runs": runs,
+        "avoidctl_s": ours,
+        "baseline_s": base,
         "avoidctl_fps": frames / ours,
         "baseline_fps": frames / base,
-        "ratio_vs_baseline": (frames / ours) / (frames / base),
+        "ratio_vs_baseline": base / ours,
     }
 
 
@@ -131,13 +142,16 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     quick = args.quick
+    # bytecode for avoidctl, as an installed wheel has it: a checkout run with
+    # PYTHONDONTWRITEBYTECODE would otherwise compile every module at every start
+    compileall.compile_dir(str(Path(__file__).resolve().parent.parent / "avoidctl"), quiet=1)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         results = {
             "machine": machine(),
             "quick": quick,
             "loop": bench_loop(5.0 if quick else 60.0),
-            "replay": bench_replay(folder, 100_000 if quick else 1_000_000),
+            "replay": bench_replay(folder, 100_000 if quick else 1_000_000, 1 if quick else 3),
             "startup": bench_startup(5 if quick else 15),
             "sweep": bench_sweep(folder, 36_000, 1_000 if quick else 10_000),
         }

@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
-from avoidctl.model import Params
+from avoidctl.envelope import Command
+from avoidctl.model import Frame, Params
 from avoidctl.names import Dominance, RelationshipName
-from avoidctl.pipeline import Pipeline, load
+from avoidctl.pipeline import Pipeline, StepState, load
 
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
@@ -42,6 +43,14 @@ def pipeline(
 ) -> Pipeline:
     setup = load(str(DEFAULT_PROFILE), overrides or [])
     return Pipeline.build(setup, RelationshipName(relationship), Dominance(dominance))
+
+
+def step_one(
+    pipe: Pipeline, state: StepState, raw: float | None
+) -> tuple[StepState, Frame, Command]:
+    """One frame through the pipeline, as the live loop steps it."""
+    state, frames, commands = pipe.advance(state, [raw])
+    return state, frames.frame(0), commands.command(0)
 
 
 def params(

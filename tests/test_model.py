@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from avoidctl.model import Params, Phase, State, clamp, momentary_dislike, step
+from avoidctl.model import Params, Phase, State, advance, clamp, momentary_dislike
 from conftest import params
 
 
@@ -16,8 +16,8 @@ def run(p: Params, readings: list[float | None]) -> list:
     state = State()
     frames = []
     for raw in readings:
-        state, frame = step(p, state, raw)
-        frames.append(frame)
+        state, block = advance(p, state, [raw])
+        frames.append(block.frame(0))
     return frames
 
 

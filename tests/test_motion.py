@@ -17,7 +17,7 @@ from avoidctl.model import Frame, Frames, Phase
 from avoidctl.motion import ZERO, Motion, load_motion
 from avoidctl.pipeline import Pipeline
 from avoidctl.profile import HARDWARE_LIMITS_DEG, Safety
-from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, pipeline, run_cli
+from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, pipeline, run_cli, step_one
 
 MOTIONS = ["slumping", "deep_breathing", "jitter", "escape", "push_away", "strike"]
 DOMINANCE_OF = {
@@ -37,7 +37,7 @@ def drive(
     state = pipe.start()
     out = []
     for raw in readings:
-        state, frame, command = pipe.step(state, raw)
+        state, frame, command = step_one(pipe, state, raw)
         wanted = tuple(n + x for n, x in zip(pipe.animator.neutral, state.pose.offset, strict=True))
         out.append((frame, command.target, command.speed, wanted))
     return out

@@ -18,7 +18,7 @@ from avoidctl.log import FRAME_COLUMNS, FrameWriter, read_distance_log, read_fra
 from avoidctl.model import Frames
 from avoidctl.pipeline import Pipeline
 from avoidctl.replay import BLOCK_FRAMES
-from conftest import EXAMPLES, pipeline, run_cli
+from conftest import EXAMPLES, pipeline, run_cli, step_one
 
 
 def write_log(path: Path, header: str, rows: list[str]) -> Path:
@@ -249,7 +249,7 @@ def test_a_log_in_blocks_gives_the_frames_of_one_at_a_time(
     state = pipe.start()
     one_by_one = []
     for raw in readings:
-        state, frame, command = pipe.step(state, raw)
+        state, frame, command = step_one(pipe, state, raw)
         one_by_one.append((frame, command))
     blocked, start, blocks_state = [], 0, pipe.start()
     for size in [*sizes, len(readings)]:
