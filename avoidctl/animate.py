@@ -10,6 +10,7 @@ to the new trajectory, so nothing jumps; the envelope then bounds every step any
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -213,15 +214,25 @@ class Animator:
 
     def _clocks(self, pose: Pose, frames: Frames) -> _Clocks:
         count = len(frames)
-        amplitude_of, tau_of = np.zeros(count), np.zeros(count)
-        avoid_t_of, avoid_speed_of = np.zeros(count), np.zeros(count)
-        weight = np.full(count, np.nan)
+        # the frames stepped (resting ones are skipped) and their clocks, in plain lists
+        # while the loop runs: appending to a list is several times quicker
+        stepped: list[int] = []
+        amplitude_of: list[float] = []
+        tau_of: list[float] = []
+        avoid_t_of: list[float] = []
+        avoid_speed_of: list[float] = []
+        weight_of: list[float] = []
         fades: list[int] = []
         tau, amplitude = pose.tau, pose.amplitude
         avoid_t, scale, avoid_speed = pose.avoid_t, pose.avoid_scale, pose.avoid_speed
         source, blend_left = PHASES.index(pose.source), pose.blend_left
         fade_frames = frames_for(BLEND_S)
         slew = AMPLITUDE_SLEW_PER_FRAME
+        tempo, time_scale, speed = (
+            self.endurance.tempo,
+            self.avoidance.time_scale,
+            self.avoidance.speed,
+        )
         phases, fired, levels = (
             frames.phase.tolist(),
             frames.fired.tolist(),
@@ -236,25 +247,31 @@ class Animator:
                 later = int(np.searchsorted(moving, i))
                 i = int(moving[later]) if later < len(moving) else count
                 continue
-            goal = levels[i] if phase == ENDURANCE else 0.0 if phase == IDLE else amplitude
-            amplitude = min(max(goal, amplitude - slew), amplitude + slew)
+            if phase != AVOIDANCE:  # the amplitude is held while an avoidance plays
+                goal = levels[i] if phase == ENDURANCE else 0.0
+                low, high = amplitude - slew, amplitude + slew
+                amplitude = low if goal < low else high if goal > high else goal
             if phase == IDLE == source:
                 tau = 0.0
             else:
-                tau += FRAME_S * self.endurance.tempo(amplitude)
+                tau += FRAME_S * tempo(amplitude)
             if fired[i]:
-                avoid_t, scale = 0.0, self.avoidance.time_scale(levels[i])
-                avoid_speed = self.avoidance.speed(levels[i])
+                avoid_t, scale, avoid_speed = 0.0, time_scale(levels[i]), speed(levels[i])
             elif phase == AVOIDANCE:
                 avoid_t += FRAME_S * scale
             if fired[i] or phase != source:  # cross-fade whenever the source changes
                 fades.append(i)
                 blend_left = fade_frames
             if blend_left > 0:
-                weight[i] = min_jerk(1.0 - (blend_left - 1) / fade_frames)
+                weight_of.append(min_jerk(1.0 - (blend_left - 1) / fade_frames))
                 blend_left -= 1
-            amplitude_of[i], tau_of[i], avoid_t_of[i] = amplitude, tau, avoid_t
-            avoid_speed_of[i] = avoid_speed
+            else:
+                weight_of.append(math.nan)
+            stepped.append(i)
+            amplitude_of.append(amplitude)
+            tau_of.append(tau)
+            avoid_t_of.append(avoid_t)
+            avoid_speed_of.append(avoid_speed)
             source = phase
             i += 1
         last = replace(
@@ -267,7 +284,21 @@ class Animator:
             avoid_speed=avoid_speed,
             blend_left=blend_left,
         )
-        return _Clocks(amplitude_of, tau_of, avoid_t_of, avoid_speed_of, weight, fades, last)
+
+        def spread(values: list[float], rest: float) -> np.ndarray:
+            column = np.full(count, rest)
+            column[stepped] = values
+            return column
+
+        return _Clocks(
+            spread(amplitude_of, 0.0),
+            spread(tau_of, 0.0),
+            spread(avoid_t_of, 0.0),
+            spread(avoid_speed_of, 0.0),
+            spread(weight_of, math.nan),
+            fades,
+            last,
+        )
 
     @staticmethod
     def _cross_fade(pose: Pose, clocks: _Clocks, wanted: np.ndarray) -> tuple[float, ...]:

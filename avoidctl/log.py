@@ -200,7 +200,7 @@ def _csv_cell(text: str) -> bytes:
     return text.encode()
 
 
-def frame_lines(times_s: Sequence[float], frames: Frames, commands: Commands) -> bytes:
+def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> bytes:
     """Frames as CSV lines, every number printed so that it reads back bit for bit.
 
     Each column is printed at once (by orjson's shortest round-trip form) and the lines
@@ -239,11 +239,11 @@ def frame_lines(times_s: Sequence[float], frames: Frames, commands: Commands) ->
             ),
         )
     )
-    # the time, reading (None -> NaN -> null -> blank), distance, n and s: numbers only
+    # the time, reading (missing: NaN -> null -> blank), distance, n and s: numbers only
     numbers = np.column_stack(
         [
             np.array(times_s, dtype=float),
-            np.array(frames.distance_raw_cm, dtype=float),
+            frames.distance_raw_cm,
             frames.distance_cm,
             frames.n,
             frames.s,
@@ -251,7 +251,7 @@ def frame_lines(times_s: Sequence[float], frames: Frames, commands: Commands) ->
     )
     lines = zip(
         _cells(np.arange(frames.first, frames.first + count)),
-        _rows(numbers, blank_null=None in frames.distance_raw_cm),
+        _rows(numbers, blank_null=bool(np.isnan(frames.distance_raw_cm).any())),
         itemgetter(*(np.cumsum(new) - 1).tolist())(tails) if count > 1 else tails,
         strict=True,
     )
@@ -268,7 +268,7 @@ class FrameWriter:
             self._handle = path.open("wb")
             self._handle.write(",".join(FRAME_COLUMNS).encode() + b"\n")
 
-    def write(self, times_s: Sequence[float], frames: Frames, commands: Commands) -> None:
+    def write(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
         with self._reporting():
             self._handle.write(frame_lines(times_s, frames, commands))
             if self._flush_each:
@@ -316,7 +316,7 @@ class BackgroundFrameWriter:
         )
         self._process.start()
 
-    def write(self, times_s: Sequence[float], frames: Frames, commands: Commands) -> None:
+    def write(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
         self._blocks.put((times_s, frames, commands))
 
     def close(self) -> None:
@@ -337,7 +337,7 @@ class BackgroundFrameWriter:
         self._process.join()
 
 
-Block = tuple[Sequence[float], Frames, Commands]
+Block = tuple[np.ndarray, Frames, Commands]
 
 
 def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Problem | None]) -> None:

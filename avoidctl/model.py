@@ -144,7 +144,7 @@ class Frames:
     readings. Frame ``i`` of the block is frame number ``first + i``."""
 
     first: int
-    distance_raw_cm: list[float | None]
+    distance_raw_cm: np.ndarray  # NaN where the reading is missing
     distance_cm: np.ndarray
     n: np.ndarray
     s: np.ndarray
@@ -160,7 +160,7 @@ class Frames:
         motions = {f.phase: f.motion for f in frames}
         return cls(
             frames[0].frame if frames else 1,
-            [f.distance_raw_cm for f in frames],
+            np.array([f.distance_raw_cm for f in frames], dtype=float),
             np.array([f.distance_cm for f in frames]),
             np.array([f.n for f in frames]),
             np.array([f.s for f in frames]),
@@ -185,9 +185,10 @@ class Frames:
 
     def frame(self, i: int) -> Frame:
         code = int(self.phase[i])
+        raw = float(self.distance_raw_cm[i])
         return Frame(
             self.first + i,
-            self.distance_raw_cm[i],
+            None if math.isnan(raw) else raw,
             float(self.distance_cm[i]),
             float(self.n[i]),
             float(self.s[i]),
@@ -241,7 +242,7 @@ def advance(p: Params, state: State, readings: Sequence[float | None]) -> tuple[
     )
     frames = Frames(
         state.frame + 1,
-        list(readings),
+        raw,
         distance,
         n,
         s,

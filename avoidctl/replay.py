@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from avoidctl.log import BackgroundFrameWriter, DistanceLog, FrameWriter
 from avoidctl.model import PHASES, Frames
@@ -20,7 +22,7 @@ def replay(
     pipeline: Pipeline,
     log: DistanceLog,
     out: Path | None = None,
-    on_frames: Callable[[Sequence[float], Frames], None] | None = None,
+    on_frames: Callable[[np.ndarray, Frames], None] | None = None,
 ) -> Summary:
     """Run every reading through the pipeline; write the frame CSV to ``out`` when given.
 
@@ -41,9 +43,9 @@ def replay(
             block = readings[start : start + BLOCK_FRAMES]
             state, frames, commands = pipeline.advance(state, block)
             times = (
-                log.times_s[start : start + len(block)]
+                np.array(log.times_s[start : start + len(block)])
                 if log.times_s is not None
-                else [frame / FPS for frame in range(frames.first, frames.first + len(block))]
+                else np.arange(frames.first, frames.first + len(block)) / FPS
             )
             summary.add(times, frames)
             if on_frames is not None:
@@ -63,12 +65,12 @@ def replay(
 
 def trace(pipeline: Pipeline, log: DistanceLog, label: str) -> tuple[Summary, Trace]:
     """Replay a log and keep its columns for a figure."""
-    blocks: list[tuple[Sequence[float], Frames]] = []
+    blocks: list[tuple[np.ndarray, Frames]] = []
     summary = replay(pipeline, log, on_frames=lambda times, frames: blocks.append((times, frames)))
     p = pipeline.params
     return summary, Trace(
         label=label,
-        times_s=[t for times, _ in blocks for t in times],
+        times_s=[t for times, _ in blocks for t in times.tolist()],
         distance_cm=[d for _, f in blocks for d in f.distance_cm.tolist()],
         n=[x for _, f in blocks for x in f.n.tolist()],
         s=[x for _, f in blocks for x in f.s.tolist()],

@@ -22,6 +22,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+import numpy as np
+
 from avoidctl.animate import Animator, Pose, hold_neutral
 from avoidctl.briefing import briefing
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
@@ -327,8 +329,9 @@ def _loop(
         arm.send(command)
         arm.check()
         sent_at = time.monotonic()
-        writer.write([time_s], frames, commands)
-        summary.add([time_s], frames)
+        times = np.array([time_s])
+        writer.write(times, frames, commands)
+        summary.add(times, frames)
         if frame.frame % RELOAD_EVERY_FRAMES == 0:
             watcher.poll()
         outcome = watcher.take()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,14 +31,14 @@ class Summary:
     avoidances: list[Avoidance] = field(default_factory=list)
     phase_frames: dict[Phase, int] = field(default_factory=lambda: dict.fromkeys(Phase, 0))
 
-    def add(self, times_s: Sequence[float], frames: Frames) -> None:
+    def add(self, times_s: np.ndarray, frames: Frames) -> None:
         """Consecutive frames (a live frame, or a log's) at their times."""
         if not len(frames):
             return
         self.frames += len(frames)
         if self.first_time_s is None:
-            self.first_time_s = times_s[0]
-        self.last_time_s = times_s[-1]
+            self.first_time_s = float(times_s[0])
+        self.last_time_s = float(times_s[-1])
         self.max_s = max(self.max_s, float(frames.s.max()))
         counts = np.bincount(frames.phase, minlength=len(PHASES)).tolist()
         for phase, count in zip(PHASES, counts, strict=True):
@@ -49,7 +48,7 @@ class Summary:
             self.avoidances.append(
                 Avoidance(
                     frames.first + i,
-                    times_s[i],
+                    float(times_s[i]),
                     motion,
                     float(frames.intensity[i]),
                     float(frames.s[i]),

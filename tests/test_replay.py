@@ -289,7 +289,7 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
     count = len(rows)
     frames = Frames(
         first=7,
-        distance_raw_cm=[r[0] for r in rows],
+        distance_raw_cm=np.array([np.nan if r[0] is None else r[0] for r in rows]),
         distance_cm=np.array([r[1] for r in rows]),
         n=np.array([r[2] for r in rows]),
         s=np.array([r[1] for r in rows]),
@@ -300,7 +300,7 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
         avoidance_motion=motion,
     )
     commands = Commands(np.array([r[3] for r in rows]), np.arange(1, count + 1, dtype=np.int64) % 3)
-    times = [r[2] for r in rows]
+    times = np.array([r[2] for r in rows])
     path = tmp_path_factory.mktemp("log") / "frames.csv"
     with FrameWriter(path) as writer:
         writer.write(times, frames, commands)
@@ -346,7 +346,7 @@ def test_a_long_replay_writes_the_same_frames_as_short_ones(tmp_path: Path) -> N
     with FrameWriter(here) as writer:
         for start in range(0, frames, 10_000):
             state, block, commands = pipe.advance(state, readings[start : start + 10_000])
-            times = [f / 10 for f in range(block.first, block.first + len(block))]
+            times = np.arange(block.first, block.first + len(block)) / 10
             writer.write(times, block, commands)
     assert out.read_bytes() == here.read_bytes()
     assert len(read_cells(out)) == frames
