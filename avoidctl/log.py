@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import multiprocessing
+import signal
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -212,13 +213,16 @@ def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> byte
     if not count:
         return b""
     # the phase, motion, intensity, event, target and speed: once per run of equal ones
+    # (equal bit for bit: 0.0 and -0.0 print differently)
     targets, speeds, phase = commands.targets, commands.speeds, frames.phase
+    intensity_bits = np.ascontiguousarray(frames.intensity).view(np.int64)
+    target_bits = np.ascontiguousarray(targets).view(np.int64)
     new = np.ones(count, dtype=bool)
     new[1:] = (
         (phase[1:] != phase[:-1])
-        | (frames.intensity[1:] != frames.intensity[:-1])
+        | (intensity_bits[1:] != intensity_bits[:-1])
         | frames.fired[1:]
-        | (targets[1:] != targets[:-1]).any(axis=1)
+        | (target_bits[1:] != target_bits[:-1]).any(axis=1)
         | (speeds[1:] != speeds[:-1])
     )
     labels = [
@@ -342,14 +346,23 @@ Block = tuple[np.ndarray, Frames, Commands]
 
 def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Problem | None]) -> None:
     """The background writer's process: blocks in, until None; then the first problem
-    met (or None) out. After a problem it still takes every block, so no put waits."""
+    met (or None) out. After a problem it still takes every block, so no put waits.
+    Ctrl-C is the replay's to handle (it stops this process); if the replay is gone,
+    so is the point of writing."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     problem: Problem | None = None
     writer: FrameWriter | None = None
     try:
         writer = FrameWriter(path)
     except InputError as exc:
         problem = exc.problems[0]
-    while (block := blocks.get()) is not None:
+    while True:
+        try:
+            block = blocks.get()
+        except (EOFError, OSError):  # the replay died
+            return
+        if block is None:
+            break
         if writer is not None and problem is None:
             try:
                 writer.write(*block)

@@ -5,7 +5,11 @@ from __future__ import annotations
 import csv
 import json
 import random
+import signal
 import struct
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -321,6 +325,35 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
         assert int(row[16]) == (i + 1) % 3
 
 
+def test_resting_frames_share_cells_only_when_equal_bit_for_bit(tmp_path: Path) -> None:
+    """Frames at rest repeat their phase-to-speed cells, which are printed once for the
+    run; 0.0 and -0.0 are equal but print differently, so they do not share."""
+    zeros = [[0.0] * 6, [0.0] * 6, [-0.0] * 6, [-0.0] * 6, [0.0] * 6]
+    count = len(zeros)
+    frames = Frames(
+        first=1,
+        distance_raw_cm=np.full(count, 700.0),
+        distance_cm=np.full(count, 700.0),
+        n=np.zeros(count),
+        s=np.zeros(count),
+        phase=np.zeros(count, dtype=np.int8),
+        intensity=np.array([0.0, 0.0, 0.0, -0.0, 0.0]),
+        fired=np.zeros(count, dtype=bool),
+        endurance_motion="breathe",
+        avoidance_motion="push",
+    )
+    path = tmp_path / "rest.csv"
+    with FrameWriter(path) as writer:
+        writer.write(
+            np.arange(1, count + 1) / 10,
+            frames,
+            Commands(np.array(zeros), np.ones(5, dtype=np.int64)),
+        )
+    cells = read_cells(path)
+    assert [row[10:16] for row in cells] == [["0.0"] * 6] * 2 + [["-0.0"] * 6] * 2 + [["0.0"] * 6]
+    assert [row[8] for row in cells] == ["0.0", "0.0", "0.0", "-0.0", "0.0"]
+
+
 def long_log(path: Path, frames: int) -> Path:
     """A hand that comes and goes for longer than one replay block."""
     rng = random.Random(4)
@@ -359,3 +392,26 @@ def test_a_full_disk_is_one_clear_line(tmp_path: Path, frames: int) -> None:
     assert result.returncode == 2, result.stderr
     assert "/dev/full: cannot write the frame log: No space left on device" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
+    """SIGINT while a long replay computes and writes: exit 130, no traceback from either
+    process, and the writer process does not outlive it."""
+    log = long_log(tmp_path / "long.csv", 12 * BLOCK_FRAMES)
+    out = tmp_path / "interrupted.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "avoidctl", "replay", str(log), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 20
+    while not (out.exists() and out.stat().st_size > 0) and time.monotonic() < deadline:
+        time.sleep(0.01)  # the writer process has started writing
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    time.sleep(0.2)
+    left = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    assert str(out) not in left

@@ -146,6 +146,18 @@ def test_silent_arm_exits_4(tmp_path: Path, arm: VirtualMyCobot) -> None:
     assert side["exit_status"] == 4 and len(rows(log)) == side["frames"]
 
 
+def test_swapped_ports_are_named(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    """The Arduino's port given as the arm's (and the arm's as the sensor's): the arm
+    does not answer, and the message says what arrived there and which option to fix."""
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        code, _out, err = finish(start_run(arm.path, sensor.path, log))
+    assert code == 4, err
+    assert "does not answer" in err and "not the arm's protocol" in err
+    assert "--arm" in err and "--sensor" in err and "Traceback" not in err
+    assert not arm.sent_targets()  # nothing was commanded to anything
+
+
 def test_late_arm_keeps_running_without_double_sends(tmp_path: Path, arm: VirtualMyCobot) -> None:
     arm.late_s = 0.6
     log = tmp_path / "run.csv"

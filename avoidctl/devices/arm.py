@@ -87,6 +87,8 @@ class MyCobotArm:
         self._pending: list[tuple[int, float]] = []  # (cmd, time sent), oldest first
         self._last: Command | None = None
         self._last_write = 0.0
+        self._heard = b""  # the first bytes to arrive, while no reply frame has
+        self._answered = False  # a reply frame has arrived
 
     # --- writing once, reading replies ourselves ------------------------------------
     def _write(self, cmd: int, call: Any) -> None:
@@ -108,7 +110,10 @@ class MyCobotArm:
             data = port.read(waiting) if waiting else b""
         except Exception as exc:
             raise ArmLost(f"cannot read from the arm on {self.port}: {exc}") from None
+        if data and not self._answered and len(self._heard) < 64:
+            self._heard += data[: 64 - len(self._heard)]
         frames, self._buffer = atom.split_frames(self._buffer + data)
+        self._answered = self._answered or bool(frames)
         replies = []
         for cmd, payload in frames:
             index = next((i for i, (c, _) in enumerate(self._pending) if c == cmd), None)
@@ -127,7 +132,14 @@ class MyCobotArm:
                 if code == cmd:
                     return payload
             time.sleep(0.005)
-        raise ArmLost(f"the arm on {self.port} does not answer (command 0x{cmd:02X})")
+        hint = ""
+        if not self._answered and self._heard:
+            hint = (
+                f"; what arrives on that port is not the arm's protocol ({self._heard[:24]!r}"
+                "...): is it the sensor's? Give the arm's port with --arm and the "
+                "Arduino's with --sensor"
+            )
+        raise ArmLost(f"the arm on {self.port} does not answer (command 0x{cmd:02X}){hint}")
 
     def _request(self, cmd: int, *args: Any) -> bytes:
         self._mesg(cmd, *args)
