@@ -93,8 +93,10 @@ def bench_replay(folder: Path, frames: int, runs: int) -> dict[str, Any]:
 def bench_startup(runs: int) -> dict[str, Any]:
     script = Path(sys.executable).with_name("avoidctl")
     command = [str(script)] if script.exists() else AVOIDCTL
-    ours = [timed([*command, "--help"]) for _ in range(runs)]
-    base = [timed([sys.executable, "-c", "import typer, rich"]) for _ in range(runs)]
+    ours, base = [], []
+    for _ in range(runs):  # taking turns, so a drift in the machine's speed hits both
+        ours.append(timed([*command, "--help"]))
+        base.append(timed([sys.executable, "-c", "import typer, rich"]))
     return {
         "runs": runs,
         "avoidctl_help_ms": 1000 * statistics.median(ours),
@@ -147,12 +149,15 @@ def main() -> None:
     compileall.compile_dir(str(Path(__file__).resolve().parent.parent / "avoidctl"), quiet=1)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
+        # start-up first: after the replays, the kernel writing their hundreds of MB
+        # back to disk slows every process start for a while
+        startup = bench_startup(5 if quick else 15)
         results = {
             "machine": machine(),
             "quick": quick,
             "loop": bench_loop(5.0 if quick else 60.0),
             "replay": bench_replay(folder, 100_000 if quick else 1_000_000, 1 if quick else 3),
-            "startup": bench_startup(5 if quick else 15),
+            "startup": startup,
             "sweep": bench_sweep(folder, 36_000, 1_000 if quick else 10_000),
         }
     if args.json:
