@@ -5,7 +5,9 @@ them, so ``avoidctl --help`` starts as fast as typer itself.
 """
 
 import contextlib
+import errno
 import json
+import os
 import sys
 from collections.abc import Callable, Iterator
 from enum import StrEnum
@@ -403,8 +405,9 @@ def run(
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
     Exit status: 0 at the end of --duration, 130 on Ctrl-C, 143 on SIGTERM, 3 when the
-    sensor is lost, 4 when the arm is lost, 2 for bad input. On every stop the arm
-    returns slowly to neutral and stays powered with its servos held.
+    sensor is lost, 4 when the arm is lost, 2 for bad input, 1 when its output closes
+    (a pipe that ended) or on an unexpected error. On every stop the arm returns slowly
+    to neutral and stays powered with its servos held.
     """
     from avoidctl.run import RunOptions
     from avoidctl.run import run as run_loop
@@ -471,6 +474,10 @@ def sweep(
     from avoidctl.sweep import METRICS, parse_param, run_sweep
 
     params = [parse_param(spec) for spec in param]
+    keys = [p.key for p in params]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if twice:
+        raise _usage(f"--param {', '.join(twice)} is given more than once: give each key once")
     if out is not None:
         from avoidctl.errors import check_output_path
 
@@ -502,8 +509,9 @@ def sweep(
         from avoidctl.plots import save_heatmap
 
         save_heatmap(plot, rows, params[0].key, params[1].key, metric)
-    if as_json:
-        print(json.dumps(rows))
+    if as_json:  # the swept values as the numbers they are (the CSV prints them as given)
+        numbers = [{**row, **{k: float(row[k]) for k in keys}} for row in rows]
+        print(json.dumps(numbers))
         return
     _write_rows(rows, out)
 
@@ -1180,6 +1188,9 @@ def motions_preview(
     print(f"wrote {target}")
 
 
+OUTPUT_ERRORS = (errno.ENOSPC, errno.EFBIG, errno.EIO)
+
+
 def main() -> None:
     """Console entry point: a user's mistake is a message and exit 2, never a traceback."""
     from avoidctl.errors import InputError
@@ -1192,3 +1203,10 @@ def main() -> None:
     except Interrupted:
         print("avoidctl: interrupted: the servos are held, nothing was written", file=sys.stderr)
         sys.exit(130)
+    except OSError as exc:
+        if exc.errno not in OUTPUT_ERRORS:
+            raise
+        # standard output is full or gone: say so once, and let nothing retry the write
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        print(f"avoidctl: error: cannot write the output: {exc.strerror}", file=sys.stderr)
+        sys.exit(1)

@@ -10,6 +10,7 @@ what run and replay write, one row per frame, floats printed so they read back e
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import multiprocessing
@@ -97,12 +98,22 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
                 line=1,
             )
         )
+    for name in (column, "time_s"):
+        if names.count(name) > 1:
+            raise InputError(
+                Problem(f"the header names {name} twice: which one to read?", source=source, line=1)
+            )
     d_index = names.index(column)
     t_index = names.index("time_s") if "time_s" in names else None
-    quick = _plain_numbers(rows, d_index, t_index)
+    # in a one-column log an empty line is a blank cell: a missing reading (pandas writes
+    # NaN so); elsewhere it is no row at all. Empty lines at the very end are not data.
+    blank_lines_missing = len(names) == 1
+    quick = _plain_numbers(rows, d_index, t_index, blank_lines_missing)
     if quick is not None:
         return DistanceLog(path, column, *quick)
-    handle.seek(0)  # something is off: go again row by row, to say which line it is on
+    # something is off: go again row by row, to say which line it is on (a one-column log
+    # reads quickly unless a cell is wrong, so only a log with more columns gets through)
+    handle.seek(0)
     rows = csv.reader(handle)
     next(rows)
     readings: list[float | None] = []
@@ -115,6 +126,15 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
         if t_index is not None:
             t = _number(row, t_index, "time_s", source, line, blank_ok=False)
             assert t is not None
+            if times and t <= times[-1]:
+                raise InputError(
+                    Problem(
+                        f"time_s must increase: {t:g} after {times[-1]:g}",
+                        source=source,
+                        line=line,
+                        field="time_s",
+                    )
+                )
             times.append(t)
     if not readings:
         raise InputError(Problem("no readings after the header", source=source, line=2))
@@ -122,17 +142,21 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
 
 
 def _plain_numbers(
-    rows: Iterator[list[str]], d_index: int, t_index: int | None
+    rows: Iterator[list[str]], d_index: int, t_index: int | None, blank_lines_missing: bool
 ) -> tuple[list[float | None], list[float] | None] | None:
     """The log's readings and times when every row holds what it should, at C speed (a
     million rows in a fraction of a second); None when any row does not."""
-    rows = filter(None, rows)  # blank lines
     times = None
     try:
         cells: Sequence[str]
-        if t_index is None:
-            cells = list(map(itemgetter(d_index), rows))
+        if blank_lines_missing:
+            cells = [row[0] if row else "" for row in rows]
+            while cells and not cells[-1].strip():
+                cells.pop()
+        elif t_index is None:
+            cells = list(map(itemgetter(d_index), filter(None, rows)))
         else:
+            rows = filter(None, rows)
             cells, time_cells = zip(*map(itemgetter(d_index, t_index), rows), strict=True)
             times = list(map(float, time_cells))
     except (IndexError, ValueError):
@@ -147,8 +171,10 @@ def _plain_numbers(
     missing = readings.count(None)
     if not readings or (~np.isfinite(np.array(readings, dtype=float))).sum() != missing:
         return None
-    if times is not None and not np.isfinite(np.array(times)).all():
-        return None
+    if times is not None:
+        stamps = np.array(times)
+        if not np.isfinite(stamps).all() or (np.diff(stamps) <= 0).any():
+            return None
     return readings, times
 
 
@@ -262,14 +288,25 @@ def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> byte
     return b"\n".join(map(b",".join, lines)) + b"\n"
 
 
+def partial_path(path: Path) -> Path:
+    """Where a frame CSV is written until it is whole."""
+    return path.with_name(path.name + ".partial")
+
+
 class FrameWriter:
-    """Writes the frame CSV; with ``flush_each`` every frame is on disk once written."""
+    """Writes the frame CSV. ``flush_each`` (the live run): every frame is on disk, under
+    its own name, once written. Otherwise (replay) a file is written as NAME.partial and
+    takes its name at ``close``: an interrupted or failed replay leaves no file that
+    passes for a whole one, and no earlier file of that name is lost. (A path that is not
+    a file, such as /dev/stdout or a pipe, is written as it is.)"""
 
     def __init__(self, path: Path, *, flush_each: bool = False) -> None:
         self.path = path
         self._flush_each = flush_each
+        direct = flush_each or (path.exists() and not path.is_file())
+        self._writing = path if direct else partial_path(path)
         with self._reporting():
-            self._handle = path.open("wb")
+            self._handle = self._writing.open("wb")
             self._handle.write(",".join(FRAME_COLUMNS).encode() + b"\n")
 
     def write(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
@@ -281,6 +318,15 @@ class FrameWriter:
     def close(self) -> None:
         with self._reporting():
             self._handle.close()
+            if self._writing != self.path:
+                self._writing.replace(self.path)
+
+    def discard(self) -> None:
+        """Close without keeping what was written (a replay that did not finish)."""
+        with contextlib.suppress(OSError):
+            self._handle.close()
+        if self._writing != self.path:
+            self._writing.unlink(missing_ok=True)
 
     @contextmanager
     def _reporting(self) -> Iterator[None]:
@@ -307,6 +353,7 @@ class BackgroundFrameWriter:
     QUEUED_BLOCKS = 4  # bounds the memory held by blocks on their way
 
     def __init__(self, path: Path) -> None:
+        self.path = path
         methods = multiprocessing.get_all_start_methods()
         context = (
             multiprocessing.get_context("fork")
@@ -334,11 +381,12 @@ class BackgroundFrameWriter:
         if problem is not None:
             raise InputError(problem)
 
-    def abandon(self) -> None:
-        """Stop at once (the replay itself failed or was interrupted)."""
+    def discard(self) -> None:
+        """Stop at once, keeping nothing (the replay itself failed or was interrupted)."""
         self._blocks.cancel_join_thread()
         self._process.terminate()
         self._process.join()
+        partial_path(self.path).unlink(missing_ok=True)
 
 
 Block = tuple[np.ndarray, Frames, Commands]
@@ -368,11 +416,13 @@ def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Proble
                 writer.write(*block)
             except InputError as exc:
                 problem = exc.problems[0]
-    if writer is not None:
+    if writer is not None and problem is None:
         try:
             writer.close()
         except InputError as exc:
-            problem = problem or exc.problems[0]
+            problem = exc.problems[0]
+    if writer is not None and problem is not None:
+        writer.discard()
     outcome.put(problem)
 
 

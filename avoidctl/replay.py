@@ -53,10 +53,8 @@ def replay(
             if writer is not None:
                 writer.write(times, frames, commands)
     except BaseException:
-        if isinstance(writer, BackgroundFrameWriter):
-            writer.abandon()
-        elif writer is not None:
-            writer.close()
+        if writer is not None:
+            writer.discard()
         raise
     if writer is not None:
         writer.close()

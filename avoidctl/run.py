@@ -40,6 +40,7 @@ from avoidctl.summary import Summary
 from avoidctl.timing import Ticker, Timing
 
 EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_SENSOR_LOST = 3
 EXIT_ARM_LOST = 4
 EXIT_SIGINT = 130
@@ -138,7 +139,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     code = EXIT_OK
     reason = "duration"
     arm_ok = True
-    last_pose: Pose | None = None
+    sent: _Sent | None = None
     summary = Summary()
     timing = Timing()
     ticker = Ticker()
@@ -172,16 +173,31 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             briefing=lines,
         )
         now = arm.connect()
-        last_pose = _glide_to_neutral(pipeline.animator, Pose(sent=now), arm)
+        sent = _Sent(Pose(sent=now), pipeline.animator)
+        _glide_to_neutral(sent, arm)
         for sim in sims:
             sim.rewind()
         view = make_view(options.live)
-        code, reason, last_pose = _loop(
-            pipeline, options, sensor, arm, writer, view, summary, timing, ticker, stop, reloads
+        code, reason = _loop(
+            pipeline,
+            options,
+            sensor,
+            arm,
+            writer,
+            view,
+            summary,
+            timing,
+            ticker,
+            stop,
+            reloads,
+            sent,
         )
     except ArmLost as exc:
         arm_ok = False
         code, reason = EXIT_ARM_LOST, f"arm lost: {exc}"
+    except BaseException as exc:  # the output closed, or a bug: the arm still goes to
+        code, reason = EXIT_FAILED, f"stopped by {type(exc).__name__}: {exc}"  # neutral
+        raise
     finally:
         if view is not None:
             view.close()
@@ -190,10 +206,10 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 f"avoidctl: the arm is lost: {reason.removeprefix('arm lost: ')}", file=sys.stderr
             )
             arm_ok = False
-        if arm_ok and last_pose is not None:
+        if arm_ok and sent is not None:
             try:
                 arm.halt()
-                _glide_to_neutral(pipeline.animator, last_pose, arm)
+                _glide_to_neutral(sent, arm)
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
                 print(f"avoidctl: {reason}", file=sys.stderr)
@@ -218,7 +234,10 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     if writer is not None:
-        _print_end(summary, timing, reason, log_path)
+        try:
+            _print_end(summary, timing, reason, log_path)
+        except BrokenPipeError:  # nobody reads it any more; the sidecar has it all
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return code
 
 
@@ -258,20 +277,31 @@ def _ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[st
     return port, serial_number, options.arm
 
 
-def _glide_to_neutral(animator: Animator, pose: Pose, arm: Arm) -> Pose:
+@dataclass
+class _Sent:
+    """The pose of the last target sent to the arm and the animator (neutral, envelope)
+    in charge, kept current as each target goes out: whatever ends the run, even an
+    exception in the middle of a frame, the way back to neutral starts from there."""
+
+    pose: Pose
+    animator: Animator
+
+
+def _glide_to_neutral(sent: _Sent, arm: Arm) -> None:
     """Stream targets to neutral at 10 fps through the envelope, then wait until the arm
     is there: the way to neutral obeys the same limits and step bound as any motion."""
+    animator = sent.animator
     ticker = Ticker()
     ticker.start()
     while True:
         ticker.wait()
-        pose, command = hold_neutral(animator, pose)
+        pose, command = hold_neutral(animator, sent.pose)
         arm.send(command)
+        sent.pose = pose
         arm.check()
         if command.target == animator.neutral:
             break
     arm.wait_until(animator.neutral)
-    return pose
 
 
 def _loop(
@@ -286,8 +316,9 @@ def _loop(
     ticker: Ticker,
     stop: _Stop,
     reloads: list[dict[str, Any]],
-) -> tuple[int, str, Pose]:
-    """The frames, until a stop; the exit status, why, and the arm's last pose."""
+    sent: _Sent,
+) -> tuple[int, str]:
+    """The frames, until a stop; the exit status and why."""
     watcher = ProfileWatcher(pipeline, options.overrides)
     state = pipeline.start()
     lost_since: float | None = None
@@ -298,9 +329,9 @@ def _loop(
         cpu = time.process_time()
         time_s = start - ticker.t0
         if stop.code is not None:
-            return stop.code, stop.reason, state.pose
+            return stop.code, stop.reason
         if options.duration_s is not None and time_s >= options.duration_s:
-            return EXIT_OK, "duration", state.pose
+            return EXIT_OK, "duration"
         raw: float | None = None
         if lost_since is None:
             try:
@@ -317,7 +348,7 @@ def _loop(
                 f"within {options.sensor_reconnect_s:g} s",
                 file=sys.stderr,
             )
-            return EXIT_SENSOR_LOST, "sensor lost", state.pose
+            return EXIT_SENSOR_LOST, "sensor lost"
         read_at = time.monotonic()
         sent_pose = state.pose
         state, frames, commands = pipeline.advance(state, [raw])
@@ -327,6 +358,7 @@ def _loop(
             state = StepState(state.dislike, pose)
             commands = Commands.of([command])
         arm.send(command)
+        sent.pose = state.pose
         arm.check()
         sent_at = time.monotonic()
         times = np.array([time_s])
@@ -337,6 +369,7 @@ def _loop(
         outcome = watcher.take()
         if isinstance(outcome, Pipeline):
             pipeline = outcome
+            sent.animator = pipeline.animator
             status = f"profile reloaded from {watcher.path} at frame {frame.frame}"
             view.message(status)
             for line in briefing(pipeline)[1:-1]:

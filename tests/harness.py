@@ -21,10 +21,13 @@ def hand_at(distance: float, seconds: float = 60) -> list[float | None]:
     return [400.0] * 5 + [distance] * int(seconds * 10)
 
 
-def start_run(sensor: str, arm: str, log: Path, *args: str) -> subprocess.Popen[str]:
+def start_run(
+    sensor: str, arm: str, log: Path, *args: str, live: bool = False
+) -> subprocess.Popen[str]:
     env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(log.parent / "config")}
     command = [sys.executable, "-m", "avoidctl", "run", "--sensor", sensor, "--arm", arm]
-    command += ["--no-live", "--log", str(log), "-r", "friend", "-d", "high", *args]
+    command += [] if live else ["--no-live"]
+    command += ["--log", str(log), "-r", "friend", "-d", "high", *args]
     return subprocess.Popen(
         command, cwd=log.parent, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
     )

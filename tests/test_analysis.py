@@ -167,6 +167,22 @@ def test_bad_sweep_params_exit_2(param: str, words: list[str]) -> None:
         assert word in result.stderr, result.stderr
 
 
+def test_sweep_json_gives_numbers_and_a_key_is_swept_once() -> None:
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    result = run_cli(
+        "sweep", log, "-r", "friend", "--param", "decay=0.5,0.6", "--param", "friend.tolerance=0.7"
+    )
+    assert result.returncode == 0, result.stderr
+    rows = json.loads(
+        run_cli("sweep", log, "-r", "friend", "--param", "decay=0.5,0.6", "--json").stdout
+    )
+    assert [row["decay"] for row in rows] == [0.5, 0.6]
+    twice = run_cli(
+        "sweep", log, "-r", "friend", "--param", "decay=0.5:0.9:0.2", "--param", "decay=0.6,0.7"
+    )
+    assert twice.returncode == 2 and "--param decay is given more than once" in twice.stderr
+
+
 def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> None:
     log = str(EXAMPLES / "friend_hand_stays.csv")
     one = run_cli(

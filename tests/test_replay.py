@@ -18,7 +18,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.envelope import Commands
-from avoidctl.log import FRAME_COLUMNS, FrameWriter, read_distance_log, read_frames
+from avoidctl.log import (
+    FRAME_COLUMNS,
+    FrameWriter,
+    partial_path,
+    read_distance_log,
+    read_frames,
+)
 from avoidctl.model import Frames
 from avoidctl.pipeline import Pipeline
 from avoidctl.replay import BLOCK_FRAMES
@@ -163,6 +169,14 @@ def test_text_summary(tmp_path: Path) -> None:
         ("distance_cm\n30\nnan\n", [":3: distance_cm", "'nan'"]),
         ("time_s,distance_cm\n0.1,30\n,30\n", [":3: time_s: expected a number, got a blank cell"]),
         ("distance_cm\n", ["no readings"]),
+        ("distance_cm\n\n\n", ["no readings"]),
+        ("distance_cm\n30\n\nthirty\n", [":4: distance_cm: expected a finite number"]),
+        (
+            "time_s,distance_cm\n0.1,30\n0.3,30\n0.2,30\n",
+            [":4: time_s: time_s must increase: 0.2 after 0.3"],
+        ),
+        ("time_s,distance_cm\n0.1,30\n0.1,30\n", [":3: time_s: time_s must increase"]),
+        ("distance_cm,distance_cm\n30,40\n", [":1: the header names distance_cm twice"]),
     ],
 )
 def test_bad_logs(tmp_path: Path, content: str, words: list[str]) -> None:
@@ -183,6 +197,17 @@ def test_missing_and_binary_logs(tmp_path: Path) -> None:
     binary.write_bytes(b"distance_cm\n\xff\xfe\x00\x81\n")
     result = run_cli("replay", str(binary))
     assert result.returncode == 2 and "not a text CSV" in result.stderr
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_an_empty_line_of_a_one_column_log_is_a_missing_reading(tmp_path: Path, fast: bool) -> None:
+    """As pandas writes NaN in a one-column CSV; empty lines at the very end are not data.
+    (An odd cell sends the reader row by row; both ways read the same.)"""
+    rows = ["30", "", "none", "", "30", "", ""] if fast else ["30", "", "none", "", "30 ", "", ""]
+    log = write_log(tmp_path / "one.csv", "distance_cm", rows)
+    assert read_distance_log(log).readings == [30.0, None, None, None, 30.0]
+    two = write_log(tmp_path / "two.csv", "time_s,distance_cm", ["0.1,30", "", "0.2,30", ""])
+    assert read_distance_log(two).readings == [30.0, 30.0]
 
 
 def test_header_case_and_none_cells(tmp_path: Path) -> None:
@@ -396,17 +421,20 @@ def test_a_full_disk_is_one_clear_line(tmp_path: Path, frames: int) -> None:
 
 def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
     """SIGINT while a long replay computes and writes: exit 130, no traceback from either
-    process, and the writer process does not outlive it."""
+    process, the writer process does not outlive it, and no half-written frame log is
+    left, under its name or another; the file of that name from before is kept."""
     log = long_log(tmp_path / "long.csv", 12 * BLOCK_FRAMES)
     out = tmp_path / "interrupted.csv"
+    out.write_text("frames of an earlier replay\n")
     proc = subprocess.Popen(
         [sys.executable, "-m", "avoidctl", "replay", str(log), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+    partial = partial_path(out)
     deadline = time.monotonic() + 20
-    while not (out.exists() and out.stat().st_size > 0) and time.monotonic() < deadline:
+    while not (partial.exists() and partial.stat().st_size > 0) and time.monotonic() < deadline:
         time.sleep(0.01)  # the writer process has started writing
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
@@ -415,3 +443,5 @@ def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
     time.sleep(0.2)
     left = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert str(out) not in left
+    assert out.read_text() == "frames of an earlier replay\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["interrupted.csv", "long.csv"]

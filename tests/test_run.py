@@ -158,6 +158,26 @@ def test_swapped_ports_are_named(tmp_path: Path, arm: VirtualMyCobot) -> None:
     assert not arm.sent_targets()  # nothing was commanded to anything
 
 
+def test_closed_output_stops_the_run_safely_and_says_why(
+    tmp_path: Path, arm: VirtualMyCobot
+) -> None:
+    """`avoidctl run | head`: once nobody reads its output, the run stops as on any
+    stop (the arm halts, returns to neutral, stays held) and the sidecar says why."""
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log, "--duration", "20", live=True)
+        assert proc.stdout is not None
+        wait_rows(log, 15)
+        proc.stdout.close()  # the reader is gone: the next line of the live view fails
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["exit_status"] == 1 and "BrokenPipeError" in side["end_reason"]
+    assert len(rows(log)) == side["frames"] < 200
+    assert_arm_safe(arm)
+
+
 def test_late_arm_keeps_running_without_double_sends(tmp_path: Path, arm: VirtualMyCobot) -> None:
     arm.late_s = 0.6
     log = tmp_path / "run.csv"
