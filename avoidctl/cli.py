@@ -95,6 +95,7 @@ SetOpt = Annotated[
     list[str] | None,
     typer.Option(
         "--set",
+        metavar="KEY=VALUE",
         help=(
             "Override one profile value for this run, e.g. friend.tolerance=0.9 or "
             "decay=0.8 (repeatable)."
@@ -163,7 +164,8 @@ def replay(
     log: Annotated[
         Path,
         typer.Argument(
-            help="Distance log CSV: a header with distance_cm or distance_raw_cm, optional time_s."
+            metavar="LOG",
+            help="Distance log CSV: a header with distance_cm or distance_raw_cm, optional time_s.",
         ),
     ],
     profile: Annotated[
@@ -433,7 +435,9 @@ def run(
 
 @app.command()
 def sweep(
-    logs: Annotated[list[Path], typer.Argument(help="One or more distance logs (CSV).")],
+    logs: Annotated[
+        list[Path], typer.Argument(metavar="LOG", help="One or more distance logs (CSV).")
+    ],
     relationship: Annotated[
         RelationshipName, typer.Option("--relationship", "-r", help="Who approaches (required).")
     ],
@@ -441,6 +445,7 @@ def sweep(
         list[str],
         typer.Option(
             "--param",
+            metavar="KEY=RANGE",
             help=(
                 "KEY=START:STOP:STEP (STOP included when a step lands on it), or KEY=A,B,C; "
                 "keys as in --set: decay, friend.tolerance, friend.b, ... (repeatable)."
@@ -757,7 +762,9 @@ def calibrate_curve(
     point: Annotated[
         list[str] | None,
         typer.Option(
-            "--point", help="DISTANCE_CM:N, twice: the curve passes exactly through both."
+            "--point",
+            metavar="CM:N",
+            help="DISTANCE_CM:N, twice: the curve passes exactly through both.",
         ),
     ] = None,
     zone: Annotated[
@@ -959,7 +966,9 @@ def profiles_show(
 
 @profiles_app.command("validate")
 def profiles_validate(
-    files: Annotated[list[Path], typer.Argument(help="Profile YAML files to check.")],
+    files: Annotated[
+        list[Path], typer.Argument(metavar="FILE", help="Profile YAML files to check.")
+    ],
 ) -> None:
     """Check profile files; print every problem with its file, line and field (exit 2 if any)."""
     from avoidctl.pipeline import load
@@ -1081,7 +1090,9 @@ def motions_show(
 
 @motions_app.command("validate")
 def motions_validate(
-    files: Annotated[list[Path], typer.Argument(help="Motion YAML files to check.")],
+    files: Annotated[
+        list[Path], typer.Argument(metavar="FILE", help="Motion YAML files to check.")
+    ],
     profile: ProfileOpt = "default",
 ) -> None:
     """Check motion files, and that their keyframes stay inside the profile's envelope at
