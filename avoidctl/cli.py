@@ -514,6 +514,7 @@ def sweep(
         from avoidctl.plots import save_heatmap
 
         save_heatmap(plot, rows, params[0].key, params[1].key, metric)
+        print(f"figure written to {plot}", file=sys.stderr)  # stdout may be the rows
     if as_json:  # the swept values as the numbers they are (the CSV prints them as given)
         numbers = [{**row, **{k: float(row[k]) for k in keys}} for row in rows]
         print(json.dumps(numbers))

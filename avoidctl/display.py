@@ -19,16 +19,19 @@ def print_summary(
     console: Console, pipeline: Pipeline, summary: Summary, log: Path, out: Path | None
 ) -> None:
     params = pipeline.params
+    # the summary's lines stay whole (soft_wrap): a script can grep them from a pipe
     console.print(
         f"[bold]{log}[/]: profile [cyan]{pipeline.setup.loaded.profile.name}[/], "
         f"relationship [cyan]{pipeline.relationship}[/], dominance [cyan]{pipeline.dominance}[/]  "
         f"(e_th {params.tolerance:g}, e_max {params.max_dislike:g}, "
-        f"c {params.decay:g})"
+        f"c {params.decay:g})",
+        soft_wrap=True,
     )
     share = summary.phase_share()
     console.print(
         f"{summary.frames} frames, {summary.duration_s:.1f} s; max s {summary.max_s:.4g}; "
-        + ", ".join(f"{phase} {100 * value:.1f}%" for phase, value in share.items())
+        + ", ".join(f"{phase} {100 * value:.1f}%" for phase, value in share.items()),
+        soft_wrap=True,
     )
     if summary.avoidances:
         table = Table("frame", "time s", "motion", "intensity", "s", title="avoidances")
@@ -41,7 +44,8 @@ def print_summary(
         if more > 0:
             console.print(
                 f"... and {more} more avoidances ({len(summary.avoidances)} in all): --json "
-                "lists every one, and --out marks each in the frame CSV's event column"
+                "lists every one, and --out marks each in the frame CSV's event column",
+                soft_wrap=True,
             )
     else:
         console.print("no avoidance: s never passed e_th")
