@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import math
 import multiprocessing
 import signal
@@ -107,8 +108,10 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     t_index = names.index("time_s") if "time_s" in names else None
     # in a one-column log an empty line is a blank cell: a missing reading (pandas writes
     # NaN so); elsewhere it is no row at all. Empty lines at the very end are not data.
-    blank_lines_missing = len(names) == 1
-    quick = _plain_numbers(rows, d_index, t_index, blank_lines_missing)
+    if len(names) == 1:
+        quick = _numbers(_one_column(handle.read()), None)
+    else:
+        quick = _columns(rows, d_index, t_index)
     if quick is not None:
         return DistanceLog(path, column, *quick)
     # something is off: go again row by row, to say which line it is on (a one-column log
@@ -141,25 +144,43 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     return DistanceLog(path, column, readings, times if t_index is not None else None)
 
 
-def _plain_numbers(
-    rows: Iterator[list[str]], d_index: int, t_index: int | None, blank_lines_missing: bool
+def _one_column(text: str) -> list[str]:
+    """The cells of a one-column log after its header, one per line: split as plain lines
+    when nothing in it is quoted (several times quicker than the csv module), and
+    without the empty lines at the end."""
+    if '"' in text or text.count("\r") != text.count("\r\n"):  # quotes, or \r alone
+        cells = [row[0] if row else "" for row in csv.reader(io.StringIO(text, newline=""))]
+    else:  # a \r before \n stays on its cell: float() and strip() take it as space
+        cells = text.split("\n")
+    while cells and not cells[-1].strip():
+        cells.pop()
+    return cells
+
+
+def _columns(
+    rows: Iterator[list[str]], d_index: int, t_index: int | None
 ) -> tuple[list[float | None], list[float] | None] | None:
-    """The log's readings and times when every row holds what it should, at C speed (a
-    million rows in a fraction of a second); None when any row does not."""
-    times = None
+    """The readings (and times) of a log with more columns when every row has them;
+    None when any row does not."""
+    rows = filter(None, rows)  # empty lines
     try:
-        cells: Sequence[str]
-        if blank_lines_missing:
-            cells = [row[0] if row else "" for row in rows]
-            while cells and not cells[-1].strip():
-                cells.pop()
-        elif t_index is None:
-            cells = list(map(itemgetter(d_index), filter(None, rows)))
-        else:
-            rows = filter(None, rows)
-            cells, time_cells = zip(*map(itemgetter(d_index, t_index), rows), strict=True)
-            times = list(map(float, time_cells))
+        if t_index is None:
+            return _numbers(list(map(itemgetter(d_index), rows)), None)
+        cells, time_cells = zip(*map(itemgetter(d_index, t_index), rows), strict=True)
     except (IndexError, ValueError):
+        return None
+    return _numbers(cells, time_cells)
+
+
+def _numbers(
+    cells: Sequence[str], time_cells: Sequence[str] | None
+) -> tuple[list[float | None], list[float] | None] | None:
+    """The readings and times when every cell holds what it should, at C speed (a
+    million rows in a fraction of a second); None when any does not, so that the
+    row-by-row reading says which line it is."""
+    try:
+        times = None if time_cells is None else list(map(float, time_cells))
+    except ValueError:
         return None
     try:
         readings: list[float | None] = list(map(float, cells))

@@ -18,6 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.envelope import Commands
+from avoidctl.errors import InputError
 from avoidctl.log import (
     FRAME_COLUMNS,
     FrameWriter,
@@ -445,3 +446,37 @@ def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
     assert str(out) not in left
     assert out.read_text() == "frames of an earlier replay\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["interrupted.csv", "long.csv"]
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(
+        st.one_of(
+            st.floats(min_value=-1e6, max_value=1e6).map(repr),
+            st.sampled_from(["", "none", "NONE", " 12.5 ", "30", '"30"', '"4,5"']),
+        ),
+        max_size=30,
+    ),
+    st.sampled_from(["\n", "\r\n", "\r"]),
+)
+def test_a_one_column_log_reads_as_the_csv_module_reads_it(
+    tmp_path_factory: pytest.TempPathFactory, cells: list[str], newline: str
+) -> None:
+    """The quick split of plain lines, or the csv module when anything is quoted: the
+    same readings as csv.reader's first cells, empty lines as missing, except at the end."""
+    path = tmp_path_factory.mktemp("log") / "one.csv"
+    path.write_bytes(newline.join(["distance_cm", *cells, ""]).encode())
+    with path.open(newline="") as handle:
+        rows = list(csv.reader(handle))[1:]
+    firsts = [row[0] if row else "" for row in rows]
+    while firsts and not firsts[-1].strip():
+        firsts.pop()
+    try:
+        expected = [None if c.strip().lower() in ("", "none") else float(c) for c in firsts]
+    except ValueError:
+        expected = None  # a cell that is no number: an error naming its line
+    if not expected:
+        with pytest.raises(InputError):
+            read_distance_log(path)
+        return
+    assert read_distance_log(path).readings == expected
