@@ -3,6 +3,7 @@ without the robot. matplotlib is imported only here, and only when a figure is d
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -332,16 +333,30 @@ def heatmap_figure(rows: list[dict[str, Any]], x_key: str, y_key: str, metric: s
     for (x, y), values in cells.items():
         grid[ys.index(y), xs.index(x)] = sum(values) / len(values)
     fig, ax = plt.subplots(figsize=(8, 6), layout="constrained")
-    image = ax.imshow(
-        grid,
-        origin="lower",
-        aspect="auto",
-        cmap="viridis",
-        extent=(xs[0], xs[-1], ys[0], ys[-1]) if len(xs) > 1 and len(ys) > 1 else None,
+    mesh = ax.pcolormesh(
+        _cell_edges(xs), _cell_edges(ys), np.ma.masked_invalid(grid), cmap="viridis"
     )
-    fig.colorbar(image, ax=ax, label=metric.replace("_", " ") + " (blank: none)")
+    fig.colorbar(mesh, ax=ax, label=metric.replace("_", " ") + " (blank: none)")
     ax.set(xlabel=x_key, ylabel=y_key, title=f"{metric.replace('_', ' ')} by {x_key} and {y_key}")
+    if len(xs) <= MAX_TICKS:
+        ax.set_xticks(xs, [f"{x:g}" for x in xs])
+    if len(ys) <= MAX_TICKS:
+        ax.set_yticks(ys, [f"{y:g}" for y in ys])
     return fig
+
+
+MAX_TICKS = 12  # more swept values than this, and matplotlib picks the ticks
+
+
+def _cell_edges(values: list[float]) -> list[float]:
+    """Cell edges halfway between neighbouring swept values (as far again beyond the
+    ends): each cell holds what is nearest its value, and evenly spaced values sit at
+    the centres of their cells, under their ticks."""
+    if len(values) == 1:
+        half = abs(values[0]) * 0.05 or 0.5
+        return [values[0] - half, values[0] + half]
+    middles = [(a + b) / 2 for a, b in itertools.pairwise(values)]
+    return [2 * values[0] - middles[0], *middles, 2 * values[-1] - middles[-1]]
 
 
 def save(fig: Any, out: Path) -> None:

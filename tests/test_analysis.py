@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import random
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -183,6 +185,10 @@ def test_sweep_json_gives_numbers_and_a_key_is_swept_once() -> None:
     assert twice.returncode == 2 and "--param decay is given more than once" in twice.stderr
 
 
+def centres(edges: Any) -> list[float]:
+    return [(a + b) / 2 for a, b in itertools.pairwise(edges)]
+
+
 def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> None:
     log = str(EXAMPLES / "friend_hand_stays.csv")
     one = run_cli(
@@ -202,9 +208,30 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
     params = [parse_param("decay=0.5:0.9:0.1"), parse_param("friend.tolerance=0.5:1:0.25")]
     rows = run_sweep(setup, params, RelationshipName.friend, None, [read_distance_log(Path(log))])
     fig = heatmap_figure(rows, "decay", "friend.tolerance", "first_avoid_frame")
-    grid = fig.axes[0].images[0].get_array()
-    assert grid.shape == (3, 5)
-    assert fig.axes[0].get_xlabel() == "decay" and fig.axes[0].get_ylabel() == "friend.tolerance"
+    ax = fig.axes[0]
+    mesh = ax.collections[0]
+    assert mesh.get_array().shape == (3, 5)
+    assert ax.get_xlabel() == "decay" and ax.get_ylabel() == "friend.tolerance"
+    # every swept value is a tick, at the centre of its cell
+    edges = mesh.get_coordinates()
+    assert centres(edges[0, :, 0]) == pytest.approx([0.5, 0.6, 0.7, 0.8, 0.9])
+    assert centres(edges[:, 0, 1]) == pytest.approx([0.5, 0.75, 1.0])
+    assert list(ax.get_xticks()) == pytest.approx([0.5, 0.6, 0.7, 0.8, 0.9])
+    uneven = heatmap_figure(
+        run_sweep(
+            setup,
+            [parse_param("decay=0.5,0.6,0.9"), parse_param("friend.tolerance=0.7")],
+            RelationshipName.friend,
+            None,
+            [read_distance_log(Path(log))],
+        ),
+        "decay",
+        "friend.tolerance",
+        "avoid_count",
+    )
+    edges = uneven.axes[0].collections[0].get_coordinates()
+    assert list(edges[0, :, 0]) == pytest.approx([0.45, 0.55, 0.75, 1.05])  # halfway
+    assert list(uneven.axes[0].get_xticks()) == pytest.approx([0.5, 0.6, 0.9])
     out = tmp_path / "heat.png"
     two = run_cli(
         "sweep",
