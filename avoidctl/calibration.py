@@ -65,9 +65,6 @@ class Calibration:
     dropouts: int
     sensor: str | None = None
 
-    def apply(self, raw_cm: float) -> float:
-        return self.scale * raw_cm + self.offset_cm
-
     def as_json(self) -> dict[str, Any]:
         return {
             "scale": self.scale,
