@@ -205,10 +205,15 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
     from avoidctl.plots import heatmap_figure
 
     setup = load(str(DEFAULT_PROFILE))
-    params = [parse_param("decay=0.5:0.9:0.1"), parse_param("friend.tolerance=0.5:1:0.25")]
-    rows = run_sweep(setup, params, RelationshipName.friend, None, [read_distance_log(Path(log))])
-    fig = heatmap_figure(rows, "decay", "friend.tolerance", "first_avoid_frame")
-    ax = fig.axes[0]
+    logs = [read_distance_log(Path(log))]
+
+    def heatmap(x: str, y: str, metric: str) -> Any:
+        rows = run_sweep(
+            setup, [parse_param(x), parse_param(y)], RelationshipName.friend, None, logs
+        )
+        return heatmap_figure(rows, x.partition("=")[0], y.partition("=")[0], metric)
+
+    ax = heatmap("decay=0.5:0.9:0.1", "friend.tolerance=0.5:1:0.25", "first_avoid_frame").axes[0]
     mesh = ax.collections[0]
     assert mesh.get_array().shape == (3, 5)
     assert ax.get_xlabel() == "decay" and ax.get_ylabel() == "friend.tolerance"
@@ -217,21 +222,10 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
     assert centres(edges[0, :, 0]) == pytest.approx([0.5, 0.6, 0.7, 0.8, 0.9])
     assert centres(edges[:, 0, 1]) == pytest.approx([0.5, 0.75, 1.0])
     assert list(ax.get_xticks()) == pytest.approx([0.5, 0.6, 0.7, 0.8, 0.9])
-    uneven = heatmap_figure(
-        run_sweep(
-            setup,
-            [parse_param("decay=0.5,0.6,0.9"), parse_param("friend.tolerance=0.7")],
-            RelationshipName.friend,
-            None,
-            [read_distance_log(Path(log))],
-        ),
-        "decay",
-        "friend.tolerance",
-        "avoid_count",
-    )
-    edges = uneven.axes[0].collections[0].get_coordinates()
+    uneven = heatmap("decay=0.5,0.6,0.9", "friend.tolerance=0.7", "avoid_count").axes[0]
+    edges = uneven.collections[0].get_coordinates()
     assert list(edges[0, :, 0]) == pytest.approx([0.45, 0.55, 0.75, 1.05])  # halfway
-    assert list(uneven.axes[0].get_xticks()) == pytest.approx([0.5, 0.6, 0.9])
+    assert list(uneven.get_xticks()) == pytest.approx([0.5, 0.6, 0.9])
     out = tmp_path / "heat.png"
     two = run_cli(
         "sweep",

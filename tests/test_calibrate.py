@@ -21,8 +21,9 @@ from harness import NEUTRAL, finish, hand_at, rows, start_run
 SCALE, OFFSET = 1.05, -2.0  # the virtual sensor reads raw = (true - OFFSET) / SCALE
 
 
-def interactive(*args: str, cwd: Path, config: Path) -> subprocess.Popen[str]:
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(config)}
+def interactive(*args: str, cwd: Path) -> subprocess.Popen[str]:
+    """The CLI as a process to talk to, in ``cwd``, with its config folder cwd/config."""
+    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
     return subprocess.Popen(
         [sys.executable, "-m", "avoidctl", *args],
         cwd=cwd,
@@ -31,6 +32,15 @@ def interactive(*args: str, cwd: Path, config: Path) -> subprocess.Popen[str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+    )
+
+
+def pose_calibration(
+    cobot: VirtualMyCobot, profile: Path, cwd: Path, *extra: str
+) -> subprocess.Popen[str]:
+    """`calibrate pose` of ``profile`` with the arm ``cobot``, to talk to."""
+    return interactive(
+        "calibrate", "pose", "--arm", cobot.path, "--profile", str(profile), *extra, cwd=cwd
     )
 
 
@@ -75,7 +85,6 @@ def test_sensor_calibration_recovers_a_known_scale_and_offset(
             "20",
             "--json",
             cwd=tmp_path,
-            config=config,
         )
         assert proc.stderr is not None
         for true in (10, 30, 60, 120):
@@ -166,16 +175,7 @@ POSE = [10.0, -20.0, -40.0, -20.0, 5.0, 0.0]
 def test_pose_calibration_writes_the_neutral_pose_keeping_comments(tmp_path: Path) -> None:
     profile = copy_profile(tmp_path)
     with VirtualMyCobot(angles=NEUTRAL) as cobot:
-        proc = interactive(
-            "calibrate",
-            "pose",
-            "--arm",
-            cobot.path,
-            "--profile",
-            str(profile),
-            cwd=tmp_path,
-            config=tmp_path / "config",
-        )
+        proc = pose_calibration(cobot, profile, tmp_path)
         say(proc, "yes\n")
         wait_for(proc, "neutral waiting pose")
         assert not cobot.state.servos_held
@@ -194,17 +194,7 @@ def test_pose_calibration_writes_the_neutral_pose_keeping_comments(tmp_path: Pat
 def test_pose_outside_the_envelope_writes_nothing_and_holds(tmp_path: Path) -> None:
     profile = copy_profile(tmp_path)
     with VirtualMyCobot(angles=NEUTRAL) as cobot:
-        proc = interactive(
-            "calibrate",
-            "pose",
-            "--arm",
-            cobot.path,
-            "--profile",
-            str(profile),
-            "--yes",
-            cwd=tmp_path,
-            config=tmp_path / "config",
-        )
+        proc = pose_calibration(cobot, profile, tmp_path, "--yes")
         wait_for(proc, "neutral waiting pose")
         cobot.state.angles = [0.0, 0.0, 0.0, 0.0, 0.0, 175.0]
         say(proc, "\n")
@@ -216,16 +206,7 @@ def test_pose_outside_the_envelope_writes_nothing_and_holds(tmp_path: Path) -> N
 
 def test_no_confirmation_never_releases(tmp_path: Path) -> None:
     with VirtualMyCobot(angles=NEUTRAL) as cobot:
-        proc = interactive(
-            "calibrate",
-            "pose",
-            "--arm",
-            cobot.path,
-            "--profile",
-            str(copy_profile(tmp_path)),
-            cwd=tmp_path,
-            config=tmp_path / "config",
-        )
+        proc = pose_calibration(cobot, copy_profile(tmp_path), tmp_path)
         _out, err = proc.communicate("no\n", timeout=30)
         assert proc.returncode == 2 and "not released" in err
         assert RELEASE_ALL not in cobot.commands()
@@ -244,7 +225,6 @@ def test_recorded_motion_round_trips_through_validate_and_replay(tmp_path: Path)
             cobot.path,
             "--yes",
             cwd=tmp_path,
-            config=tmp_path / "config",
         )
         wait_for(proc, "Enter: keyframe")
         poses = [
@@ -380,7 +360,6 @@ def test_ctrl_c_while_recording_holds_the_servos_and_writes_nothing(tmp_path: Pa
             cobot.path,
             "--yes",
             cwd=tmp_path,
-            config=tmp_path / "config",
         )
         wait_for(proc, "Enter: keyframe")
         say(proc, "\n")
