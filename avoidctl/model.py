@@ -122,13 +122,14 @@ class Frame:
     event: str
 
 
-def clamp(raw_cm: float, p: Params) -> float:
+def clamp(measured_cm: np.ndarray, p: Params) -> np.ndarray:
     """The paper's clamp: below the sensor's near limit is touching, above its far limit nobody."""
-    if raw_cm < p.min_cm:
-        return p.below_min_cm
-    if raw_cm > p.max_cm:
-        return p.above_max_cm
-    return raw_cm
+    clamped: np.ndarray = np.where(
+        measured_cm < p.min_cm,
+        p.below_min_cm,
+        np.where(measured_cm > p.max_cm, p.above_max_cm, measured_cm),
+    )
+    return clamped
 
 
 def momentary_dislike(distance_cm: float, p: Params) -> float:
@@ -219,12 +220,7 @@ def advance(p: Params, state: State, readings: Sequence[float | None]) -> tuple[
     recent = state.recent_raw
     if p.median_window > 1:
         measured, recent = _medians(measured, recent, p.median_window)
-    sensed = np.where(
-        measured < p.min_cm,
-        p.below_min_cm,
-        np.where(measured > p.max_cm, p.above_max_cm, measured),
-    )
-    distance, held, missing_run = _with_missing(p, state, present, sensed)
+    distance, held, missing_run = _with_missing(p, state, present, clamp(measured, p))
     n = _dislike(p, distance)
     decay = p.decay
     s = np.array(list(accumulate(n.tolist(), lambda s, x: x + decay * s, initial=state.s))[1:])

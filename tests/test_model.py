@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -58,7 +59,7 @@ def test_paper_rules_between_relationships() -> None:
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
 def test_clamp(raw: float) -> None:
     p = params()
-    d = clamp(raw, p)
+    d = clamp(np.array([raw]), p)[0]
     if raw < 2:
         assert d == 0
     elif raw > 450:
