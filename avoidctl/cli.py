@@ -7,7 +7,6 @@ them, so ``avoidctl --help`` starts as fast as typer itself.
 import contextlib
 import errno
 import json
-import os
 import sys
 from collections.abc import Callable, Iterator
 from enum import StrEnum
@@ -1205,7 +1204,7 @@ OUTPUT_ERRORS = (errno.ENOSPC, errno.EFBIG, errno.EIO)
 
 def main() -> None:
     """Console entry point: a user's mistake is a message and exit 2, never a traceback."""
-    from avoidctl.errors import InputError
+    from avoidctl.errors import InputError, drop_stdout
 
     try:
         app()
@@ -1218,7 +1217,6 @@ def main() -> None:
     except OSError as exc:
         if exc.errno not in OUTPUT_ERRORS:
             raise
-        # standard output is full or gone: say so once, and let nothing retry the write
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        drop_stdout()
         print(f"avoidctl: error: cannot write the output: {exc.strerror}", file=sys.stderr)
         sys.exit(1)

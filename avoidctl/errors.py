@@ -7,6 +7,8 @@ traceback.
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,3 +57,10 @@ class InputError(Exception):
             problems = Problem(problems)
         self.problems = [problems] if isinstance(problems, Problem) else list(problems)
         super().__init__("\n".join(str(p) for p in self.problems))
+
+
+def drop_stdout() -> None:
+    """Point standard output at /dev/null once it cannot be written (full, or its reader
+    gone): what is still buffered, and anything printed later, then goes nowhere instead
+    of failing again at exit."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -29,7 +29,7 @@ from avoidctl.briefing import briefing
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.envelope import Commands
-from avoidctl.errors import InputError, Problem
+from avoidctl.errors import InputError, Problem, drop_stdout
 from avoidctl.liveview import Snapshot, View, make_view
 from avoidctl.log import FrameWriter
 from avoidctl.names import PI_ARM_PORT
@@ -237,7 +237,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         try:
             _print_end(summary, timing, reason, log_path)
         except BrokenPipeError:  # nobody reads it any more; the sidecar has it all
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            drop_stdout()
     return code
 
 
