@@ -10,11 +10,12 @@ from pathlib import Path
 
 import pytest
 
+from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
-from avoidctl.envelope import Command
-from avoidctl.model import Frame, Params
-from avoidctl.names import Dominance, RelationshipName
-from avoidctl.pipeline import Pipeline, StepState, load
+from avoidctl.step.envelope import Command
+from avoidctl.step.model import Frame, Params
+from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.stages import StepState
 
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"

@@ -14,11 +14,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.log import read_distance_log
-from avoidctl.names import Dominance, RelationshipName
-from avoidctl.pipeline import Pipeline, load
-from avoidctl.replay import replay, trace
-from avoidctl.sweep import avoidance_frames, parse_param, run_sweep
+from avoidctl.analysis.log import read_distance_log
+from avoidctl.analysis.replay import replay, trace
+from avoidctl.analysis.sweep import avoidance_frames, parse_param, run_sweep
+from avoidctl.config.pipeline import Pipeline, load
+from avoidctl.step.names import Dominance, RelationshipName
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
 
 STATS = ("first_avoid_frame", "avoid_count", "mean_intensity", "endurance_share")
@@ -202,7 +202,7 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
         str(tmp_path / "h.png"),
     )
     assert one.returncode == 2 and "exactly two --param" in one.stderr
-    from avoidctl.plots import heatmap_figure
+    from avoidctl.analysis.plots import heatmap_figure
 
     setup = load(str(DEFAULT_PROFILE))
     logs = [read_distance_log(Path(log))]
@@ -245,7 +245,7 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
 
 
 def test_dislike_figure_has_the_papers_artists() -> None:
-    from avoidctl.plots import dislike_figure
+    from avoidctl.analysis.plots import dislike_figure
 
     log = read_distance_log(EXAMPLES / "friend_hand_stays.csv")
     summary, frames = trace(pipeline("friend", "high"), log, "x")
@@ -271,7 +271,7 @@ def test_curves_figure_shows_zones_cutoffs_and_range(tmp_path: Path) -> None:
     result = run_cli("profiles", "curves", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert b"<svg" in out.read_bytes()[:2000]
-    from avoidctl.plots import curves_figure
+    from avoidctl.analysis.plots import curves_figure
 
     fig = curves_figure(
         [("friend", 0.5, -0.02, 76.0), ("partner", 0.4, -0.06, 46.0)], (2, 450), "t"
@@ -323,7 +323,7 @@ def test_compare_profiles(tmp_path: Path) -> None:
 
 
 def test_compare_figure_overlays_each_setting() -> None:
-    from avoidctl.plots import compare_figure
+    from avoidctl.analysis.plots import compare_figure
 
     log = read_distance_log(EXAMPLES / "friend_hand_stays.csv")
     traces = [trace(pipeline(r, "high"), log, r)[1] for r in ("friend", "acquaintance")]

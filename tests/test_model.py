@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from avoidctl.model import Params, Phase, State, advance, clamp, momentary_dislike
+from avoidctl.step.model import Params, Phase, State, advance, clamp, momentary_dislike
 from conftest import params
 
 

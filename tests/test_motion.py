@@ -11,12 +11,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.animate import Animator, Avoidance, Endurance, Pose, sample
-from avoidctl.envelope import Command, Envelope
-from avoidctl.model import Frame, Frames, Phase
-from avoidctl.motion import ZERO, Motion, load_motion
-from avoidctl.pipeline import Pipeline
-from avoidctl.profile import HARDWARE_LIMITS_DEG, Safety
+from avoidctl.config.motion import Motion, load_motion
+from avoidctl.config.pipeline import Pipeline, avoidance_of, endurance_of, envelope_of
+from avoidctl.config.profile import HARDWARE_LIMITS_DEG, Safety
+from avoidctl.step.animate import Animator, Pose, sample
+from avoidctl.step.curve import ZERO
+from avoidctl.step.envelope import Command, Envelope
+from avoidctl.step.model import Frame, Frames, Phase
 from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, pipeline, run_cli, step_one
 
 MOTIONS = ["slumping", "deep_breathing", "jitter", "escape", "push_away", "strike"]
@@ -147,7 +148,7 @@ def test_the_envelope_on_many_targets_is_the_envelope_on_each(
 ) -> None:
     """Targets that wander, jump and leave the limits: sent all at once, they come out
     as they do sent one at a time, each from the one before; all within the envelope."""
-    envelope = Envelope.from_safety(safety)
+    envelope = envelope_of(safety)
     neutral = tuple((lo + hi) / 2 for lo, hi in safety.joint_limits_deg)
     wanted, at = [], list(neutral)
     for size, direction, approaches in moves:
@@ -192,13 +193,13 @@ def test_no_target_ever_leaves_the_envelope(
     """Whatever the motions, limits and frames, and however the frames are split into
     blocks (the live loop plays blocks of one, replay whole logs), every target is inside
     the envelope and the commands are the same."""
-    envelope = Envelope.from_safety(safety)
+    envelope = envelope_of(safety)
     neutral = tuple((lo + hi) / 2 for lo, hi in safety.joint_limits_deg)
     animator = Animator(
         neutral,  # type: ignore[arg-type]
         envelope,
-        Endurance.of(endurance, neutral, amp_gain),  # type: ignore[arg-type]
-        Avoidance.of(avoidance, neutral, envelope, amp_gain, speed_gain),  # type: ignore[arg-type]
+        endurance_of(endurance, neutral, amp_gain),  # type: ignore[arg-type]
+        avoidance_of(avoidance, neutral, envelope, amp_gain, speed_gain),  # type: ignore[arg-type]
         20,
     )
     made = [
@@ -288,7 +289,8 @@ def test_shipped_motion_files(name: str) -> None:
     if motion.kind.value == "endurance":
         assert motion.loop and motion.keyframes[-1].joints == ZERO
         pipe = pipeline("friend", DOMINANCE_OF[name])
-        assert pipe.animator.endurance.curve.motion.name == name
+        assert pipe.params.endurance_motion == name
+        assert pipe.animator.endurance.curve.points == [tuple(k.joints) for k in motion.keyframes]
         for tau in (0.0, 0.3, 1.7, 2.5, 9.9):
             rest = pipe.animator.endurance.offsets(np.array([tau]), np.array([0.0]))
             assert tuple(rest[0]) == ZERO
@@ -422,7 +424,7 @@ def test_replay_fills_targets_and_speed(tmp_path: Path) -> None:
         ).returncode
         == 0
     )
-    from avoidctl.log import read_frames
+    from avoidctl.analysis.log import read_frames
 
     rows = list(read_frames(out))
     neutral = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
@@ -465,7 +467,7 @@ def test_preview_writes_a_valid_image(tmp_path: Path, suffix: str) -> None:
 
 
 def test_preview_figure_has_joint_lines_and_stick_figures() -> None:
-    from avoidctl.plots import motion_figure
+    from avoidctl.analysis.plots import motion_figure
 
     pipe = pipeline("friend", "high")
     commands = sample(pipe.animator, "avoidance", 1.0, 1.0)

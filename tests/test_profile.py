@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from avoidctl.config.profile import load_profile, profile_schema
 from avoidctl.errors import InputError
-from avoidctl.profile import load_profile, profile_schema
 from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, run_cli
 
 DEFAULT_TEXT = DEFAULT_PROFILE.read_text()

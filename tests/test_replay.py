@@ -17,18 +17,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.envelope import Commands
-from avoidctl.errors import InputError
-from avoidctl.log import (
+from avoidctl.analysis.log import (
     FRAME_COLUMNS,
     FrameWriter,
     partial_path,
     read_distance_log,
     read_frames,
 )
-from avoidctl.model import Frames
-from avoidctl.pipeline import Pipeline
-from avoidctl.replay import BLOCK_FRAMES
+from avoidctl.analysis.replay import BLOCK_FRAMES
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.errors import InputError
+from avoidctl.step.envelope import Commands
+from avoidctl.step.model import Frames
 from conftest import EXAMPLES, pipeline, run_cli, step_one
 
 

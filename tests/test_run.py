@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 import serial
 
+from avoidctl.analysis.log import FRAME_COLUMNS
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
-from avoidctl.log import FRAME_COLUMNS
 from conftest import DEFAULT_PROFILE, run_cli
 from harness import MAX_STEP, NEUTRAL, assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
 

@@ -15,9 +15,9 @@ import time
 from typing import Any, Protocol
 
 from avoidctl.devices import atom
-from avoidctl.envelope import Command
 from avoidctl.errors import InputError, Problem
-from avoidctl.profile import Joints
+from avoidctl.step.curve import Joints
+from avoidctl.step.envelope import Command
 
 HEARTBEAT_S = 1.0
 REACH_TOLERANCE_DEG = 1.0

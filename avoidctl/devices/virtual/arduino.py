@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from avoidctl.devices.virtual.pty import PtyDevice
-from avoidctl.rate import FPS
+from avoidctl.step.rate import FPS
 
 PING_PERIOD_S = 0.06
 

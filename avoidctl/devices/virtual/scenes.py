@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from avoidctl.errors import InputError, Problem
-from avoidctl.rate import FPS
+from avoidctl.step.rate import FPS
 
 
 def _ramp(start: float, end: float, seconds: float) -> list[float]:
@@ -43,6 +43,6 @@ def load_scene(name_or_csv: str) -> list[float | None]:
         raise InputError(
             Problem(f"expected a scene name ({names}) or a .csv distance log", field="--scenario")
         )
-    from avoidctl.log import read_distance_log
+    from avoidctl.analysis.log import read_distance_log
 
     return read_distance_log(path).readings

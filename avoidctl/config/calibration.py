@@ -15,7 +15,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from avoidctl import library
+from avoidctl.config import library
 from avoidctl.errors import InputError, Problem
 
 SENSOR_MIN_CM = 2.0

@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from avoidctl.log import BackgroundFrameWriter, DistanceLog, FrameWriter
-from avoidctl.model import PHASES, Frames
-from avoidctl.pipeline import Pipeline
-from avoidctl.plots import Trace
-from avoidctl.rate import FPS
-from avoidctl.summary import Summary
+from avoidctl.analysis.log import BackgroundFrameWriter, DistanceLog, FrameWriter
+from avoidctl.analysis.plots import Trace
+from avoidctl.analysis.summary import Summary
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.step.model import PHASES, Frames
+from avoidctl.step.rate import FPS
 
 BLOCK_FRAMES = 1 << 16  # frames stepped and written at a time: bounded memory
 

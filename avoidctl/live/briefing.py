@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from avoidctl.model import State, advance
-from avoidctl.pipeline import Pipeline
-from avoidctl.rate import FPS
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.step.model import State, advance
+from avoidctl.step.rate import FPS
 
 DISTANCES_CM = (10.0, 30.0, 50.0)
 HORIZON_S = 30

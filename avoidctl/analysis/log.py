@@ -28,9 +28,9 @@ from typing import TextIO
 import numpy as np
 import orjson
 
-from avoidctl.envelope import Commands
 from avoidctl.errors import InputError, Problem
-from avoidctl.model import AVOID_EVENT, PHASES, Frames
+from avoidctl.step.envelope import Commands
+from avoidctl.step.model import AVOID_EVENT, PHASES, Frames
 
 FRAME_COLUMNS = (
     "frame",

@@ -6,8 +6,8 @@ from __future__ import annotations
 import os
 import threading
 
+from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
-from avoidctl.pipeline import Pipeline, load
 
 
 class ProfileWatcher:

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from avoidctl.devices.sensor import LineStats
-from avoidctl.envelope import Command
-from avoidctl.model import Frame, Params, Phase
+from avoidctl.step.envelope import Command
+from avoidctl.step.model import Frame, Params, Phase
 
 
 @dataclass(frozen=True, slots=True)

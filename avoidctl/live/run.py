@@ -24,20 +24,21 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.animate import Animator, Pose, hold_neutral
-from avoidctl.briefing import briefing
+from avoidctl.analysis.log import FrameWriter
+from avoidctl.analysis.summary import Summary
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.profile import resolved
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
-from avoidctl.envelope import Commands
 from avoidctl.errors import InputError, Problem, drop_stdout
-from avoidctl.liveview import Snapshot, View, make_view
-from avoidctl.log import FrameWriter
-from avoidctl.names import PI_ARM_PORT
-from avoidctl.pipeline import Pipeline, StepState
-from avoidctl.profile import resolved
-from avoidctl.reload import ProfileWatcher
-from avoidctl.summary import Summary
-from avoidctl.timing import Ticker, Timing
+from avoidctl.live.briefing import briefing
+from avoidctl.live.liveview import Snapshot, View, make_view
+from avoidctl.live.reload import ProfileWatcher
+from avoidctl.live.timing import Ticker, Timing
+from avoidctl.step.animate import Animator, Pose, hold_neutral
+from avoidctl.step.envelope import Commands
+from avoidctl.step.names import PI_ARM_PORT
+from avoidctl.step.stages import StepState
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -246,7 +247,7 @@ def _calibrated(
 ) -> tuple[Pipeline, dict[str, Any] | None]:
     """The pipeline with the sensor's calibration applied before the clamp: the file given,
     none, or the one saved for this sensor (by USB serial number) if there is one."""
-    from avoidctl import calibration as cal
+    from avoidctl.config import calibration as cal
 
     if options.calibration == "none" or options.sim:
         return pipeline, None

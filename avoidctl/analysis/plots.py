@@ -8,11 +8,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from avoidctl.envelope import Command
 from avoidctl.errors import InputError, Problem, check_output_path
-from avoidctl.kinematics import joint_positions
-from avoidctl.names import HALL_ZONES_CM
-from avoidctl.rate import FRAME_S
+from avoidctl.step.envelope import Command
+from avoidctl.step.kinematics import joint_positions
+from avoidctl.step.names import HALL_ZONES_CM
+from avoidctl.step.rate import FRAME_S
 
 FORMATS = (".png", ".svg", ".gif", ".pdf")
 

@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from avoidctl.rate import FRAME_S
+from avoidctl.step.rate import FRAME_S
 
 
 class Ticker:

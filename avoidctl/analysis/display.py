@@ -8,9 +8,9 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from avoidctl.motion import Motion
-from avoidctl.pipeline import Pipeline
-from avoidctl.summary import Summary
+from avoidctl.analysis.summary import Summary
+from avoidctl.config.motion import Motion
+from avoidctl.config.pipeline import Pipeline
 
 AVOIDANCES_SHOWN = 20  # a long log's thousands would bury the summary
 

@@ -19,10 +19,6 @@ from itertools import accumulate
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
-from avoidctl.names import Dominance, RelationshipName
-from avoidctl.profile import Profile
-from avoidctl.rate import FPS
-
 
 class Phase(StrEnum):
     idle = "idle"
@@ -35,7 +31,11 @@ AVOID_EVENT = "avoid"
 
 @dataclass(frozen=True, slots=True)
 class Params:
-    """What the step needs, resolved once from a profile, relationship and Dominance."""
+    """What the step needs, resolved once from a profile, relationship and Dominance.
+
+    ``avoidance_frames(intensity)``: how long the avoidance motion plays at it; ``scale``
+    and ``offset_cm``: the sensor calibration applied to every raw reading before the clamp.
+    """
 
     a: float
     b: float
@@ -56,42 +56,6 @@ class Params:
     avoidance_motion: str
     scale: float = 1.0
     offset_cm: float = 0.0
-
-    @classmethod
-    def from_profile(
-        cls,
-        profile: Profile,
-        relationship: RelationshipName,
-        dominance: Dominance,
-        avoidance_frames: Callable[[float], int],
-        calibration: tuple[float, float] = (1.0, 0.0),
-    ) -> Params:
-        """``avoidance_frames(intensity)``: how long the avoidance motion plays at it;
-        ``calibration``: (scale, offset_cm) applied to every raw reading before the clamp."""
-        rel = profile.relationships.get(relationship)
-        a, b = rel.curve()
-        motions = profile.motions.get(dominance)
-        return cls(
-            a=a,
-            b=b,
-            decay=profile.decay if rel.decay is None else rel.decay,
-            personal_space_cm=rel.personal_space_cm,
-            tolerance=rel.tolerance,
-            max_dislike=rel.max_dislike,
-            idle_floor=profile.idle_floor * rel.tolerance,
-            min_cm=profile.clamp.min_cm,
-            below_min_cm=profile.clamp.below_min_cm,
-            max_cm=profile.clamp.max_cm,
-            above_max_cm=profile.clamp.above_max_cm,
-            hold_frames=round(profile.missing_reading.hold_s * FPS),
-            missing_cm=profile.missing_reading.then_cm,
-            median_window=profile.median_window,
-            avoidance_frames=avoidance_frames,
-            endurance_motion=motions.endurance,
-            avoidance_motion=motions.avoidance,
-            scale=calibration[0],
-            offset_cm=calibration[1],
-        )
 
 
 @dataclass(frozen=True, slots=True)

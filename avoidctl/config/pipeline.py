@@ -1,32 +1,38 @@
-"""The one pipeline every command runs: a profile and its motions, resolved for one
-relationship and Dominance, stepped one frame at a time.
+"""The one pipeline every command runs: a profile and its motions, validated, made into
+the step's plain parameters for one relationship and Dominance.
 
     reading -> model.advance (clamp, n, s, phase) -> Animator (target) -> Envelope -> Command
 
-Run steps it one frame at a time and replay a whole log at once, through the same
-``Pipeline.advance``; it is pure, so a run's log replays exactly.
+The step itself (``avoidctl.step``) knows nothing of YAML or pydantic: this module is
+where the validated models become its numbers. Run steps it one frame at a time and
+replay a whole log in blocks, through the same ``Step.advance``; it is pure, so a run's
+log replays exactly.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from avoidctl.animate import Animator, Avoidance, Endurance, Pose
-from avoidctl.envelope import Commands, Envelope
-from avoidctl.errors import InputError, Problem
-from avoidctl.model import Frames, Params, State, advance
-from avoidctl.motion import (
+from avoidctl.config.motion import (
     Kind,
     LoadedMotion,
     Motion,
     check_in_envelope,
+    curve_of,
     load_motion,
     resolve_motion_path,
 )
-from avoidctl.names import Dominance, RelationshipName
-from avoidctl.profile import LoadedProfile, Profile, apply_overrides, load_profile
-from avoidctl.yamlfile import validate
+from avoidctl.config.profile import LoadedProfile, Profile, Safety, apply_overrides, load_profile
+from avoidctl.config.yamlfile import validate
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.animate import Animator, Avoidance, Endurance
+from avoidctl.step.curve import Joints
+from avoidctl.step.envelope import Commands, Envelope
+from avoidctl.step.model import Frames, Params
+from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.rate import FPS
+from avoidctl.step.stages import Step, StepState
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,18 +107,95 @@ def _checked_envelope(motion: LoadedMotion, p: Profile) -> None:
         motion.checked.add(key)
 
 
+def params_of(
+    p: Profile,
+    relationship: RelationshipName,
+    dominance: Dominance,
+    avoidance_frames: Callable[[float], int],
+    calibration: tuple[float, float] = (1.0, 0.0),
+) -> Params:
+    """The model's parameters for one relationship and Dominance; ``calibration`` is the
+    sensor's (scale, offset_cm)."""
+    rel = p.relationships.get(relationship)
+    a, b = rel.curve()
+    motions = p.motions.get(dominance)
+    return Params(
+        a=a,
+        b=b,
+        decay=p.decay if rel.decay is None else rel.decay,
+        personal_space_cm=rel.personal_space_cm,
+        tolerance=rel.tolerance,
+        max_dislike=rel.max_dislike,
+        idle_floor=p.idle_floor * rel.tolerance,
+        min_cm=p.clamp.min_cm,
+        below_min_cm=p.clamp.below_min_cm,
+        max_cm=p.clamp.max_cm,
+        above_max_cm=p.clamp.above_max_cm,
+        hold_frames=round(p.missing_reading.hold_s * FPS),
+        missing_cm=p.missing_reading.then_cm,
+        median_window=p.median_window,
+        avoidance_frames=avoidance_frames,
+        endurance_motion=motions.endurance,
+        avoidance_motion=motions.avoidance,
+        scale=calibration[0],
+        offset_cm=calibration[1],
+    )
+
+
+def envelope_of(safety: Safety) -> Envelope:
+    return Envelope(
+        limits=tuple(safety.joint_limits_deg),
+        max_speed=safety.max_speed_pct,
+        approach_max_speed=min(safety.strike_max_speed_pct, safety.max_speed_pct),
+        max_step=safety.max_step_deg,
+    )
+
+
+def endurance_of(motion: Motion, neutral: Joints, amplitude_gain: float) -> Endurance:
+    assert motion.speed_pct is not None and motion.scales is not None
+    tempo = motion.tempo_range if motion.scales in ("tempo", "both") else (1.0, 1.0)
+    return Endurance(
+        curve_of(motion, neutral),
+        motion.scales in ("amplitude", "both"),
+        tempo,
+        motion.speed_pct,
+        amplitude_gain,
+    )
+
+
+def avoidance_of(
+    motion: Motion,
+    neutral: Joints,
+    envelope: Envelope,
+    amplitude_gain: float,
+    speed_gain: float,
+) -> Avoidance:
+    assert motion.speed is not None and motion.returns is not None
+    return Avoidance(
+        curve_of(motion, neutral),
+        motion.speed.min,
+        motion.speed.max,
+        speed_gain,
+        envelope.speed_cap(motion.approaches_person),
+        motion.approaches_person,
+        motion.returns.to == "endurance",
+        motion.returns.duration_s,
+        amplitude_gain,
+    )
+
+
 def make_animator(
     p: Profile, relationship: RelationshipName, endurance: Motion, avoidance: Motion
 ) -> Animator:
     """The motion generator for two motions under a profile's pose, gains and envelope."""
     gains = p.relationships.get(relationship)
     neutral = p.robot.neutral_deg
-    envelope = Envelope.from_safety(p.safety)
+    envelope = envelope_of(p.safety)
     return Animator(
         neutral,
         envelope,
-        Endurance.of(endurance, neutral, gains.amplitude_gain),
-        Avoidance.of(avoidance, neutral, envelope, gains.amplitude_gain, gains.speed_gain),
+        endurance_of(endurance, neutral, gains.amplitude_gain),
+        avoidance_of(avoidance, neutral, envelope, gains.amplitude_gain, gains.speed_gain),
         p.robot.neutral_speed_pct,
     )
 
@@ -130,18 +213,14 @@ def animator_for(
 
 
 @dataclass(frozen=True, slots=True)
-class StepState:
-    dislike: State
-    pose: Pose
-
-
-@dataclass(frozen=True, slots=True)
 class Pipeline:
+    """A setup resolved for one relationship, Dominance and sensor calibration: the step
+    it runs, and where that step came from."""
+
     setup: Setup
     relationship: RelationshipName
     dominance: Dominance
-    params: Params
-    animator: Animator
+    step: Step
 
     @classmethod
     def build(
@@ -159,16 +238,21 @@ class Pipeline:
         animator = make_animator(
             p, rel, setup.motions[pair.endurance].motion, setup.motions[pair.avoidance].motion
         )
-        params = Params.from_profile(p, rel, dom, animator.avoidance.frames, calibration)
-        return cls(setup, rel, dom, params, animator)
+        params = params_of(p, rel, dom, animator.avoidance.frames, calibration)
+        return cls(setup, rel, dom, Step(params, animator))
+
+    @property
+    def params(self) -> Params:
+        return self.step.params
+
+    @property
+    def animator(self) -> Animator:
+        return self.step.animator
 
     def start(self) -> StepState:
-        return StepState(State(), self.animator.start())
+        return self.step.start()
 
     def advance(
         self, state: StepState, readings: Sequence[float | None]
     ) -> tuple[StepState, Frames, Commands]:
-        """A frame per reading: the model, then the motion generator and the envelope."""
-        dislike, frames = advance(self.params, state.dislike, readings)
-        pose, commands = self.animator.play(state.pose, frames)
-        return StepState(dislike, pose), frames, commands
+        return self.step.advance(state, readings)

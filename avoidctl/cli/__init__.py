@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from avoidctl.names import PI_ARM_PORT, Dominance, RelationshipName
+from avoidctl.step.names import PI_ARM_PORT, Dominance, RelationshipName
 
 if TYPE_CHECKING:
-    from avoidctl.pipeline import Pipeline, Setup
+    from avoidctl.config.pipeline import Pipeline, Setup
 
 
 app = typer.Typer(
@@ -121,7 +121,7 @@ def _console() -> Any:
 
 
 def _load(profile: str, sets: list[str] | None) -> "Setup":
-    from avoidctl.pipeline import load
+    from avoidctl.config.pipeline import load
 
     return load(profile, sets or [])
 
@@ -132,7 +132,7 @@ def _pipeline(
     dominance: Dominance | None,
     calibration: tuple[float, float] = (1.0, 0.0),
 ) -> "Pipeline":
-    from avoidctl.pipeline import Pipeline
+    from avoidctl.config.pipeline import Pipeline
 
     return Pipeline.build(setup, relationship, dominance, calibration)
 
@@ -209,11 +209,11 @@ def replay(
     relationship and Dominance recorded in its sidecar .json are used for any of them not
     given here.
     """
+    from avoidctl.analysis.log import read_distance_log
     from avoidctl.errors import check_output_path
-    from avoidctl.log import read_distance_log
 
     if plot is not None:
-        from avoidctl.plots import check_output
+        from avoidctl.analysis.plots import check_output
 
         check_output(plot, "--plot")
     if out is not None:
@@ -234,8 +234,8 @@ def replay(
             as_json,
         )
         return
-    from avoidctl.replay import replay as run_replay
-    from avoidctl.replay import trace
+    from avoidctl.analysis.replay import replay as run_replay
+    from avoidctl.analysis.replay import trace
 
     side = _run_settings(log)
     scale_offset = side.get("calibration", (1.0, 0.0))
@@ -245,13 +245,13 @@ def replay(
         relationship = relationship or RelationshipName(side["relationship"])
         dominance = dominance or Dominance(side["dominance"])
     if calibration is not None:
-        from avoidctl.calibration import load as load_calibration
+        from avoidctl.config.calibration import load as load_calibration
 
         found = load_calibration(calibration)
         scale_offset = (found.scale, found.offset_cm)
     pipeline = _pipeline(_load(profile or "default", set_), relationship, dominance, scale_offset)
     if plot is not None:
-        from avoidctl.plots import dislike_figure, save
+        from avoidctl.analysis.plots import dislike_figure, save
 
         summary, frames = trace(pipeline, distance_log, log.name)
         if out is not None:
@@ -271,7 +271,7 @@ def replay(
         }
         print(json.dumps({**head, **summary.as_json()}))
         return
-    from avoidctl.display import print_summary
+    from avoidctl.analysis.display import print_summary
 
     print_summary(_console(), pipeline, summary, log, out)
     if plot is not None:
@@ -311,7 +311,7 @@ def _compare(
     as_json: bool,
 ) -> None:
     """The same log through each setting: a table (and JSON, and overlaid s traces)."""
-    from avoidctl.replay import trace
+    from avoidctl.analysis.replay import trace
 
     settings: list[tuple[str, Pipeline]] = []
     if compare_profiles is not None:
@@ -337,7 +337,7 @@ def _compare(
         )
         traces.append(frames)
     if plot is not None:
-        from avoidctl.plots import compare_figure, save
+        from avoidctl.analysis.plots import compare_figure, save
 
         save(
             compare_figure(traces, f"{distance_log.path.name}: accumulated dislike by setting"),
@@ -346,7 +346,7 @@ def _compare(
     if as_json:
         print(json.dumps(rows))
         return
-    from avoidctl.display import print_comparison
+    from avoidctl.analysis.display import print_comparison
 
     print_comparison(_console(), rows)
     if plot is not None:
@@ -410,8 +410,8 @@ def run(
     (a pipe that ended) or on an unexpected error. On every stop the arm returns slowly
     to neutral and stays powered with its servos held.
     """
-    from avoidctl.run import RunOptions
-    from avoidctl.run import run as run_loop
+    from avoidctl.live.run import RunOptions
+    from avoidctl.live.run import run as run_loop
 
     if sim and (sensor is not None or arm is not None):
         raise _usage("--sim brings its own virtual sensor and arm: leave out --sensor and --arm")
@@ -474,8 +474,8 @@ def sweep(
     """Replay logs under every combination of some profile values, fast (vectorized), one
     row per combination and log: the values, first_avoid_frame, avoid_count,
     mean_intensity, endurance_share — exactly what replay --set ... --json reports."""
-    from avoidctl.log import read_distance_log
-    from avoidctl.sweep import METRICS, parse_param, run_sweep
+    from avoidctl.analysis.log import read_distance_log
+    from avoidctl.analysis.sweep import METRICS, parse_param, run_sweep
 
     params = [parse_param(spec) for spec in param]
     keys = [p.key for p in params]
@@ -490,7 +490,7 @@ def sweep(
     if metric not in METRICS:
         raise _usage(f"--metric must be one of {', '.join(METRICS)}")
     if plot is not None:
-        from avoidctl.plots import check_output
+        from avoidctl.analysis.plots import check_output
 
         check_output(plot, "--plot")
         if len(params) != 2:
@@ -510,7 +510,7 @@ def sweep(
             lambda done, total: bar.update(task, completed=done, total=total),
         )
     if plot is not None:
-        from avoidctl.plots import save_heatmap
+        from avoidctl.analysis.plots import save_heatmap
 
         save_heatmap(plot, rows, params[0].key, params[1].key, metric)
         print(f"figure written to {plot}", file=sys.stderr)  # stdout may be the rows
@@ -585,7 +585,7 @@ def calibrate_sensor(
 ) -> None:
     """Fit distance = scale * raw + offset: hold a flat object at each distance, press
     Enter, and the Arduino's readings are taken (dropouts and outliers ignored)."""
-    from avoidctl import calibration as cal
+    from avoidctl.config import calibration as cal
 
     serial_number = None
     if from_csv is not None:
@@ -623,7 +623,7 @@ def _measure(
 ) -> tuple[list[Any], str | None]:
     import time
 
-    from avoidctl.calibration import Station
+    from avoidctl.config.calibration import Station
     from avoidctl.devices.sensor import NoEcho, Sensor, detect_port
 
     serial_number = None
@@ -709,7 +709,7 @@ def calibrate_pose(
     """Set the neutral waiting pose by hand: the servos are released, you pose the arm,
     Enter reads its angles, the servos are held again, and the pose (checked against the
     envelope) is written into the profile, keeping its comments."""
-    from avoidctl.profile_edit import edit_profile
+    from avoidctl.config.profile_edit import edit_profile
 
     setup = _load(profile, None)
     path = _writable_profile(setup)
@@ -732,7 +732,7 @@ def calibrate_pose(
 @calibrate_app.command("show")
 def calibrate_show(as_json: JsonOpt = False) -> None:
     """List the saved sensor calibrations."""
-    from avoidctl import calibration as cal
+    from avoidctl.config import calibration as cal
     from avoidctl.errors import InputError
 
     folder = cal.default_path(None).parent
@@ -784,9 +784,9 @@ def calibrate_curve(
     """Fit n = a*exp(b*d) exactly through two points; show frames to avoidance at 10, 20,
     30, 50 and 100 cm with the relationship's tolerance and decay; --write stores it,
     keeping the file's comments and layout."""
-    from avoidctl.briefing import frames_to_avoidance
-    from avoidctl.names import HALL_ZONES_CM
-    from avoidctl.profile import Anchor, Relationship
+    from avoidctl.config.profile import Anchor, Relationship
+    from avoidctl.live.briefing import frames_to_avoidance
+    from avoidctl.step.names import HALL_ZONES_CM
 
     if zone is not None:
         if point:
@@ -838,7 +838,7 @@ def calibrate_curve(
 
 def _writable_profile(setup: "Setup") -> Path:
     """The profile file to write into: never one shipped with avoidctl."""
-    from avoidctl import library
+    from avoidctl.config import library
 
     path = setup.loaded.path.resolve()
     if path.is_relative_to(library.packaged_dir("personalities").resolve()):
@@ -852,7 +852,7 @@ def _writable_profile(setup: "Setup") -> Path:
 def _write_curve(setup: "Setup", name: str, a: float, b: float, anchors: list[Any]) -> None:
     """a and b into the profile; a relationship given by anchors gets the two points as
     its anchors (the same curve), so that no line of the file, nor its comment, is lost."""
-    from avoidctl.profile_edit import edit_profile
+    from avoidctl.config.profile_edit import edit_profile
 
     path = _writable_profile(setup)
     given = setup.loaded.doc.data["relationships"][name]
@@ -921,9 +921,9 @@ def _serve(device: Any, banner: str) -> None:
 @profiles_app.command("list")
 def profiles_list(as_json: JsonOpt = False) -> None:
     """List the profiles that can be named, the first found in the search order winning."""
-    from avoidctl import library
+    from avoidctl.config import library
+    from avoidctl.config.yamlfile import read_yaml
     from avoidctl.errors import InputError
-    from avoidctl.yamlfile import read_yaml
 
     rows = []
     for entry in library.entries("personalities"):
@@ -953,13 +953,13 @@ def profiles_show(
     as_json: JsonOpt = False,
 ) -> None:
     """Show a profile resolved: a and b fitted, decays filled in, the safety envelope."""
-    from avoidctl.profile import resolved
+    from avoidctl.config.profile import resolved
 
     data = resolved(_load(name, set_).loaded)
     if as_json:
         print(json.dumps(data))
         return
-    from avoidctl.display import print_profile
+    from avoidctl.analysis.display import print_profile
 
     print_profile(_console(), data)
 
@@ -971,7 +971,7 @@ def profiles_validate(
     ],
 ) -> None:
     """Check profile files; print every problem with its file, line and field (exit 2 if any)."""
-    from avoidctl.pipeline import load
+    from avoidctl.config.pipeline import load
 
     _validate_each(files, lambda path: load(str(path)))
 
@@ -986,7 +986,7 @@ def profiles_curves(
 ) -> None:
     """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,
     with Hall's zones, the sensor's range and each personal-space cut-off (plot extra)."""
-    from avoidctl.plots import check_output, curves_figure, save
+    from avoidctl.analysis.plots import check_output, curves_figure, save
 
     check_output(out)
     p = _load(name, set_).loaded.profile
@@ -1003,7 +1003,7 @@ def profiles_curves(
 @profiles_app.command("schema")
 def profiles_schema() -> None:
     """Print the profile JSON Schema (for editors: `# yaml-language-server: $schema=...`)."""
-    from avoidctl.profile import profile_schema
+    from avoidctl.config.profile import profile_schema
 
     print(json.dumps(profile_schema(), indent=2))
 
@@ -1017,7 +1017,7 @@ def profiles_new(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Copy the default profile, comments and all, to ./personalities/NAME.yaml to edit."""
-    from avoidctl.profile import new_profile
+    from avoidctl.config.profile import new_profile
 
     path = new_profile(name, folder, force=force)
     print(f"wrote {path}; edit it, then: avoidctl profiles validate {path}")
@@ -1026,9 +1026,9 @@ def profiles_new(
 @motions_app.command("list")
 def motions_list(profile: ProfileOpt = "default", as_json: JsonOpt = False) -> None:
     """List motion files: name, kind, nominal duration and the Dominance that uses each."""
-    from avoidctl import library
+    from avoidctl.config import library
+    from avoidctl.config.motion import load_motion
     from avoidctl.errors import InputError
-    from avoidctl.motion import load_motion
 
     used: dict[str, list[str]] = {}
     prof = _load(profile, None).loaded.profile
@@ -1068,7 +1068,7 @@ def motions_show(
     as_json: JsonOpt = False,
 ) -> None:
     """Show a motion's settings and its keyframes as a table."""
-    from avoidctl.motion import load_motion
+    from avoidctl.config.motion import load_motion
 
     loaded = load_motion(name)
     motion = loaded.motion
@@ -1083,7 +1083,7 @@ def motions_show(
             )
         )
         return
-    from avoidctl.display import print_motion
+    from avoidctl.analysis.display import print_motion
 
     print_motion(_console(), motion, loaded.path)
 
@@ -1097,7 +1097,7 @@ def motions_validate(
 ) -> None:
     """Check motion files, and that their keyframes stay inside the profile's envelope at
     full intensity; every problem with its file, line and field (exit 2 if any)."""
-    from avoidctl.motion import check_in_envelope, load_motion
+    from avoidctl.config.motion import check_in_envelope, load_motion
 
     prof = _load(profile, None).loaded.profile
     _validate_each(files, lambda path: check_in_envelope(load_motion(str(path)), prof))
@@ -1117,7 +1117,7 @@ def motions_record(
     a keyframe (timed since the last one), u undoes the last, q finishes. The file is
     written as offsets from neutral, checked against the envelope; the servos are held
     again whatever happens, and nothing half-done is written."""
-    from avoidctl.recording import capture_time, write_recorded
+    from avoidctl.config.recording import capture_time, write_recorded
 
     if kind not in ("endurance", "avoidance"):
         raise _usage("--kind must be endurance or avoidance")
@@ -1170,10 +1170,10 @@ def motions_preview(
 ) -> None:
     """Draw a motion as the arm would play it: joint angles over time, and side and top
     views of the myCobot 280 at its keyframes, the sensor side marked (needs the plot extra)."""
-    from avoidctl.animate import sample
-    from avoidctl.motion import check_in_envelope, load_motion
-    from avoidctl.pipeline import animator_for
-    from avoidctl.plots import check_output, save_motion_preview
+    from avoidctl.analysis.plots import check_output, save_motion_preview
+    from avoidctl.config.motion import check_in_envelope, load_motion
+    from avoidctl.config.pipeline import animator_for
+    from avoidctl.step.animate import sample
 
     target = out or Path(f"{Path(name).stem}.png")
     check_output(target)

@@ -12,20 +12,17 @@ from __future__ import annotations
 import math
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Literal, TypeVar
+from typing import Annotated, Literal
 
-import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from avoidctl import library
+from avoidctl.config import library
+from avoidctl.config.profile import Profile, StrictModel
+from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 from avoidctl.errors import InputError, Problem
-from avoidctl.names import RelationshipName
-from avoidctl.profile import Joints, Profile, StrictModel
-from avoidctl.rate import FPS
-from avoidctl.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
-
-ZERO: Joints = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-FloatOrArray = TypeVar("FloatOrArray", float, np.ndarray)
+from avoidctl.step.curve import Curve, Joints
+from avoidctl.step.names import RelationshipName
+from avoidctl.step.rate import FPS
 
 
 class Kind(StrEnum):
@@ -128,51 +125,14 @@ class Motion(StrictModel):
         return end + (self.returns.duration_s if self.returns else 0.0)
 
 
-def min_jerk(u: FloatOrArray) -> FloatOrArray:
-    """The minimum-jerk easing 10u^3 - 15u^4 + 6u^5, for a number or elementwise."""
-    eased: FloatOrArray = u * u * u * (10 + u * (-15 + 6 * u))
-    return eased
-
-
-def _linear(u: FloatOrArray) -> FloatOrArray:
-    return u
-
-
-class Curve:
-    """A motion's keyframes as offsets from one neutral pose, sampled at any time."""
-
-    def __init__(self, motion: Motion, neutral: Joints) -> None:
-        self.motion = motion
-        frames = motion.keyframes
-        self.times = [k.t for k in frames]
-        if motion.absolute:
-            self.points = [
-                tuple(q - n for q, n in zip(k.joints, neutral, strict=True)) for k in frames
-            ]
-        else:
-            self.points = [tuple(k.joints) for k in frames]
-        self.end_s = self.times[-1]
-        self._times = np.array(self.times)
-        self._points = np.array(self.points, dtype=float)
-        self._ease = min_jerk if motion.interpolation is Interpolation.smooth else _linear
-
-    def sample(self, t: np.ndarray) -> np.ndarray:
-        """The offsets at each of the times ``t``, one row each, held at the ends."""
-        times, points = self._times, self._points
-        k = np.clip(np.searchsorted(times, t, side="left"), 1, len(times) - 1)
-        u = self._ease((t - times[k - 1]) / (times[k] - times[k - 1]))
-        a, b = points[k - 1], points[k]
-        out: np.ndarray = a + (b - a) * u[:, None]
-        out[t <= 0] = points[0]
-        out[t >= self.end_s] = points[-1]
-        return out
-
-    def sample_looped(self, t: np.ndarray) -> np.ndarray:
-        return self.sample(np.fmod(t, self.end_s))
-
-    def at(self, t: float) -> tuple[float, ...]:
-        """The offset at one time."""
-        return tuple(self.sample(np.array([t]))[0].tolist())
+def curve_of(motion: Motion, neutral: Joints) -> Curve:
+    """The motion's keyframes as offsets from ``neutral`` (absolute keyframes less it)."""
+    frames = motion.keyframes
+    if motion.absolute:
+        points = [tuple(q - n for q, n in zip(k.joints, neutral, strict=True)) for k in frames]
+    else:
+        points = [tuple(k.joints) for k in frames]
+    return Curve([k.t for k in frames], points, motion.interpolation is Interpolation.smooth)
 
 
 class LoadedMotion:
@@ -200,7 +160,7 @@ def check_in_envelope(loaded: LoadedMotion, profile: Profile) -> None:
     neutral; the error names the keyframe and joint."""
     motion, doc = loaded.motion, loaded.doc
     neutral = profile.robot.neutral_deg
-    curve = Curve(motion, neutral)
+    curve = curve_of(motion, neutral)
     gain = max(profile.relationships.get(r).amplitude_gain for r in RelationshipName)
     problems = []
     for i, offset in enumerate(curve.points):
@@ -266,7 +226,3 @@ def _too_fast(loaded: LoadedMotion, curve: Curve, gain: float, max_step: float) 
                 )
         previous = now
     return problems
-
-
-def frames_for(seconds: float) -> int:
-    return max(1, math.ceil(seconds * FPS - 1e-9))

@@ -15,11 +15,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from avoidctl.envelope import Command, Commands, Envelope
-from avoidctl.model import AVOIDANCE, ENDURANCE, IDLE, PHASES, Frame, Frames, Phase
-from avoidctl.motion import ZERO, Curve, Motion, frames_for, min_jerk
-from avoidctl.profile import Joints
-from avoidctl.rate import FRAME_S
+from avoidctl.step.curve import ZERO, Curve, Joints, frames_for, min_jerk
+from avoidctl.step.envelope import Command, Commands, Envelope
+from avoidctl.step.model import AVOIDANCE, ENDURANCE, IDLE, PHASES, Frame, Frames, Phase
+from avoidctl.step.rate import FRAME_S
 
 BLEND_S = 0.5
 AMPLITUDE_SLEW_PER_FRAME = 0.1
@@ -33,18 +32,6 @@ class Endurance:
     tempo_range: tuple[float, float]
     speed_pct: int
     amplitude_gain: float
-
-    @classmethod
-    def of(cls, motion: Motion, neutral: Joints, amplitude_gain: float) -> Endurance:
-        assert motion.speed_pct is not None and motion.scales is not None
-        tempo = motion.tempo_range if motion.scales in ("tempo", "both") else (1.0, 1.0)
-        return cls(
-            Curve(motion, neutral),
-            motion.scales in ("amplitude", "both"),
-            tempo,
-            motion.speed_pct,
-            amplitude_gain,
-        )
 
     def tempo(self, amplitude: float) -> float:
         lo, hi = self.tempo_range
@@ -74,28 +61,6 @@ class Avoidance:
     return_to_endurance: bool
     return_s: float
     amplitude_gain: float
-
-    @classmethod
-    def of(
-        cls,
-        motion: Motion,
-        neutral: Joints,
-        envelope: Envelope,
-        amplitude_gain: float,
-        speed_gain: float,
-    ) -> Avoidance:
-        assert motion.speed is not None and motion.returns is not None
-        return cls(
-            Curve(motion, neutral),
-            motion.speed.min,
-            motion.speed.max,
-            speed_gain,
-            envelope.speed_cap(motion.approaches_person),
-            motion.approaches_person,
-            motion.returns.to == "endurance",
-            motion.returns.duration_s,
-            amplitude_gain,
-        )
 
     def speed(self, intensity: float) -> int:
         """s/e_max mapped onto the speed range, times the relationship's gain, capped."""

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from avoidctl.profile import Joints, Safety
+from avoidctl.step.curve import Joints
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,15 +29,6 @@ class Envelope:
     max_speed: int
     approach_max_speed: int
     max_step: float
-
-    @classmethod
-    def from_safety(cls, safety: Safety) -> Envelope:
-        return cls(
-            limits=tuple(safety.joint_limits_deg),
-            max_speed=safety.max_speed_pct,
-            approach_max_speed=min(safety.strike_max_speed_pct, safety.max_speed_pct),
-            max_step=safety.max_step_deg,
-        )
 
     def speed_cap(self, approaches_person: bool) -> int:
         return self.approach_max_speed if approaches_person else self.max_speed

@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.model import AVOIDANCE, PHASES, Frames, Phase
-from avoidctl.rate import FRAME_S
+from avoidctl.step.model import AVOIDANCE, PHASES, Frames, Phase
+from avoidctl.step.rate import FRAME_S
 
 
 @dataclass(frozen=True, slots=True)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from avoidctl.motion import check_in_envelope, load_motion
-from avoidctl.profile import Profile
+from avoidctl.config.motion import check_in_envelope, load_motion
+from avoidctl.config.profile import Profile
 
 MIN_GAP_S = 0.5
 

@@ -7,10 +7,10 @@ import io
 from pathlib import Path
 from typing import Any
 
+from avoidctl.config.pipeline import Setup, with_overrides
+from avoidctl.config.profile import LoadedProfile, Profile
+from avoidctl.config.yamlfile import parse_yaml, validate
 from avoidctl.errors import InputError, Problem
-from avoidctl.pipeline import Setup, with_overrides
-from avoidctl.profile import LoadedProfile, Profile
-from avoidctl.yamlfile import parse_yaml, validate
 
 Location = tuple[str | int, ...]
 

@@ -14,7 +14,7 @@ from typing import Literal
 
 Kind = Literal["personalities", "motions", "examples"]
 
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parent.parent
 
 
 def config_dir() -> Path:

@@ -20,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
+from avoidctl.analysis.log import DistanceLog
+from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
-from avoidctl.log import DistanceLog
-from avoidctl.model import Params, State, advance, momentary_dislike
-from avoidctl.names import Dominance, RelationshipName
-from avoidctl.pipeline import Pipeline, Setup, with_overrides
-from avoidctl.rate import FPS
+from avoidctl.step.model import Params, State, advance, momentary_dislike
+from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.rate import FPS
 
 MAX_COMBINATIONS = 1_000_000
 METRICS = ("first_avoid_frame", "avoid_count", "mean_intensity", "endurance_share")

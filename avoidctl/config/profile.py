@@ -15,10 +15,11 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from avoidctl import library
+from avoidctl.config import library
+from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 from avoidctl.errors import InputError, Problem
-from avoidctl.names import Dominance, RelationshipName
-from avoidctl.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
+from avoidctl.step.curve import Joints
+from avoidctl.step.names import Dominance, RelationshipName
 
 
 class StrictModel(BaseModel):
@@ -155,7 +156,6 @@ HARDWARE_LIMITS_DEG: tuple[tuple[float, float], ...] = (
 )
 
 JointRange = tuple[float, float]
-Joints = tuple[float, float, float, float, float, float]
 
 
 class ZoneConvention(StrictModel):
