@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.log import read_distance_log
+from avoidctl.analysis.distance_log import read_distance_log
 from avoidctl.analysis.replay import replay, trace
 from avoidctl.analysis.sweep import avoidance_frames, parse_param, run_sweep
 from avoidctl.config.pipeline import Pipeline, load

@@ -424,7 +424,7 @@ def test_replay_fills_targets_and_speed(tmp_path: Path) -> None:
         ).returncode
         == 0
     )
-    from avoidctl.analysis.log import read_frames
+    from avoidctl.analysis.frame_log import read_frames
 
     rows = list(read_frames(out))
     neutral = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]

@@ -17,13 +17,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.log import (
-    FRAME_COLUMNS,
-    FrameWriter,
-    partial_path,
-    read_distance_log,
-    read_frames,
-)
+from avoidctl.analysis.distance_log import read_distance_log
+from avoidctl.analysis.frame_log import FRAME_COLUMNS, FrameWriter, partial_path, read_frames
 from avoidctl.analysis.replay import BLOCK_FRAMES
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.errors import InputError

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import serial
 
-from avoidctl.analysis.log import FRAME_COLUMNS
+from avoidctl.analysis.frame_log import FRAME_COLUMNS
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from conftest import DEFAULT_PROFILE, run_cli
@@ -58,7 +58,10 @@ def test_run_end_to_end_and_replay_matches(tmp_path: Path) -> None:
     assert side["briefing"][0].startswith("Personality: default")
 
 
-@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize(
+    ("sig", "status"),
+    [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129), (signal.SIGQUIT, 131)],
+)
 def test_signals_stop_at_neutral(
     tmp_path: Path, arm: VirtualMyCobot, sig: int, status: int
 ) -> None:
@@ -69,10 +72,11 @@ def test_signals_stop_at_neutral(
         proc.send_signal(sig)
         code, _out, err = finish(proc)
     assert code == status, err
+    assert "Traceback" not in err
     assert_arm_safe(arm)
     side = json.loads(log.with_suffix(".json").read_text())
     assert side["exit_status"] == status and side["end_reason"] == signal.Signals(sig).name
-    assert len(rows(log)) == side["frames"] >= 25
+    assert "ended_at" in side and len(rows(log)) == side["frames"] >= 25
 
 
 def test_log_survives_kill_9(tmp_path: Path, arm: VirtualMyCobot) -> None:
@@ -354,7 +358,7 @@ def test_reloads_are_recorded_in_the_sidecar(tmp_path: Path, arm: VirtualMyCobot
     profile.write_text(text)
     log = tmp_path / "run.csv"
     with VirtualArduino(hand_at(30.0)) as sensor:
-        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), "--duration", "4")
+        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), "--duration", "8")
         wait_rows(log, 10)
         profile.write_text(text.replace("    tolerance: 0.75 ", "    tolerance: 2.9  ", 1))
         code, out, _err = finish(proc)
@@ -363,4 +367,8 @@ def test_reloads_are_recorded_in_the_sidecar(tmp_path: Path, arm: VirtualMyCobot
     assert (
         len(reloads) == 1 and reloads[0]["profile"]["relationships"]["friend"]["tolerance"] == 2.9
     )
-    assert 10 <= reloads[0]["frame"] <= 25
+    # read within a second of the edit, applied when the strike under way (frames 12-56
+    # at 30 cm) has played out
+    frames = rows(log)
+    at = reloads[0]["frame"]
+    assert frames[at - 1]["phase"] == "avoidance" and frames[at]["phase"] != "avoidance"

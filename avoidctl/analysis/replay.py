@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from avoidctl.analysis.log import BackgroundFrameWriter, DistanceLog, FrameWriter
+from avoidctl.analysis.distance_log import DistanceLog
+from avoidctl.analysis.frame_log import BackgroundFrameWriter, FrameWriter
 from avoidctl.analysis.plots import Trace
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.log import DistanceLog
+from avoidctl.analysis.distance_log import DistanceLog
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.model import Params, State, advance, momentary_dislike

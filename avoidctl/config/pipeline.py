@@ -160,6 +160,7 @@ def endurance_of(motion: Motion, neutral: Joints, amplitude_gain: float) -> Endu
         tempo,
         motion.speed_pct,
         amplitude_gain,
+        motion.approaches_person,
     )
 
 

@@ -7,6 +7,8 @@ numbers) and constructed from that same tree, so a pydantic error location such 
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -121,15 +123,35 @@ def parse_yaml(text: str, source: str) -> YamlDocument:
     return YamlDocument(source, data, root)
 
 
+MAX_YAML_BYTES = 1 << 20  # a profile is ~7 KB: anything near 1 MiB is not one
+
+
 def read_yaml(path: Path) -> YamlDocument:
-    """Read and parse a YAML file; a missing or unreadable file is the user's error."""
+    """Read and parse a YAML file; a missing, unreadable, special (``/dev/zero``, a pipe)
+    or oversized file is the user's error, refused before it is read."""
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as handle:
+            info = os.fstat(handle.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise InputError(Problem("is not a regular file", source=str(path)))
+            raw = handle.read(MAX_YAML_BYTES + 1)
+        if len(raw) > MAX_YAML_BYTES:
+            raise InputError(
+                Problem(
+                    f"is {max(info.st_size, len(raw)):,} bytes; a YAML file here is at most "
+                    f"{MAX_YAML_BYTES:,} (1 MiB)",
+                    source=str(path),
+                )
+            )
+        text = raw.decode("utf-8")
     except FileNotFoundError:
         raise InputError(Problem("file not found", source=str(path))) from None
+    except IsADirectoryError:
+        raise InputError(Problem("is a folder, not a YAML file", source=str(path))) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(Problem(f"cannot read: {exc}", source=str(path))) from None
-    return parse_yaml(text, str(path))
+    # as text mode reads it: \r\n and \r are line ends
+    return parse_yaml(text.replace("\r\n", "\n").replace("\r", "\n"), str(path))
 
 
 # what marks each kind of avoidctl file, and the command that checks it

@@ -9,30 +9,26 @@ and its sidecar are closed.
 from __future__ import annotations
 
 import contextlib
-import json
-import os
-import platform
 import signal
 import sys
 import time
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.log import FrameWriter
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.profile import resolved
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
-from avoidctl.errors import InputError, Problem, drop_stdout
+from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.liveview import Snapshot, View, make_view
+from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
 from avoidctl.live.timing import Ticker, Timing
 from avoidctl.step.animate import Animator, Pose, hold_neutral
@@ -44,8 +40,8 @@ EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_SENSOR_LOST = 3
 EXIT_ARM_LOST = 4
-EXIT_SIGINT = 130
-EXIT_SIGTERM = 143
+EXIT_LOG_FAILED = 5
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
 RELOAD_EVERY_FRAMES = 10
 
 
@@ -67,75 +63,34 @@ class RunOptions:
 
 
 class _Stop:
-    """Set by SIGINT / SIGTERM; the loop ends at the next frame boundary."""
+    """Set by Ctrl-C, SIGTERM, SIGHUP (a closed terminal, an SSH drop) or SIGQUIT: the loop
+    ends at the next frame boundary and the run stops as for any other end, arm to
+    neutral; the exit status is 128 + the signal's number (130, 143, 129, 131)."""
 
     def __init__(self) -> None:
         self.code: int | None = None
         self.reason = ""
 
     def __call__(self, signum: int, _frame: FrameType | None) -> None:
-        self.code = EXIT_SIGINT if signum == signal.SIGINT else EXIT_SIGTERM
+        self.code = 128 + signum
         self.reason = signal.Signals(signum).name
-
-
-def default_log_path(pipeline: Pipeline) -> Path:
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{stamp}-{pipeline.relationship.value}-{pipeline.dominance.value}.csv"
-
-
-def _open_log(path: Path) -> FrameWriter:
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return FrameWriter(path, flush_each=True)
-    except OSError as exc:
-        raise InputError(
-            Problem(f"cannot write the run log: {exc.strerror}", source=str(path), field="--log")
-        ) from None
-
-
-def _versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for name in ("avoidctl", "pymycobot", "pyserial", "pydantic"):
-        with contextlib.suppress(metadata.PackageNotFoundError):
-            out[name] = metadata.version(name)
-    return out
-
-
-class Sidecar:
-    """The run's JSON record beside its log, replaced atomically each time it is written."""
-
-    def __init__(self, log: Path) -> None:
-        self.path = log.with_suffix(".json")
-        self.data: dict[str, Any] = {}
-
-    def write(self, **fields: Any) -> None:
-        self.data.update(fields)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        tmp.write_text(json.dumps(self.data, indent=2, default=str) + "\n", encoding="utf-8")
-        os.replace(tmp, self.path)
 
 
 def run(pipeline: Pipeline, options: RunOptions) -> int:
     """Run until the duration ends, a signal arrives or a device is lost; the exit status.
 
-    Everything the user could have got wrong (ports, the log path) is checked before the
-    log is created or the arm is powered."""
-    log_path = options.log or default_log_path(pipeline)
-    if log_path.exists():
-        raise InputError(
-            Problem(
-                "already exists; choose another --log (a run log is never overwritten)",
-                source=str(log_path),
-                field="--log",
-            )
-        )
+    The log and its sidecar are created first, exclusively, so a second run given the
+    same ``--log`` stops at once; everything else the user could have got wrong (ports)
+    is checked before the arm is powered, and a run that ends before its first frame
+    leaves no log behind."""
+    record = RunRecord.create(
+        options.log, lambda: default_stem(pipeline.relationship.value, pipeline.dominance.value)
+    )
     sims: list[Any] = []
     sensor: Sensor | None = None
     arm: Arm = NoArm()
-    writer: FrameWriter | None = None
-    sidecar = Sidecar(log_path)
     stop = _Stop()
-    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS}
     view: View | None = None
     code = EXIT_OK
     reason = "duration"
@@ -156,14 +111,13 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
             )
         arm.open()
-        writer = _open_log(log_path)
         lines = briefing(pipeline)
         print("\n".join(lines), flush=True)
-        sidecar.write(
-            log=str(log_path),
+        record.write_sidecar(
+            log=str(record.log),
             command_line=options.command_line,
             started_at=datetime.now(UTC).isoformat(),
-            versions=_versions(),
+            versions=versions(),
             ports={"sensor": sensor_port, "sensor_serial_number": sensor_serial, "arm": arm_port},
             simulated=options.sim,
             profile=resolved(pipeline.setup.loaded),
@@ -175,6 +129,13 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         )
         now = arm.connect()
         sent = _Sent(Pose(sent=now), pipeline.animator)
+        if now is not None and (outside := pipeline.animator.envelope.outside(now)):
+            notice = (
+                f"the arm is outside the profile's limits: {', '.join(outside)}; bringing it "
+                f"inside at {pipeline.animator.envelope.max_step:g} deg a frame"
+            )
+            print(f"avoidctl: {notice}", flush=True)
+            record.write_sidecar(start_pose_deg=list(now), start_outside_limits=outside)
         _glide_to_neutral(sent, arm)
         for sim in sims:
             sim.rewind()
@@ -184,7 +145,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             options,
             sensor,
             arm,
-            writer,
+            record,
             view,
             summary,
             timing,
@@ -196,16 +157,16 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     except ArmLost as exc:
         arm_ok = False
         code, reason = EXIT_ARM_LOST, f"arm lost: {exc}"
+    except LogFailed as exc:
+        code, reason = EXIT_LOG_FAILED, str(exc)
     except BaseException as exc:  # the output closed, or a bug: the arm still goes to
         code, reason = EXIT_FAILED, f"stopped by {type(exc).__name__}: {exc}"  # neutral
         raise
     finally:
-        if view is not None:
-            view.close()
+        # the arm first: nothing that fails here (a terminal gone with SIGHUP, a full
+        # disk) may keep it from halting and going back to neutral
         if code == EXIT_ARM_LOST:
-            print(
-                f"avoidctl: the arm is lost: {reason.removeprefix('arm lost: ')}", file=sys.stderr
-            )
+            _say(f"the arm is lost: {reason.removeprefix('arm lost: ')}")
             arm_ok = False
         if arm_ok and sent is not None:
             try:
@@ -213,20 +174,28 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 _glide_to_neutral(sent, arm)
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
-                print(f"avoidctl: {reason}", file=sys.stderr)
-        if writer is not None:
-            writer.close()
-        if sidecar.data:
-            sidecar.write(
-                ended_at=datetime.now(UTC).isoformat(),
-                end_reason=reason,
-                exit_status=code,
-                frames=summary.frames,
-                avoidances=len(summary.avoidances),
-                timing={**timing.summary(), "skipped_deadlines": ticker.skipped},
-                sensor=sensor.reader.stats.as_json() if sensor is not None else None,
-                reloads=reloads,
-            )
+                _say(reason)
+        if view is not None:
+            with contextlib.suppress(OSError):
+                view.close()
+        if code == EXIT_LOG_FAILED:
+            _say(f"{reason}; the arm is at neutral, {record.rows} frames are in the log")
+        if record.data:
+            try:
+                record.write_sidecar(
+                    final=True,
+                    ended_at=datetime.now(UTC).isoformat(),
+                    end_reason=reason,
+                    exit_status=code,
+                    frames=record.rows,
+                    avoidances=len(summary.avoidances),
+                    timing={**timing.summary(), "skipped_deadlines": ticker.skipped},
+                    sensor=sensor.reader.stats.as_json() if sensor is not None else None,
+                    reloads=reloads,
+                )
+            except LogFailed as exc:
+                _say(str(exc))
+        record.close()
         if sensor is not None:
             sensor.close()
         arm.close()
@@ -234,12 +203,18 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             sim.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    if writer is not None:
+    if record.rows:
         try:
-            _print_end(summary, timing, reason, log_path)
-        except BrokenPipeError:  # nobody reads it any more; the sidecar has it all
-            drop_stdout()
+            _print_end(summary, timing, reason, record.log)
+        except OSError:  # nobody reads it any more (a closed pipe or terminal); the
+            drop_stdout()  # sidecar has it all
     return code
+
+
+def _say(message: str) -> None:
+    """A line on standard error, if there still is one (SIGHUP may have closed it)."""
+    with contextlib.suppress(OSError):
+        print(f"avoidctl: {message}", file=sys.stderr, flush=True)
 
 
 def _calibrated(
@@ -310,7 +285,7 @@ def _loop(
     options: RunOptions,
     sensor: Sensor,
     arm: Arm,
-    writer: FrameWriter,
+    record: RunRecord,
     view: View,
     summary: Summary,
     timing: Timing,
@@ -323,78 +298,94 @@ def _loop(
     watcher = ProfileWatcher(pipeline, options.overrides)
     state = pipeline.start()
     lost_since: float | None = None
+    pending: Pipeline | None = None  # a reload waiting for the avoidance to end
     status = ""
     ticker.start()
-    while True:
-        deadline, start = ticker.wait()
-        cpu = time.process_time()
-        time_s = start - ticker.t0
-        if stop.code is not None:
-            return stop.code, stop.reason
-        if options.duration_s is not None and time_s >= options.duration_s:
-            return EXIT_OK, "duration"
-        raw: float | None = None
-        if lost_since is None:
-            try:
-                raw = sensor.read()
-            except SensorLost as exc:
-                lost_since = start
-                view.message(f"sensor lost ({exc}); arm to neutral; reopening {sensor.port} ...")
-        elif sensor.try_reopen():
-            lost_since = None
-            view.message(f"sensor back on {sensor.port}")
-        elif start - lost_since > options.sensor_reconnect_s:
-            print(
-                f"avoidctl: the sensor on {sensor.port} is gone and did not come back "
-                f"within {options.sensor_reconnect_s:g} s",
-                file=sys.stderr,
+    try:
+        while True:
+            deadline, start = ticker.wait()
+            cpu = time.process_time()
+            time_s = start - ticker.t0
+            if stop.code is not None:
+                return stop.code, stop.reason
+            if options.duration_s is not None and time_s >= options.duration_s:
+                return EXIT_OK, "duration"
+            raw: float | None = None
+            if lost_since is None:
+                try:
+                    raw = sensor.read()
+                except SensorLost as exc:
+                    lost_since = start
+                    view.message(
+                        f"sensor lost ({exc}); arm to neutral; reopening {sensor.port} ..."
+                    )
+            elif sensor.try_reopen():
+                lost_since = None
+                view.message(f"sensor back on {sensor.port}")
+            elif start - lost_since > options.sensor_reconnect_s:
+                print(
+                    f"avoidctl: the sensor on {sensor.port} is gone and did not come back "
+                    f"within {options.sensor_reconnect_s:g} s",
+                    file=sys.stderr,
+                )
+                return EXIT_SENSOR_LOST, "sensor lost"
+            read_at = time.monotonic()
+            sent_pose = state.pose
+            state, frames, commands = pipeline.advance(state, [raw])
+            frame, command = frames.frame(0), commands.command(0)
+            if lost_since is not None:  # from what was really sent, not the step's new target
+                pose, command = hold_neutral(pipeline.animator, sent_pose)
+                state = StepState(state.dislike, pose)
+                commands = Commands.of([command])
+            arm.send(command)
+            sent.pose = state.pose
+            arm.check()
+            sent_at = time.monotonic()
+            times = np.array([time_s])
+            record.write_frames(times, frames, commands)
+            summary.add(times, frames)
+            if frame.frame % RELOAD_EVERY_FRAMES == 0:
+                watcher.poll()
+            outcome = watcher.take()
+            if isinstance(outcome, InputError):
+                status = "profile edit rejected; running on the previous version"
+                view.message(f"{status}: {outcome}")
+            elif outcome is not None:
+                pending = outcome  # a newer edit replaces one still waiting
+            if pending is not None and state.dislike.avoid_until <= frame.frame + 1:
+                # between motions only (no avoidance playing on, even if another fires
+                # next): an avoidance plays out under the envelope it began in
+                pipeline, pending = pending, None
+                sent.animator = pipeline.animator
+                status = f"profile reloaded from {watcher.path} at frame {frame.frame}"
+                view.message(status)
+                for line in briefing(pipeline)[1:-1]:
+                    view.message(f"  now: {line}")
+                reloads.append(
+                    {
+                        "frame": frame.frame,
+                        "time_s": time_s,
+                        "profile": resolved(pipeline.setup.loaded),
+                    }
+                )
+            view.show(
+                Snapshot(
+                    time_s,
+                    frame,
+                    command,
+                    pipeline.params,
+                    timing.achieved_hz(),
+                    timing.worst_ms(),
+                    timing.overruns,
+                    sensor.reader.stats,
+                    status,
+                )
             )
-            return EXIT_SENSOR_LOST, "sensor lost"
-        read_at = time.monotonic()
-        sent_pose = state.pose
-        state, frames, commands = pipeline.advance(state, [raw])
-        frame, command = frames.frame(0), commands.command(0)
-        if lost_since is not None:  # from what was really sent, not the step's new target
-            pose, command = hold_neutral(pipeline.animator, sent_pose)
-            state = StepState(state.dislike, pose)
-            commands = Commands.of([command])
-        arm.send(command)
-        sent.pose = state.pose
-        arm.check()
-        sent_at = time.monotonic()
-        times = np.array([time_s])
-        writer.write(times, frames, commands)
-        summary.add(times, frames)
-        if frame.frame % RELOAD_EVERY_FRAMES == 0:
-            watcher.poll()
-        outcome = watcher.take()
-        if isinstance(outcome, Pipeline):
-            pipeline = outcome
-            sent.animator = pipeline.animator
-            status = f"profile reloaded from {watcher.path} at frame {frame.frame}"
-            view.message(status)
-            for line in briefing(pipeline)[1:-1]:
-                view.message(f"  now: {line}")
-            reloads.append(
-                {"frame": frame.frame, "time_s": time_s, "profile": resolved(pipeline.setup.loaded)}
+            timing.add(
+                deadline, start, time.monotonic(), sent_at - read_at, time.process_time() - cpu
             )
-        elif isinstance(outcome, InputError):
-            status = "profile edit rejected; running on the previous version"
-            view.message(f"{status}: {outcome}")
-        view.show(
-            Snapshot(
-                time_s,
-                frame,
-                command,
-                pipeline.params,
-                timing.achieved_hz(),
-                timing.worst_ms(),
-                timing.overruns,
-                sensor.reader.stats,
-                status,
-            )
-        )
-        timing.add(deadline, start, time.monotonic(), sent_at - read_at, time.process_time() - cpu)
+    finally:
+        watcher.close()  # a reload still being read has no run to go to
 
 
 def _print_end(summary: Summary, timing: Timing, reason: str, log: Path) -> None:

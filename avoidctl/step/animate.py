@@ -32,6 +32,7 @@ class Endurance:
     tempo_range: tuple[float, float]
     speed_pct: int
     amplitude_gain: float
+    approaches_person: bool
 
     def tempo(self, amplitude: float) -> float:
         lo, hi = self.tempo_range
@@ -167,7 +168,8 @@ class Animator:
             np.array(self.neutral) + wanted,
             pose.sent if pose.sent is not None else self.neutral,
             speeds,
-            av & self.avoidance.approaches_person,
+            np.where(av, self.avoidance.approaches_person, self.endurance.approaches_person)
+            & moving,
         )
         next_pose = replace(
             clocks.pose,

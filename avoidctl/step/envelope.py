@@ -30,6 +30,14 @@ class Envelope:
     approach_max_speed: int
     max_step: float
 
+    def outside(self, pose: Joints) -> list[str]:
+        """The joints of ``pose`` outside the limits, as "J1 120 deg (limits -50..50)"."""
+        return [
+            f"J{j + 1} {x:g} deg (limits {lo:g}..{hi:g})"
+            for j, (x, (lo, hi)) in enumerate(zip(pose, self.limits, strict=True))
+            if not lo <= x <= hi
+        ]
+
     def speed_cap(self, approaches_person: bool) -> int:
         return self.approach_max_speed if approaches_person else self.max_speed
 
@@ -52,10 +60,11 @@ class Envelope:
         speeds: np.ndarray,
         approaches_person: np.ndarray,
     ) -> Commands:
-        """Consecutive targets, one row per frame, each moved at most ``max_step`` per joint
-        from the one sent before it (``previous`` before the first), then clipped to the
-        limits (the one sent before is inside them, so the step bound still holds); the
-        speeds made ints within 1..cap.
+        """Consecutive targets, one row per frame: each clipped to the limits, then moved at
+        most ``max_step`` per joint from the one sent before it (``previous`` before the
+        first), so no step is ever larger, not even the first from an arm found outside
+        the limits: such an arm is brought inside ``max_step`` a frame. The speeds are made
+        ints within 1..cap.
 
         Where a row already lies within a step of the row before it and inside the limits,
         it is sent as it is; only from a row that is not does it go frame by frame, until
@@ -96,14 +105,14 @@ class Envelope:
         out = []
         for want, prev, (lo, hi) in zip(wanted, previous, self.limits, strict=True):
             x = want if math.isfinite(want) else prev  # never happens by design; hold if it does
-            if x > prev + step:
-                x = prev + step
-            elif x < prev - step:
-                x = prev - step
             if x < lo:
                 x = lo
             elif x > hi:
                 x = hi
+            if x > prev + step:
+                x = prev + step
+            elif x < prev - step:
+                x = prev - step
             out.append(x)
         return (out[0], out[1], out[2], out[3], out[4], out[5])
 

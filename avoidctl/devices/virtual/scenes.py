@@ -43,6 +43,6 @@ def load_scene(name_or_csv: str) -> list[float | None]:
         raise InputError(
             Problem(f"expected a scene name ({names}) or a .csv distance log", field="--scenario")
         )
-    from avoidctl.analysis.log import read_distance_log
+    from avoidctl.analysis.distance_log import read_distance_log
 
     return read_distance_log(path).readings

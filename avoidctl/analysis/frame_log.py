@@ -1,29 +1,21 @@
-"""CSV files: distance logs in, frame logs out.
+"""Frame logs out: what run and replay write, one row per frame, floats printed so they
+read back exactly (the shortest text that does: ``2.5e-05`` is written ``0.000025``).
 
-A distance log is any CSV with a header holding ``distance_raw_cm`` or ``distance_cm``
-(in any case; raw wins when both are there, so a run's own frame log replays from what
-the sensor said) and optionally ``time_s``. A blank cell, or ``none`` (the sketch's
-no-echo line), is a missing reading. The frame log is
-what run and replay write, one row per frame, floats printed so they read back exactly
-(the shortest text that does: ``2.5e-05`` is written ``0.000025``).
+A frame log is itself a distance log (its ``distance_raw_cm`` column), so it replays.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
-import io
-import math
 import multiprocessing
 import signal
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from multiprocessing.queues import Queue
 from operator import itemgetter
 from pathlib import Path
 from queue import Empty
-from typing import TextIO
 
 import numpy as np
 import orjson
@@ -46,184 +38,6 @@ FRAME_COLUMNS = (
     *(f"target_j{j}" for j in range(1, 7)),
     "speed",
 )
-
-_MAX_FIELD = 1 << 16
-
-
-@dataclass(frozen=True, slots=True)
-class DistanceLog:
-    """A log's readings (None where missing) and their times when the log has them."""
-
-    path: Path
-    column: str
-    readings: list[float | None]
-    times_s: list[float] | None
-
-
-def read_distance_log(path: Path) -> DistanceLog:
-    source = str(path)
-    try:
-        handle = path.open(newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(Problem("file not found", source=source)) from None
-    except OSError as exc:
-        raise InputError(Problem(f"cannot read: {exc.strerror}", source=source)) from None
-    csv.field_size_limit(_MAX_FIELD)
-    with handle:
-        try:
-            return _parse(handle, path)
-        except UnicodeDecodeError:
-            raise InputError(
-                Problem("not a text CSV file (undecodable bytes)", source=source)
-            ) from None
-        except csv.Error as exc:
-            raise InputError(Problem(f"broken CSV: {exc}", source=source)) from None
-
-
-def _parse(handle: TextIO, path: Path) -> DistanceLog:
-    source = str(path)
-    rows = csv.reader(handle)
-    header = next(rows, None)
-    if header is None:
-        raise InputError(
-            Problem("empty file: expected a header with distance_cm", source=source, line=1)
-        )
-    names = [h.strip().lower() for h in header]
-    column = next((c for c in ("distance_raw_cm", "distance_cm") if c in names), None)
-    if column is None:
-        raise InputError(
-            Problem(
-                f"no distance column: expected 'distance_raw_cm' or 'distance_cm' in the header, "
-                f"found {','.join(names)!r} (is it comma-separated?)",
-                source=source,
-                line=1,
-            )
-        )
-    for name in (column, "time_s"):
-        if names.count(name) > 1:
-            raise InputError(
-                Problem(f"the header names {name} twice: which one to read?", source=source, line=1)
-            )
-    d_index = names.index(column)
-    t_index = names.index("time_s") if "time_s" in names else None
-    # in a one-column log an empty line is a blank cell: a missing reading (pandas writes
-    # NaN so); elsewhere it is no row at all. Empty lines at the very end are not data.
-    if len(names) == 1:
-        quick = _numbers(_one_column(handle.read()), None)
-    else:
-        quick = _columns(rows, d_index, t_index)
-    if quick is not None:
-        return DistanceLog(path, column, *quick)
-    # something is off: go again row by row, to say which line it is on (a one-column log
-    # reads quickly unless a cell is wrong, so only a log with more columns gets through)
-    handle.seek(0)
-    rows = csv.reader(handle)
-    next(rows)
-    readings: list[float | None] = []
-    times: list[float] = []
-    for row in rows:
-        line = rows.line_num
-        if not row:
-            continue
-        readings.append(_number(row, d_index, column, source, line, blank_ok=True))
-        if t_index is not None:
-            t = _number(row, t_index, "time_s", source, line, blank_ok=False)
-            assert t is not None
-            if times and t <= times[-1]:
-                raise InputError(
-                    Problem(
-                        f"time_s must increase: {t:g} after {times[-1]:g}",
-                        source=source,
-                        line=line,
-                        field="time_s",
-                    )
-                )
-            times.append(t)
-    if not readings:
-        raise InputError(Problem("no readings after the header", source=source, line=2))
-    return DistanceLog(path, column, readings, times if t_index is not None else None)
-
-
-def _one_column(text: str) -> list[str]:
-    """The cells of a one-column log after its header, one per line: split as plain lines
-    when nothing in it is quoted (several times quicker than the csv module), and
-    without the empty lines at the end."""
-    if '"' in text or text.count("\r") != text.count("\r\n"):  # quotes, or \r alone
-        cells = [row[0] if row else "" for row in csv.reader(io.StringIO(text, newline=""))]
-    else:  # a \r before \n stays on its cell: float() and strip() take it as space
-        cells = text.split("\n")
-    while cells and not cells[-1].strip():
-        cells.pop()
-    return cells
-
-
-def _columns(
-    rows: Iterator[list[str]], d_index: int, t_index: int | None
-) -> tuple[list[float | None], list[float] | None] | None:
-    """The readings (and times) of a log with more columns when every row has them;
-    None when any row does not."""
-    rows = filter(None, rows)  # empty lines
-    try:
-        if t_index is None:
-            return _numbers(list(map(itemgetter(d_index), rows)), None)
-        cells, time_cells = zip(*map(itemgetter(d_index, t_index), rows), strict=True)
-    except (IndexError, ValueError):
-        return None
-    return _numbers(cells, time_cells)
-
-
-def _numbers(
-    cells: Sequence[str], time_cells: Sequence[str] | None
-) -> tuple[list[float | None], list[float] | None] | None:
-    """The readings and times when every cell holds what it should, at C speed (a
-    million rows in a fraction of a second); None when any does not, so that the
-    row-by-row reading says which line it is."""
-    try:
-        times = None if time_cells is None else list(map(float, time_cells))
-    except ValueError:
-        return None
-    try:
-        readings: list[float | None] = list(map(float, cells))
-    except ValueError:
-        try:
-            readings = [None if c.strip().lower() in MISSING else float(c) for c in cells]
-        except ValueError:
-            return None
-    missing = readings.count(None)
-    if not readings or (~np.isfinite(np.array(readings, dtype=float))).sum() != missing:
-        return None
-    if times is not None:
-        stamps = np.array(times)
-        if not np.isfinite(stamps).all() or (np.diff(stamps) <= 0).any():
-            return None
-    return readings, times
-
-
-MISSING = ("", "none")
-
-
-def _number(
-    row: Sequence[str], index: int, column: str, source: str, line: int, *, blank_ok: bool
-) -> float | None:
-    cell = row[index].strip() if index < len(row) else ""
-    if not cell or (blank_ok and cell.lower() == "none"):
-        if blank_ok:
-            return None
-        raise InputError(
-            Problem("expected a number, got a blank cell", source=source, line=line, field=column)
-        )
-    try:
-        value = float(cell)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        shown = cell if len(cell) <= 40 else cell[:40] + "..."
-        raise InputError(
-            Problem(
-                f"expected a finite number, got {shown!r}", source=source, line=line, field=column
-            )
-        )
-    return value
 
 
 def _cells(values: np.ndarray) -> list[bytes]:
@@ -315,16 +129,14 @@ def partial_path(path: Path) -> Path:
 
 
 class FrameWriter:
-    """Writes the frame CSV. ``flush_each`` (the live run): every frame is on disk, under
-    its own name, once written. Otherwise (replay) a file is written as NAME.partial and
-    takes its name at ``close``: an interrupted or failed replay leaves no file that
-    passes for a whole one, and no earlier file of that name is lost. (A path that is not
-    a file, such as /dev/stdout or a pipe, is written as it is.)"""
+    """Writes replay's frame CSV as NAME.partial, which takes its name at ``close``: an
+    interrupted or failed replay leaves no file that passes for a whole one, and no
+    earlier file of that name is lost. (A path that is not a file, such as /dev/stdout or
+    a pipe, is written as it is.) The live run writes its log with ``RunRecord``."""
 
-    def __init__(self, path: Path, *, flush_each: bool = False) -> None:
+    def __init__(self, path: Path) -> None:
         self.path = path
-        self._flush_each = flush_each
-        direct = flush_each or (path.exists() and not path.is_file())
+        direct = path.exists() and not path.is_file()
         self._writing = path if direct else partial_path(path)
         with self._reporting():
             self._handle = self._writing.open("wb")
@@ -333,8 +145,6 @@ class FrameWriter:
     def write(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
         with self._reporting():
             self._handle.write(frame_lines(times_s, frames, commands))
-            if self._flush_each:
-                self._handle.flush()
 
     def close(self) -> None:
         with self._reporting():

@@ -1,0 +1,76 @@
+"""The avoidctl app assembled: the root command, its groups and top-level commands, in the
+order `avoidctl --help` lists them, and main(), which turns a user's mistake into exit 2."""
+
+import errno
+import sys
+from typing import Annotated
+
+import typer
+
+from avoidctl.cli.calibrate import Interrupted, calibrate_app
+from avoidctl.cli.motions import motions_app
+from avoidctl.cli.profiles import profiles_app
+from avoidctl.cli.replay import replay
+from avoidctl.cli.run import run
+from avoidctl.cli.sim import sim_app
+from avoidctl.cli.sweep import sweep
+
+app = typer.Typer(
+    help=(
+        "Run a myCobot 280 that endures, then avoids, a hand coming too close "
+        "(accumulated dislike s_t = a*exp(b*d_t) + c*s_{t-1}, 10 fps)."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    rich_markup_mode=None,
+)
+
+
+def _version(show: bool) -> None:
+    if show:
+        from avoidctl import __version__
+
+        print(f"avoidctl {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """Run a myCobot 280 that endures, then avoids, a hand coming too close."""
+
+
+# `avoidctl --help` lists the commands, then the groups, each in the order registered here.
+app.command()(replay)
+app.command()(run)
+app.command()(sweep)
+app.add_typer(profiles_app, name="profiles")
+app.add_typer(motions_app, name="motions")
+app.add_typer(sim_app, name="sim")
+app.add_typer(calibrate_app, name="calibrate")
+
+
+OUTPUT_ERRORS = (errno.ENOSPC, errno.EFBIG, errno.EIO)
+
+
+def main() -> None:
+    """Console entry point: a user's mistake is a message and exit 2, never a traceback."""
+    from avoidctl.errors import InputError, drop_stdout
+
+    try:
+        app()
+    except InputError as exc:
+        print(f"avoidctl: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except Interrupted:
+        print("avoidctl: interrupted: the servos are held, nothing was written", file=sys.stderr)
+        sys.exit(130)
+    except OSError as exc:
+        if exc.errno not in OUTPUT_ERRORS:
+            raise
+        drop_stdout()
+        print(f"avoidctl: error: cannot write the output: {exc.strerror}", file=sys.stderr)
+        sys.exit(1)

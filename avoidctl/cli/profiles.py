@@ -1,0 +1,119 @@
+"""`avoidctl profiles`: list, show, check, draw and create personality profiles."""
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from avoidctl.cli.options import JsonOpt, SetOpt, console, load_setup, validate_each
+from avoidctl.step.names import RelationshipName
+
+profiles_app = typer.Typer(
+    help="List, show, check and create personality profiles.", no_args_is_help=True
+)
+
+
+@profiles_app.command("list")
+def profiles_list(as_json: JsonOpt = False) -> None:
+    """List the profiles that can be named, the first found in the search order winning."""
+    from avoidctl.config import library
+    from avoidctl.config.yamlfile import read_yaml
+    from avoidctl.errors import InputError
+
+    rows = []
+    for entry in library.entries("personalities"):
+        try:
+            data = read_yaml(entry.path).data
+            description = str(data.get("description", "")) if isinstance(data, dict) else ""
+        except InputError:
+            description = "(unreadable: run `avoidctl profiles validate`)"
+        rows.append(
+            {"name": entry.name, "description": description.strip(), "path": str(entry.path)}
+        )
+    if as_json:
+        print(json.dumps(rows))
+        return
+    from rich.table import Table
+
+    table = Table("name", "description", "path")
+    for row in rows:
+        table.add_row(row["name"], row["description"], row["path"])
+    console().print(table)
+
+
+@profiles_app.command("show")
+def profiles_show(
+    name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
+    set_: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Show a profile resolved: a and b fitted, decays filled in, the safety envelope."""
+    from avoidctl.config.profile import resolved
+
+    data = resolved(load_setup(name, set_).loaded)
+    if as_json:
+        print(json.dumps(data))
+        return
+    from avoidctl.analysis.display import print_profile
+
+    print_profile(console(), data)
+
+
+@profiles_app.command("validate")
+def profiles_validate(
+    files: Annotated[
+        list[Path], typer.Argument(metavar="FILE", help="Profile YAML files to check.")
+    ],
+) -> None:
+    """Check profile files; print every problem with its file, line and field (exit 2 if any)."""
+    from avoidctl.config.pipeline import load
+
+    validate_each(files, lambda path: load(str(path)))
+
+
+@profiles_app.command("curves")
+def profiles_curves(
+    name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
+    out: Annotated[Path, typer.Option("--out", "-o", help="PNG, SVG or PDF to write.")] = Path(
+        "curves.png"
+    ),
+    set_: SetOpt = None,
+) -> None:
+    """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,
+    with Hall's zones, the sensor's range and each personal-space cut-off (plot extra)."""
+    from avoidctl.analysis.plots import check_output, curves_figure, save
+
+    check_output(out)
+    p = load_setup(name, set_).loaded.profile
+    curves = []
+    for rel in RelationshipName:
+        r = p.relationships.get(rel)
+        a, b = r.curve()
+        curves.append((rel.value, a, b, r.personal_space_cm))
+    title = f"momentary dislike n = a·exp(b·d), profile {p.name}"
+    save(curves_figure(curves, (p.clamp.min_cm, p.clamp.max_cm), title), out)
+    print(f"wrote {out}")
+
+
+@profiles_app.command("schema")
+def profiles_schema() -> None:
+    """Print the profile JSON Schema (for editors: `# yaml-language-server: $schema=...`)."""
+    from avoidctl.config.profile import profile_schema
+
+    print(json.dumps(profile_schema(), indent=2))
+
+
+@profiles_app.command("new")
+def profiles_new(
+    name: Annotated[str, typer.Argument(help="Name of the new profile (a file NAME.yaml).")],
+    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path(
+        "personalities"
+    ),
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+) -> None:
+    """Copy the default profile, comments and all, to ./personalities/NAME.yaml to edit."""
+    from avoidctl.config.profile import new_profile
+
+    path = new_profile(name, folder, force=force)
+    print(f"wrote {path}; edit it, then: avoidctl profiles validate {path}")

@@ -1,0 +1,99 @@
+"""`avoidctl run`: the robot live, on hardware or with --sim; the loop itself is
+avoidctl.live.run, imported only when the command runs."""
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from avoidctl.cli.options import (
+    DomOpt,
+    ProfileOpt,
+    RelOpt,
+    SensorOpt,
+    SetOpt,
+    build_pipeline,
+    load_setup,
+    usage_error,
+)
+from avoidctl.step.names import PI_ARM_PORT
+
+
+def run(
+    profile: ProfileOpt = "default",
+    relationship: RelOpt = None,
+    dominance: DomOpt = None,
+    set_: SetOpt = None,
+    sensor: SensorOpt = None,
+    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
+    arm: Annotated[
+        str | None,
+        typer.Option(
+            help="myCobot 280 port, or 'none' to run without an arm; default /dev/ttyAMA0 "
+            "(the myCobot 280 Pi's own)."
+        ),
+    ] = None,
+    arm_baud: Annotated[
+        int, typer.Option(help="Arm baud rate (1000000 on the myCobot 280 Pi).")
+    ] = 1_000_000,
+    duration: Annotated[
+        float | None,
+        typer.Option(
+            min=0.1, help="End after this many seconds of loop, from the first frame (>= 0.1)."
+        ),
+    ] = None,
+    log: Annotated[
+        Path | None,
+        typer.Option(
+            help=(
+                "Frame CSV to write (a sidecar .json goes beside it); "
+                "default runs/<time>-<rel>-<dom>.csv."
+            )
+        ),
+    ] = None,
+    live: Annotated[
+        bool, typer.Option("--live/--no-live", help="Live panel (when output is a terminal).")
+    ] = True,
+    sim: Annotated[
+        bool,
+        typer.Option(
+            "--sim", help="Use a virtual Arduino and myCobot with a scripted scene: no hardware."
+        ),
+    ] = False,
+    calibration: Annotated[
+        str | None,
+        typer.Option(
+            help="Sensor calibration file, or 'none'; default: the one saved by `avoidctl "
+            "calibrate sensor` for this sensor, if any."
+        ),
+    ] = None,
+) -> None:
+    """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
+
+    Exit status: 0 at the end of --duration, 130 on Ctrl-C, 143 on SIGTERM, 3 when the
+    sensor is lost, 4 when the arm is lost, 2 for bad input, 1 when its output closes
+    (a pipe that ended) or on an unexpected error. On every stop the arm returns slowly
+    to neutral and stays powered with its servos held.
+    """
+    from avoidctl.live.run import RunOptions
+    from avoidctl.live.run import run as run_loop
+
+    if sim and (sensor is not None or arm is not None):
+        raise usage_error(
+            "--sim brings its own virtual sensor and arm: leave out --sensor and --arm"
+        )
+
+    pipeline = build_pipeline(load_setup(profile, set_), relationship, dominance)
+    options = RunOptions(
+        sensor=sensor,
+        sensor_baud=sensor_baud,
+        arm=arm or PI_ARM_PORT,
+        arm_baud=arm_baud,
+        duration_s=duration,
+        log=log,
+        live=live,
+        sim=sim,
+        overrides=set_ or [],
+        calibration=calibration,
+    )
+    raise typer.Exit(run_loop(pipeline, options))

@@ -1,0 +1,62 @@
+"""`avoidctl sim`: a virtual Arduino or myCobot 280 served on a pseudo-terminal, so that
+`avoidctl run` can be tried with no hardware."""
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+sim_app = typer.Typer(
+    help="Virtual devices on pseudo-terminals that speak the real wire protocols.",
+    no_args_is_help=True,
+)
+
+
+@sim_app.command("arduino")
+def sim_arduino(
+    scenario: Annotated[
+        str,
+        typer.Option(
+            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave) or a distance-log CSV."
+        ),
+    ] = "approach",
+    noise: Annotated[
+        bool, typer.Option(help="HC-SR04-like jitter, dropouts, 0 cm and ~3300 cm spikes.")
+    ] = False,
+    link: Annotated[
+        Path | None, typer.Option(help="Also reachable at this path (a symlink).")
+    ] = None,
+) -> None:
+    """Serve a virtual Arduino + HC-SR04 on a pseudo-terminal until stopped (Ctrl-C)."""
+    from avoidctl.devices.virtual.arduino import VirtualArduino
+    from avoidctl.devices.virtual.scenes import load_scene
+
+    device = VirtualArduino(load_scene(scenario), noise=noise, link=link).start()
+    _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
+
+
+@sim_app.command("mycobot")
+def sim_mycobot(
+    link: Annotated[
+        Path | None, typer.Option(help="Also reachable at this path (a symlink).")
+    ] = None,
+) -> None:
+    """Serve a virtual myCobot 280 (Atom protocol, as pymycobot speaks it) until stopped."""
+    from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+
+    device = VirtualMyCobot(link=link).start()
+    _serve(device, f"virtual myCobot 280 on {device.path}  (avoidctl run --arm {device.path} ...)")
+
+
+def _serve(device: Any, banner: str) -> None:
+    import signal
+    import threading
+
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    print(banner, flush=True)
+    try:
+        done.wait()
+    finally:
+        device.stop()

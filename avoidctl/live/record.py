@@ -1,0 +1,172 @@
+"""The record of a run: its frame log and the JSON sidecar beside it, which says how the
+run was set up and how it ended, so that the log replays as it ran.
+
+A study keeps these as evidence, so a run's log is created exclusively before anything
+else happens (two runs can never write one file, nor an earlier log be overwritten),
+every frame is on disk once written, and a write that fails (a full disk, a removed
+drive) leaves whole rows only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+from collections.abc import Callable
+from datetime import datetime
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from avoidctl.analysis.frame_log import FRAME_COLUMNS, frame_lines
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.envelope import Commands
+from avoidctl.step.model import Frames
+
+DEFAULT_FOLDER = Path("runs")
+RESERVE_BYTES = 16 * 1024  # room in the sidecar for how the run ended, even on a full disk
+
+
+class LogFailed(Exception):
+    """Writing the run log or its sidecar failed mid-run: the machine's fault, not the
+    user's input."""
+
+
+def default_stem(relationship: str, dominance: str) -> str:
+    """``runs/``'s name for a run started now; a second run in the same second gets -2."""
+    return f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-{relationship}-{dominance}"
+
+
+def _create(path: Path) -> int:
+    return os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+
+
+class RunRecord:
+    """The run's log and sidecar, both created exclusively (O_EXCL) at once."""
+
+    def __init__(self, log: Path, log_fd: int) -> None:
+        self.log = log
+        self.sidecar = log.with_suffix(".json")
+        self.data: dict[str, Any] = {}
+        self.rows = 0
+        self._fd: int | None = log_fd
+        self._size = 0
+        self._append(",".join(FRAME_COLUMNS).encode() + b"\n")
+
+    @classmethod
+    def create(cls, given: Path | None, stem: Callable[[], str]) -> RunRecord:
+        """The log at ``given`` (an error, exit 2, if it or its sidecar exists), or a new
+        name in ``runs/`` that no other run has taken."""
+        if given is not None:
+            return cls._at(given, taken_is_error=True)
+        base = stem()
+        for attempt in range(1, 1000):
+            path = DEFAULT_FOLDER / (base + ("" if attempt == 1 else f"-{attempt}") + ".csv")
+            with contextlib.suppress(FileExistsError):
+                return cls._at(path, taken_is_error=False)
+        raise InputError(Problem("no free run log name", source=str(DEFAULT_FOLDER)))
+
+    @classmethod
+    def _at(cls, path: Path, *, taken_is_error: bool) -> RunRecord:
+        def refused(why: str) -> InputError:
+            return InputError(Problem(why, source=str(path), field="--log"))
+
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            log_fd = _create(path)
+        except FileExistsError:
+            if not path.parent.is_dir():
+                raise refused(f"cannot write the run log: {path.parent} is a file") from None
+            if not taken_is_error:
+                raise
+            raise refused(
+                "already exists; choose another --log (a run log is never overwritten)"
+            ) from None
+        except OSError as exc:
+            raise refused(f"cannot write the run log: {exc.strerror}") from None
+        sidecar = path.with_suffix(".json")
+        try:
+            os.close(_create(sidecar))
+        except OSError as exc:
+            os.close(log_fd)
+            path.unlink()
+            if isinstance(exc, FileExistsError) and not taken_is_error:
+                raise
+            why = "already exists" if isinstance(exc, FileExistsError) else exc.strerror
+            raise refused(f"the sidecar {sidecar.name} {why}; choose another --log") from None
+        return cls(path, log_fd)
+
+    def _append(self, data: bytes) -> None:
+        """All of ``data`` or, when the write fails, none of it: the file is cut back to
+        the last whole row."""
+        assert self._fd is not None
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[os.write(self._fd, view) :]
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, self._size)
+            raise LogFailed(f"cannot write the run log {self.log}: {exc.strerror}") from None
+        self._size += len(data)
+
+    def write_frames(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
+        self._append(frame_lines(times_s, frames, commands))
+        self.rows += len(frames)
+
+    def write_sidecar(self, *, final: bool = False, **fields: Any) -> None:
+        """Set fields of the sidecar and replace it whole (never half written).
+
+        Until the ``final`` write it is padded with ``RESERVE_BYTES`` of spaces (JSON
+        allows them) so that, when the disk is full, the record of why the run stopped
+        can still be written over the space the file already holds."""
+        self.data.update(fields)
+        text = json.dumps(self.data, indent=2, default=str).encode() + b"\n"
+        body = text if final else text + b" " * RESERVE_BYTES
+        tmp = self.sidecar.with_name(self.sidecar.name + ".tmp")
+        try:
+            tmp.write_bytes(body)
+            os.replace(tmp, self.sidecar)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            if not self._write_in_place(text):
+                raise LogFailed(
+                    f"cannot write the sidecar {self.sidecar}: {exc.strerror}"
+                ) from None
+
+    def _write_in_place(self, text: bytes) -> bool:
+        """Write ``text`` over the sidecar's own space (no new blocks needed), padded to
+        the size it had; False if it does not fit or cannot be written."""
+        try:
+            with self.sidecar.open("r+b") as handle:
+                size = handle.seek(0, os.SEEK_END)
+                if len(text) > size:
+                    return False
+                handle.seek(0)
+                handle.write(text.ljust(size))
+        except OSError:
+            return False
+        return True
+
+    def close(self) -> None:
+        """Close the log; a run that wrote no frame (it failed, or its output closed, before
+        the first) leaves neither log nor sidecar to block the name."""
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
+        if self.rows == 0:
+            self.log.unlink(missing_ok=True)
+            self.sidecar.unlink(missing_ok=True)
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in ("avoidctl", "pymycobot", "pyserial", "pydantic"):
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            out[name] = metadata.version(name)
+    return out

@@ -1,0 +1,129 @@
+"""A run's log is evidence: one log per run, created before anything else, complete or
+clearly not, whatever stops the run (a second run on the same log, a full disk, a closed
+output). Real processes, real signals, a real full file system. (SIGHUP and SIGQUIT:
+test_run.py, with the other signals.)"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from avoidctl.analysis.frame_log import FRAME_COLUMNS
+from avoidctl.devices.virtual.arduino import VirtualArduino
+from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from conftest import run_cli
+from harness import assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
+
+
+def sim_run(cwd: Path, *args: str) -> subprocess.Popen[str]:
+    command = [sys.executable, "-m", "avoidctl", "run", "--sim", "--no-live", *args]
+    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
+    return subprocess.Popen(
+        command, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def test_two_runs_given_one_log_at_once_never_share_it(tmp_path: Path) -> None:
+    """Started in the same instant with the same --log: one takes the log, the other
+    stops at once (exit 2) before its briefing; the log is one run's, whole."""
+    log = tmp_path / "run.csv"
+    procs = [sim_run(tmp_path, "--duration", "2", "--log", str(log)) for _ in range(2)]
+    results = [finish(p) for p in procs]
+    codes = sorted(code for code, _, _ in results)
+    assert codes == [0, 2], results
+    loser = next(r for r in results if r[0] == 2)
+    assert "already exists" in loser[2] and "Personality" not in loser[1]
+    frames = rows(log)
+    assert [int(r["frame"]) for r in frames] == list(range(1, len(frames) + 1))
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["exit_status"] == 0 and side["frames"] == len(frames)
+
+
+def test_default_log_names_never_collide(tmp_path: Path) -> None:
+    """Two runs in the same second without --log: two logs, two sidecars."""
+    procs = [sim_run(tmp_path, "--duration", "1") for _ in range(2)]
+    results = [finish(p) for p in procs]
+    assert [code for code, _, _ in results] == [0, 0], results
+    logs = sorted((tmp_path / "runs").glob("*.csv"))
+    assert len(logs) == 2
+    for log in logs:
+        side = json.loads(log.with_suffix(".json").read_text())
+        assert side["log"] == str(Path("runs") / log.name) and side["frames"] == len(rows(log))
+
+
+def test_a_closed_output_before_the_first_frame_leaves_no_stub(tmp_path: Path) -> None:
+    """`avoidctl run ... | true`: the briefing cannot be printed, the run stops, and no
+    header-only log is left to block the next run on that --log."""
+    log = tmp_path / "run.csv"
+    proc = sim_run(tmp_path, "--duration", "1", "--log", str(log))
+    assert proc.stdout is not None
+    proc.stdout.close()
+    code, _, err = proc.wait(timeout=30), None, proc.stderr.read() if proc.stderr else ""
+    assert code != 0 and "Traceback" not in err
+    assert not log.exists() and not log.with_suffix(".json").exists()
+    again = sim_run(tmp_path, "--duration", "1", "--log", str(log))
+    assert finish(again)[0] == 0
+    assert len(rows(log)) >= 5
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """A 2 MiB tmpfs: a file system that really fills up."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(disk)], capture_output=True
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], check=False)
+
+
+def fill(disk: Path) -> None:
+    fd = os.open(disk / "filler", os.O_WRONLY | os.O_CREAT)
+    try:
+        while True:
+            os.write(fd, b"\0" * 4096)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def test_a_full_disk_mid_run_stops_at_neutral_with_whole_rows(
+    small_disk: Path, arm: VirtualMyCobot
+) -> None:
+    """The disk fills up mid-run: the arm goes to neutral, the run exits 5 (not 2, not
+    the user's fault), the log ends on a whole row, and the sidecar says why and how many
+    frames the log holds; the log still replays."""
+    log = small_disk / "run.csv"
+    with VirtualArduino(hand_at(10.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log)
+        wait_rows(log, 20)
+        fill(small_disk)
+        code, _out, err = finish(proc)
+    assert code == 5, err
+    assert "No space left" in err and "Traceback" not in err
+    assert_arm_safe(arm)
+    text = log.read_text()
+    assert text.endswith("\n")
+    with log.open(newline="") as handle:
+        table = list(csv.reader(handle))
+    assert all(len(row) == len(FRAME_COLUMNS) for row in table)
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["exit_status"] == 5 and "No space left" in side["end_reason"]
+    assert side["frames"] == len(table) - 1 >= 20
+    (small_disk / "filler").unlink()
+    replayed = run_cli("replay", str(log), "--json")
+    assert replayed.returncode == 0, replayed.stderr
+    assert json.loads(replayed.stdout)["frames"] == side["frames"]
