@@ -127,3 +127,24 @@ def test_a_full_disk_mid_run_stops_at_neutral_with_whole_rows(
     replayed = run_cli("replay", str(log), "--json")
     assert replayed.returncode == 0, replayed.stderr
     assert json.loads(replayed.stdout)["frames"] == side["frames"]
+
+
+@pytest.mark.parametrize("rows_in_log", [90, 200_000])
+def test_replay_into_a_closed_pipe_stops_quietly(tmp_path: Path, rows_in_log: int) -> None:
+    """`avoidctl replay LOG --out /dev/stdout | head -1`: the reader goes away; replay
+    stops without a word (no error, no traceback), as other tools in a pipe do, whether
+    the frames are written here or, for a long log, by the background writer."""
+    log = tmp_path / "log.csv"
+    log.write_text("distance_cm\n" + "30.5\n" * rows_in_log, encoding="utf-8")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "avoidctl", "replay", str(log), "--out", "/dev/stdout"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    assert proc.stdout.readline().startswith(b"frame,time_s,")
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 1
+    assert err == ""

@@ -8,14 +8,16 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
 import multiprocessing
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from multiprocessing.queues import Queue
 from operator import itemgetter
 from pathlib import Path
 from queue import Empty
+from typing import Any
 
 import numpy as np
 import orjson
@@ -161,8 +163,13 @@ class FrameWriter:
 
     @contextmanager
     def _reporting(self) -> Iterator[None]:
+        """A write error is the user's to fix (a full disk, a folder not theirs); a closed
+        pipe (``--out /dev/stdout | head``) is not an error at all: it goes on up, and the
+        command stops quietly as for any other closed output."""
         try:
             yield
+        except BrokenPipeError:
+            raise
         except OSError as exc:
             raise InputError(
                 Problem(f"cannot write the frame log: {exc.strerror}", source=str(self.path))
@@ -192,7 +199,7 @@ class BackgroundFrameWriter:
             else multiprocessing.get_context("spawn")
         )
         self._blocks: Queue[Block | None] = context.Queue(self.QUEUED_BLOCKS)
-        self._outcome: Queue[Problem | None] = context.Queue()
+        self._outcome: Queue[Outcome] = context.Queue()
         self._process = context.Process(
             target=_write_blocks, args=(path, self._blocks, self._outcome), daemon=True
         )
@@ -209,7 +216,9 @@ class BackgroundFrameWriter:
             problem = self._outcome.get(timeout=1.0)
         except Empty:
             problem = Problem("the frame log writer stopped before the end")
-        if problem is not None:
+        if problem is CLOSED_PIPE:
+            raise BrokenPipeError(errno.EPIPE, "the frame log's reader is gone")
+        if isinstance(problem, Problem):
             raise InputError(problem)
 
     def discard(self) -> None:
@@ -221,15 +230,17 @@ class BackgroundFrameWriter:
 
 
 Block = tuple[np.ndarray, Frames, Commands]
+CLOSED_PIPE = "closed pipe"  # the background writer's word for a reader that went away
+Outcome = Problem | str | None
 
 
-def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Problem | None]) -> None:
+def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Outcome]) -> None:
     """The background writer's process: blocks in, until None; then the first problem
     met (or None) out. After a problem it still takes every block, so no put waits.
     Ctrl-C is the replay's to handle (it stops this process); if the replay is gone,
     so is the point of writing."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    problem: Problem | None = None
+    problem: Outcome = None
     writer: FrameWriter | None = None
     try:
         writer = FrameWriter(path)
@@ -243,18 +254,22 @@ def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Proble
         if block is None:
             break
         if writer is not None and problem is None:
-            try:
-                writer.write(*block)
-            except InputError as exc:
-                problem = exc.problems[0]
+            problem = _outcome_of(writer.write, *block)
     if writer is not None and problem is None:
-        try:
-            writer.close()
-        except InputError as exc:
-            problem = exc.problems[0]
+        problem = _outcome_of(writer.close)
     if writer is not None and problem is not None:
         writer.discard()
     outcome.put(problem)
+
+
+def _outcome_of(call: Callable[..., None], *args: Any) -> Outcome:
+    try:
+        call(*args)
+    except InputError as exc:
+        return exc.problems[0]
+    except BrokenPipeError:
+        return CLOSED_PIPE
+    return None
 
 
 def read_frames(path: Path) -> Iterator[dict[str, str]]:
