@@ -4,6 +4,7 @@ motion that heads toward the person, and every step after, stay bounded."""
 from __future__ import annotations
 
 import itertools
+import json
 import re
 import time
 from pathlib import Path
@@ -162,3 +163,27 @@ def test_an_oversized_profile_edit_is_refused_unread(tmp_path: Path, arm: Virtua
     assert "profile edit rejected" in out and "at most 1,048,576" in out
     assert "profile reloaded" not in out
     assert_arm_safe(arm)
+
+
+def test_a_run_starting_outside_the_limits_says_so_and_steps_inside(tmp_path: Path) -> None:
+    """The arm is at J1 120 deg; the profile allows J1 +-50. The run says so, and brings
+    it inside at max_step_deg a frame and the neutral speed (before: J1=50 at speed 80)."""
+    profile = tmp_path / "narrow.yaml"
+    text = DEFAULT_PROFILE.read_text(encoding="utf-8")
+    profile.write_text(text.replace("    - [-160, 160]\n", "    - [-50, 50]\n", 1), "utf-8")
+    log = tmp_path / "run.csv"
+    start = [120.0, *NEUTRAL[1:]]
+    with VirtualArduino(hand_at(300.0)) as sensor, VirtualMyCobot(angles=start) as arm:
+        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), "--duration", "2")
+        code, out, err = finish(proc)
+        sent = arm.sent_targets()
+    assert code == 0, err
+    assert "outside the profile's limits: J1 120 deg (limits -50..50)" in out
+    assert [angles[0] for angles, _ in sent[:3]] == [112.0, 104.0, 96.0]
+    assert {speed for _, speed in sent[:15]} == {20}  # the profile's neutral_speed_pct
+    previous = start
+    for angles, _speed in sent:
+        assert max(abs(a - b) for a, b in zip(angles, previous, strict=True)) <= MAX_STEP + 0.011
+        previous = angles
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["start_outside_limits"] == ["J1 120 deg (limits -50..50)"]
