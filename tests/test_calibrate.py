@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from avoidctl.config.calibration import default_path
 from avoidctl.devices.atom import RELEASE_ALL
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
@@ -102,7 +103,7 @@ def test_sensor_calibration_recovers_a_known_scale_and_offset(
     assert result["scale"] == pytest.approx(SCALE, abs=0.005)
     assert result["offset_cm"] == pytest.approx(OFFSET, abs=0.3)
     assert set(result["residual_cm"]) == {"10", "30", "60", "120"} and result["samples"] == 80
-    saved = config / "calibration" / "default.json"
+    saved = default_path(None, sensor.path)  # a pseudo-terminal has no serial number
     assert json.loads(saved.read_text())["scale"] == result["scale"]
     shown = run_cli("calibrate", "show", "--json", cwd=tmp_path)
     assert json.loads(shown.stdout)[0]["path"] == str(saved)
@@ -142,13 +143,12 @@ def test_fit_refused_from_fewer_than_two_distances(tmp_path: Path) -> None:
 def test_run_applies_the_saved_calibration_and_replay_reproduces_it(
     tmp_path: Path, arm: VirtualMyCobot
 ) -> None:
-    config = tmp_path / "config"
-    (config / "calibration").mkdir(parents=True)
-    (config / "calibration" / "default.json").write_text(
-        json.dumps({"scale": 2.0, "offset_cm": 5.0})
-    )
+    saved = tmp_path / "config" / "calibration"
+    saved.mkdir(parents=True)
     log = tmp_path / "run.csv"
     with VirtualArduino(hand_at(20.0)) as sensor:
+        saved /= default_path(None, sensor.path).name  # the sensor's own file, by port
+        saved.write_text(json.dumps({"scale": 2.0, "offset_cm": 5.0}))
         code, _out, err = finish(start_run(sensor.path, arm.path, log, "--duration", "2"))
     assert code == 0, err
     side = json.loads(log.with_suffix(".json").read_text())

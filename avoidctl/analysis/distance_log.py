@@ -2,8 +2,10 @@
 
 The column name is matched in any case; raw wins when both are there, so a run's own
 frame log replays from what the sensor said. ``time_s`` is optional. A blank cell, or
-``none`` (the sketch's no-echo line), is a missing reading. Every problem names the file
-and line, so a study's log that cannot be read says where.
+``none`` (the sketch's no-echo line), is a missing reading; a row too short to hold the
+columns read (a torn line) or longer than the header is an error, not a missing reading.
+A UTF-8 byte order mark, as spreadsheets write one, is no part of the first column's name.
+Every problem names the file and line, so a study's log that cannot be read says where.
 """
 
 from __future__ import annotations
@@ -15,10 +17,11 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
+from avoidctl.config.csvfile import check_width, opened
 from avoidctl.errors import InputError, Problem
 
 _MAX_FIELD = 1 << 16
@@ -35,23 +38,9 @@ class DistanceLog:
 
 
 def read_distance_log(path: Path) -> DistanceLog:
-    source = str(path)
-    try:
-        handle = path.open(newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(Problem("file not found", source=source)) from None
-    except OSError as exc:
-        raise InputError(Problem(f"cannot read: {exc.strerror}", source=source)) from None
     csv.field_size_limit(_MAX_FIELD)
-    with handle:
-        try:
-            return _parse(handle, path)
-        except UnicodeDecodeError:
-            raise InputError(
-                Problem("not a text CSV file (undecodable bytes)", source=source)
-            ) from None
-        except csv.Error as exc:
-            raise InputError(Problem(f"broken CSV: {exc}", source=source)) from None
+    with opened(path) as handle:
+        return _parse(handle, path)
 
 
 def _parse(handle: TextIO, path: Path) -> DistanceLog:
@@ -83,9 +72,10 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     # in a one-column log an empty line is a blank cell: a missing reading (pandas writes
     # NaN so); elsewhere it is no row at all. Empty lines at the very end are not data.
     if len(names) == 1:
-        quick = _numbers(_one_column(handle.read()), None)
+        cells = _one_column(handle.read())
+        quick = None if cells is None else _numbers(cells, None)
     else:
-        quick = _columns(rows, d_index, t_index)
+        quick = _columns(rows, len(names), d_index, t_index)
     if quick is not None:
         return DistanceLog(path, column, *quick)
     # something is off: go again row by row, to say which line it is on (a one-column log
@@ -95,10 +85,12 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     next(rows)
     readings: list[float | None] = []
     times: list[float] = []
+    read = [(column, d_index)] + ([] if t_index is None else [("time_s", t_index)])
     for row in rows:
         line = rows.line_num
         if not row:
             continue
+        check_width(row, len(names), read, source, line)
         readings.append(_number(row, d_index, column, source, line, blank_ok=True))
         if t_index is not None:
             t = _number(row, t_index, "time_s", source, line, blank_ok=False)
@@ -118,12 +110,16 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
     return DistanceLog(path, column, readings, times if t_index is not None else None)
 
 
-def _one_column(text: str) -> list[str]:
+def _one_column(text: str) -> list[str] | None:
     """The cells of a one-column log after its header, one per line: split as plain lines
     when nothing in it is quoted (several times quicker than the csv module), and
-    without the empty lines at the end."""
+    without the empty lines at the end; None when a row has more than one field (a line
+    with a comma fails float() in the plain split, and so is found row by row too)."""
     if '"' in text or text.count("\r") != text.count("\r\n"):  # quotes, or \r alone
-        cells = [row[0] if row else "" for row in csv.reader(io.StringIO(text, newline=""))]
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+        if any(len(row) > 1 for row in rows):
+            return None
+        cells = [row[0] if row else "" for row in rows]
     else:  # a \r before \n stays on its cell: float() and strip() take it as space
         cells = text.split("\n")
     while cells and not cells[-1].strip():
@@ -132,15 +128,22 @@ def _one_column(text: str) -> list[str]:
 
 
 def _columns(
-    rows: Iterator[list[str]], d_index: int, t_index: int | None
+    rows: Iterator[list[str]], width: int, d_index: int, t_index: int | None
 ) -> tuple[list[float | None], list[float] | None] | None:
-    """The readings (and times) of a log with more columns when every row has them;
-    None when any row does not."""
-    rows = filter(None, rows)  # empty lines
+    """The readings (and times) of a log with more columns when every row has them and
+    no row has more fields than the header's ``width``; None when any row does not."""
+    get = itemgetter(d_index) if t_index is None else itemgetter(d_index, t_index)
+
+    def cells_of(row: list[str]) -> Any:
+        if len(row) > width:  # for the row-by-row reading to name
+            raise IndexError
+        return get(row)
+
+    picked = map(cells_of, filter(None, rows))  # not the empty lines
     try:
         if t_index is None:
-            return _numbers(list(map(itemgetter(d_index), rows)), None)
-        cells, time_cells = zip(*map(itemgetter(d_index, t_index), rows), strict=True)
+            return _numbers(list(picked), None)
+        cells, time_cells = zip(*picked, strict=True)
     except (IndexError, ValueError):
         return None
     return _numbers(cells, time_cells)
@@ -179,7 +182,7 @@ MISSING = ("", "none")
 def _number(
     row: Sequence[str], index: int, column: str, source: str, line: int, *, blank_ok: bool
 ) -> float | None:
-    cell = row[index].strip() if index < len(row) else ""
+    cell = row[index].strip()  # check_width saw that the row holds it
     if not cell or (blank_ok and cell.lower() == "none"):
         if blank_ok:
             return None

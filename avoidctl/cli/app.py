@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from avoidctl.cli.calibrate import Interrupted, calibrate_app
+from avoidctl.cli.calibrate import calibrate_app
 from avoidctl.cli.motions import motions_app
 from avoidctl.cli.profiles import profiles_app
 from avoidctl.cli.replay import replay
@@ -65,9 +65,6 @@ def main() -> None:
     except InputError as exc:
         print(f"avoidctl: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    except Interrupted:
-        print("avoidctl: interrupted: the servos are held, nothing was written", file=sys.stderr)
-        sys.exit(130)
     except OSError as exc:
         if exc.errno not in OUTPUT_ERRORS:
             raise

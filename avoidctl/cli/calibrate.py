@@ -1,15 +1,15 @@
-"""`avoidctl calibrate`: the sensor's scale and offset, the neutral pose and dislike curves;
-also the hand-guided arm (servos released, then held again) that `motions record` uses."""
+"""`avoidctl calibrate`: the sensor's scale and offset, the neutral pose and dislike curves.
+The hand-guided arm (servos released, then held again) that `calibrate pose` and `motions
+record` use is in handguide.py."""
 
-import contextlib
 import json
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from avoidctl.cli.handguide import released_arm
 from avoidctl.cli.options import (
     ArmPortOpt,
     JsonOpt,
@@ -61,18 +61,38 @@ def calibrate_sensor(
     out: Annotated[
         Path | None,
         typer.Option(
-            "--out", "-o", help="Where to save it; default: per sensor, in the config dir."
+            "--out",
+            "-o",
+            help="Where to save it; default: per sensor (by USB serial number, else by port), "
+            "in the config dir.",
         ),
     ] = None,
+    force: Annotated[
+        bool,
+        typer.Option(
+            "--force",
+            help="Save the fit even when it is unlike any HC-SR04's (scale outside "
+            "0.8..1.25, offset over 5 cm, RMS residual over 2 cm).",
+        ),
+    ] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Fit distance = scale * raw + offset: hold a flat object at each distance, press
-    Enter, and the Arduino's readings are taken (dropouts and outliers ignored)."""
+    Enter, and the Arduino's readings are taken (dropouts and outliers ignored). A fit
+    unlike any HC-SR04's is shown and not saved, unless --force."""
     from avoidctl.config import calibration as cal
+    from avoidctl.errors import InputError, Problem
 
-    serial_number = None
+    serial_number = port = None
     if from_csv is not None:
+        if sensor is None and out is None:
+            raise usage_error(
+                "--from-csv: say which sensor the readings are from with --sensor PORT, or "
+                "where to save the fit with --out FILE"
+            )
         stations = cal.stations_from_csv(from_csv)
+        if sensor is not None:
+            port, serial_number = sensor, cal.serial_number_of(sensor)
     else:
         try:
             distances = [float(x) for x in at.split(",") if x.strip()]
@@ -82,36 +102,62 @@ def calibrate_sensor(
             ) from None
         if len(distances) < 2 or any(d <= 0 for d in distances):
             raise usage_error("--at needs two positive distances at least")
-        stations, serial_number = _measure(sensor, sensor_baud, distances, samples, quiet=as_json)
-    result = cal.fit(stations, serial_number)
-    target = out or cal.default_path(serial_number)
+        stations, serial_number, port = _measure(
+            sensor, sensor_baud, distances, samples, quiet=as_json
+        )
+    result = cal.fit(stations, serial_number, port)
+    source = None if from_csv is None else str(from_csv)
+    problems = [] if force else cal.implausible(result, source)
+    if not as_json:
+        _report(stations, result)
+    if problems:
+        raise InputError(
+            [
+                *problems,
+                Problem(
+                    f"{result.figures()}: not saved; check the distances and that the sensor "
+                    "sees the object square on, and calibrate again (or give --force to save "
+                    "it anyway)",
+                    source=source,
+                ),
+            ]
+        )
+    target = out or cal.default_path(serial_number, port or "")
     cal.save(result, target)
     if as_json:
-        print(json.dumps({k: v for k, v in result.as_json().items() if k != "sensor"}))
+        hidden = ("sensor", "port")
+        print(json.dumps({k: v for k, v in result.as_json().items() if k not in hidden}))
         return
+    print(f"saved to {target}")
+
+
+def _report(stations: list[Any], result: Any) -> None:
+    from avoidctl.config.calibration import formula
+
     for station in stations:
         st = station.summary()
         mean = "-" if st["mean_cm"] is None else f"{st['mean_cm']:.2f}"
         std = "-" if st["std_cm"] is None else f"{st['std_cm']:.2f}"
         rate = "" if st["rate_hz"] is None else f", {st['rate_hz']:.1f} readings/s"
         print(f"{st['true_cm']:g} cm: mean {mean} cm, std {std}, {st['dropouts']} dropouts{rate}")
-    print(f"distance = {result.scale:.5f} * raw + {result.offset_cm:.3f} cm")
+    print(formula(result.scale, result.offset_cm))
     for true, residual in result.residual_cm.items():
         print(f"  residual at {true} cm: {residual:+.3f} cm")
-    print(f"saved to {target}")
+    print(f"  RMS residual: {result.rms_residual_cm:.3f} cm")
 
 
 def _measure(
     port: str | None, baud: int, distances: list[float], samples: int, quiet: bool
-) -> tuple[list[Any], str | None]:
+) -> tuple[list[Any], str | None, str]:
     import time
 
-    from avoidctl.config.calibration import Station
+    from avoidctl.config.calibration import Station, serial_number_of
     from avoidctl.devices.sensor import NoEcho, Sensor, detect_port
 
-    serial_number = None
     if port is None:
         port, serial_number = detect_port()
+    else:
+        serial_number = serial_number_of(port)
     sensor = Sensor(port, baud)
     sensor.open()
     stations = []
@@ -138,48 +184,7 @@ def _measure(
             stations.append(station)
     finally:
         sensor.close()
-    return stations, serial_number
-
-
-class Interrupted(Exception):
-    """Ctrl-C while the servos are released: they are held again, nothing is written,
-    and the command ends with status 130 (click would turn a KeyboardInterrupt into 1)."""
-
-
-@contextlib.contextmanager
-def released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
-    """The arm with its servos released for hand-guiding, after a warning and a
-    confirmation; the servos are held again however the block ends."""
-    from avoidctl.devices.arm import MyCobotArm
-
-    print(
-        f"WARNING: to {what}, the servos will be released and the arm will go limp. "
-        "Hold the arm now so that it cannot fall.",
-        flush=True,
-    )
-    if not yes:
-        print("Type yes and Enter to release the servos: ", end="", flush=True)
-        if sys.stdin.readline().strip().lower() not in ("y", "yes"):
-            raise usage_error("not confirmed: the servos were not released and nothing was changed")
-    import signal
-
-    def interrupted(signum: int, _frame: object) -> None:
-        raise Interrupted(signum)
-
-    arm = MyCobotArm(port, baud)
-    arm.open()
-    previous = signal.signal(signal.SIGINT, interrupted)
-    try:
-        arm.connect()
-        arm.release()
-        try:
-            yield arm
-        finally:
-            arm.hold()
-            print("servos held again", flush=True)
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        arm.close()
+    return stations, serial_number, port
 
 
 @calibrate_app.command("pose")
@@ -216,27 +221,37 @@ def calibrate_pose(
 
 @calibrate_app.command("show")
 def calibrate_show(as_json: JsonOpt = False) -> None:
-    """List the saved sensor calibrations."""
+    """List the saved sensor calibrations (one per sensor); a file that is not a valid
+    calibration is named, with its field, and the status is 2."""
     from avoidctl.config import calibration as cal
     from avoidctl.errors import InputError
 
-    folder = cal.default_path(None).parent
-    rows = []
+    folder = cal.folder()
+    rows: list[dict[str, Any]] = []
+    problems = []
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
         try:
             rows.append({"path": str(path), **cal.load(path).as_json()})
         except InputError as exc:
             rows.append({"path": str(path), "error": str(exc)})
+            problems += exc.problems
+            continue
+        if path.name == cal.LEGACY_NAME:
+            rows[-1]["legacy"] = True
     if as_json:
         print(json.dumps(rows))
-        return
-    if not rows:
+    elif not rows:
         print(f"no saved calibration in {folder}; make one with: avoidctl calibrate sensor")
-    for row in rows:
+    for row in [] if as_json else rows:
         if "error" in row:
-            print(f"{row['path']}: {row['error']}")
+            continue  # on standard error, below
+        if row.get("legacy"):
+            whose = "an older avoidctl's for any sensor without a serial number: not applied"
         else:
-            print(f"{row['path']}: distance = {row['scale']:.5f} * raw + {row['offset_cm']:.3f} cm")
+            whose = f"sensor {row['sensor']}" if row["sensor"] else f"port {row['port']}"
+        print(f"{row['path']}: {cal.formula(row['scale'], row['offset_cm'])} ({whose})")
+    if problems:
+        raise InputError(problems)
 
 
 @calibrate_app.command("curve")

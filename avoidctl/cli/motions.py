@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from avoidctl.cli.calibrate import released_arm
+from avoidctl.cli.handguide import released_arm
 from avoidctl.cli.options import (
     ArmPortOpt,
     JsonOpt,

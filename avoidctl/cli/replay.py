@@ -2,6 +2,7 @@
 or compared across relationships, Dominances or profiles."""
 
 import json
+import sys
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -21,7 +22,14 @@ from avoidctl.cli.options import (
 from avoidctl.step.names import Dominance, RelationshipName
 
 if TYPE_CHECKING:
-    from avoidctl.config.pipeline import Pipeline
+    from avoidctl.analysis.sidecar import RunSettings
+    from avoidctl.config.pipeline import Pipeline, Setup
+    from avoidctl.errors import InputError
+
+SIDECAR_HINT = (
+    "the sidecar is what replays the run as it ran; to replay the log without it, give "
+    "--ignore-sidecar (and --profile, --set, -r, -d as needed)"
+)
 
 
 class CompareOpt(StrEnum):
@@ -42,8 +50,8 @@ def replay(
         typer.Option(
             "--profile",
             "-p",
-            help="Profile name or YAML path; default: the run's own (from the log's sidecar "
-            ".json), else default.",
+            help="Profile name or YAML path; default: the run's own, as it ran (stored in the "
+            "log's sidecar .json), else default.",
         ),
     ] = None,
     relationship: RelOpt = None,
@@ -71,13 +79,22 @@ def replay(
             help="Apply this sensor calibration (from `avoidctl calibrate sensor`) to raw readings."
         ),
     ] = None,
+    ignore_sidecar: Annotated[
+        bool,
+        typer.Option(
+            "--ignore-sidecar",
+            help="Do not read the run's sidecar .json beside the log (replay it as a plain "
+            "distance log).",
+        ),
+    ] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Run the live loop's per-frame step over a recorded distance log, with no hardware.
 
-    A run's log replays under the run's own settings: the profile, --set values,
-    relationship and Dominance recorded in its sidecar .json are used for any of them not
-    given here.
+    A run's log replays as it ran: the profile and motion files as the run read them (and
+    each hot reload, at its frame), its --set values, relationship, Dominance and sensor
+    calibration, all from its sidecar .json, for any of them not given here. A sidecar
+    that is corrupt or belongs to another log is an error (exit 2).
     """
     from avoidctl.analysis.distance_log import read_distance_log
     from avoidctl.errors import check_output_path
@@ -107,34 +124,35 @@ def replay(
     from avoidctl.analysis.replay import replay as run_replay
     from avoidctl.analysis.replay import trace
 
-    side = _run_settings(log)
-    scale_offset = side.get("calibration", (1.0, 0.0))
-    if side:
-        profile = profile or side.get("profile")
-        set_ = set_ if set_ is not None else side["overrides"]
-        relationship = relationship or RelationshipName(side["relationship"])
-        dominance = dominance or Dominance(side["dominance"])
+    run = None if ignore_sidecar else _read_sidecar(log, len(distance_log.readings))
+    setup, reloads = _setups(run, profile, set_)
+    scale_offset = (1.0, 0.0) if run is None else run.calibration
+    if run is not None:
+        relationship = relationship or run.relationship
+        dominance = dominance or run.dominance
     if calibration is not None:
         from avoidctl.config.calibration import load as load_calibration
 
         found = load_calibration(calibration)
         scale_offset = (found.scale, found.offset_cm)
-    pipeline = build_pipeline(
-        load_setup(profile or "default", set_), relationship, dominance, scale_offset
-    )
+    pipeline = build_pipeline(setup, relationship, dominance, scale_offset)
+    switches = [
+        (frame, build_pipeline(s, pipeline.relationship, pipeline.dominance, scale_offset))
+        for frame, s in reloads
+    ]
     if plot is not None:
         from avoidctl.analysis.plots import dislike_figure, save
 
-        summary, frames = trace(pipeline, distance_log, log.name)
+        summary, frames = trace(pipeline, distance_log, log.name, switches)
         if out is not None:
-            run_replay(pipeline, distance_log, out)
+            run_replay(pipeline, distance_log, out, switches=switches)
         title = (
             f"{log.name}: profile {pipeline.setup.loaded.profile.name}, "
             f"{pipeline.relationship.value}, Dominance {pipeline.dominance.value}"
         )
         save(dislike_figure(frames, title), plot)
     else:
-        summary = run_replay(pipeline, distance_log, out)
+        summary = run_replay(pipeline, distance_log, out, switches=switches)
     if as_json:
         head = {
             "profile": pipeline.setup.loaded.profile.name,
@@ -146,29 +164,64 @@ def replay(
     from avoidctl.analysis.display import print_summary
 
     print_summary(console(), pipeline, summary, log, out)
+    if switches:
+        frames_at = ", ".join(str(frame) for frame, _ in switches)
+        plural = "s" if len(switches) > 1 else ""
+        console().print(f"the profile reloaded after frame{plural} {frames_at}, as in the run")
     if plot is not None:
         console().print(f"figure written to {plot}")
 
 
-def _run_settings(log: Path) -> dict[str, Any]:
-    """The settings a run recorded beside its log (profile path, overrides, relationship,
-    Dominance), or {} when the log has no readable sidecar."""
+def _read_sidecar(log: Path, frames: int) -> "RunSettings | None":
+    """The run's settings from the sidecar beside the log, None if it has none."""
+    from avoidctl.analysis.sidecar import read_sidecar
+    from avoidctl.errors import InputError
+
     try:
-        side = json.loads(log.with_suffix(".json").read_text(encoding="utf-8"))
-        settings: dict[str, Any] = {
-            "relationship": RelationshipName(side["relationship"]).value,
-            "dominance": Dominance(side["dominance"]).value,
-            "overrides": [str(x) for x in side.get("overrides", [])],
-        }
-        path = Path(side["profile"]["path"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return {}
-    if path.is_file():
-        settings["profile"] = str(path)
-    recorded = side.get("calibration")
-    if isinstance(recorded, dict):
-        settings["calibration"] = (float(recorded["scale"]), float(recorded["offset_cm"]))
-    return settings
+        return read_sidecar(log, frames)
+    except InputError as exc:
+        raise _with_hint(exc) from None
+
+
+def _with_hint(exc: "InputError") -> "InputError":
+    from avoidctl.errors import InputError, Problem
+
+    return InputError([*exc.problems, Problem(SIDECAR_HINT)])
+
+
+def _setups(
+    run: "RunSettings | None", profile: str | None, sets: list[str] | None
+) -> tuple["Setup", list[tuple[int, "Setup"]]]:
+    """The setup to replay with and the run's reloads to switch to: the run's own files as
+    stored, unless --profile names another (then with the run's --set values unless
+    --set is given too, and no reloads)."""
+    if run is None or profile is not None:
+        overrides = sets if sets is not None or run is None else run.overrides
+        return load_setup(profile or "default", overrides), []
+    from avoidctl.errors import InputError
+
+    try:
+        setups = run.setups(sets)
+    except InputError as exc:  # a stored file that does not validate: the sidecar's fault
+        if any(str(run.sidecar) in (p.source or "") for p in exc.problems):
+            raise _with_hint(exc) from None
+        raise
+    changed = run.changed_files()
+    if changed:
+        _warn(
+            f"{', '.join(changed)} changed since the run; replaying with the files as the "
+            f"run read them (stored in {run.sidecar})"
+        )
+    if not run.finished:
+        _warn(
+            f"{run.sidecar} was never finished (the run was killed?): it has the run's "
+            "settings and reloads, but not how the run ended"
+        )
+    return setups
+
+
+def _warn(message: str) -> None:
+    print(f"avoidctl: warning: {message}", file=sys.stderr)
 
 
 def _compare(

@@ -13,6 +13,10 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict
 
 from avoidctl.config.motion import (
     Kind,
@@ -23,8 +27,15 @@ from avoidctl.config.motion import (
     load_motion,
     resolve_motion_path,
 )
-from avoidctl.config.profile import LoadedProfile, Profile, Safety, apply_overrides, load_profile
-from avoidctl.config.yamlfile import validate
+from avoidctl.config.profile import (
+    LoadedProfile,
+    Profile,
+    Safety,
+    apply_overrides,
+    load_profile,
+    resolved,
+)
+from avoidctl.config.yamlfile import M, YamlDocument, parse_yaml, refuse_other_kind, validate
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.animate import Animator, Avoidance, Endurance
 from avoidctl.step.curve import Joints
@@ -42,16 +53,83 @@ class Setup:
     loaded: LoadedProfile
     motions: dict[str, LoadedMotion]
 
+    def sources(self) -> dict[str, Any]:
+        """The exact text of the profile and of every motion file, with their paths:
+        ``setup_from_sources`` makes the same setup again from this alone."""
+        return Sources(
+            profile=_stored(self.loaded.path, self.loaded.doc.text),
+            motions={name: _stored(m.path, m.doc.text) for name, m in sorted(self.motions.items())},
+        ).model_dump()
+
+    def as_record(self) -> dict[str, Any]:
+        """What a run's sidecar keeps of it: the profile resolved (for people) and the
+        sources (for replay)."""
+        return {"profile": resolved(self.loaded), "source": self.sources()}
+
+
+class StoredFile(BaseModel):
+    """A file as it was read: where from, and its text."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+    path: str
+    text: str
+
+
+class Sources(BaseModel):
+    """A setup's files as read: the profile and the motions by name."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+    profile: StoredFile
+    motions: dict[str, StoredFile]
+
+
+def _stored(path: Path, text: str) -> StoredFile:
+    return StoredFile(path=str(path.absolute()), text=text)
+
+
+def setup_from_sources(
+    sources: Sources, overrides: list[str], where: str, *, read_files: bool = False
+) -> Setup:
+    """The setup the sources were taken from, through the very parsing and validation of
+    ``load`` and ``with_overrides``, reading no file (unless ``read_files``: then a motion
+    the overrides name that is not among the sources is looked up as ``load`` would).
+    Problems name each file as stored in ``where``."""
+    problems: list[Problem] = []
+    loaded: LoadedProfile | None = None
+    try:
+        doc, profile = _parsed(sources.profile, "profile", Profile, where)
+        loaded = LoadedProfile(profile, Path(sources.profile.path), doc)
+    except InputError as exc:
+        problems.extend(exc.problems)
+    motions = {}
+    for name, stored in sources.motions.items():
+        try:
+            doc, motion = _parsed(stored, "motion file", Motion, where)
+            motions[name] = LoadedMotion(motion, Path(stored.path), doc)
+        except InputError as exc:
+            problems.extend(exc.problems)
+    if problems or loaded is None:
+        raise InputError(problems)
+    return with_overrides(Setup(loaded, motions), overrides, read_files=read_files)
+
+
+def _parsed(stored: StoredFile, kind: str, model: type[M], where: str) -> tuple[YamlDocument, M]:
+    """A stored file parsed and validated as loading the file does."""
+    doc = parse_yaml(stored.text, f"{stored.path} (as stored in {where})")
+    refuse_other_kind(doc, kind)
+    return doc, validate(model, doc)
+
 
 def load(profile: str = "default", overrides: list[str] | None = None) -> Setup:
     """Load a profile and every motion it names; all problems at once, file:line each."""
     return with_overrides(Setup(load_profile(profile), {}), overrides or [])
 
 
-def with_overrides(setup: Setup, overrides: list[str]) -> Setup:
+def with_overrides(setup: Setup, overrides: list[str], *, read_files: bool = True) -> Setup:
     """The setup with ``KEY=VALUE`` overrides applied to its profile, validated, and its
     motions checked against the resulting envelope. Motion files are read once and kept
-    (sweeps build thousands of setups from one)."""
+    (sweeps build thousands of setups from one); a motion the setup does not have is read
+    from its file, or, without ``read_files``, is a problem."""
     loaded = setup.loaded
     if overrides:
         doc = loaded.doc
@@ -72,6 +150,9 @@ def with_overrides(setup: Setup, overrides: list[str]) -> Setup:
             name = getattr(pair, kind.value)
             where = ("motions", dominance.value, kind.value)
             try:
+                if name not in motions and not read_files:
+                    problems.append(doc.problem(where, f"{name} is not among the stored motions"))
+                    continue
                 if name not in motions:
                     try:
                         resolve_motion_path(name)

@@ -23,12 +23,14 @@ _MAX_DEPTH = 50
 
 
 class YamlDocument:
-    """A parsed YAML file: its plain data and the node tree that knows the lines."""
+    """A parsed YAML file: its plain data, the node tree that knows the lines, and the
+    text it was parsed from (a run stores it, so that its log replays as it ran)."""
 
-    def __init__(self, source: str, data: Any, root: yaml.Node | None) -> None:
+    def __init__(self, source: str, data: Any, root: yaml.Node | None, text: str) -> None:
         self.source = source
         self.data = data
         self.root = root
+        self.text = text
 
     def line_of(self, loc: tuple[int | str, ...]) -> int | None:
         """The 1-based line of the deepest node the location reaches."""
@@ -120,7 +122,7 @@ def parse_yaml(text: str, source: str) -> YamlDocument:
         raise InputError(Problem("YAML nested too deeply", source=source)) from None
     finally:
         loader.dispose()
-    return YamlDocument(source, data, root)
+    return YamlDocument(source, data, root, text)
 
 
 MAX_YAML_BYTES = 1 << 20  # a profile is ~7 KB: anything near 1 MiB is not one
@@ -129,6 +131,11 @@ MAX_YAML_BYTES = 1 << 20  # a profile is ~7 KB: anything near 1 MiB is not one
 def read_yaml(path: Path) -> YamlDocument:
     """Read and parse a YAML file; a missing, unreadable, special (``/dev/zero``, a pipe)
     or oversized file is the user's error, refused before it is read."""
+    return parse_yaml(read_text(path), str(path))
+
+
+def read_text(path: Path) -> str:
+    """A YAML file's text as ``read_yaml`` parses it (the same refusals)."""
     try:
         with path.open("rb") as handle:
             info = os.fstat(handle.fileno())
@@ -151,7 +158,7 @@ def read_yaml(path: Path) -> YamlDocument:
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(Problem(f"cannot read: {exc}", source=str(path))) from None
     # as text mode reads it: \r\n and \r are line ends
-    return parse_yaml(text.replace("\r\n", "\n").replace("\r", "\n"), str(path))
+    return text.replace("\r\n", "\n").replace("\r", "\n")
 
 
 # what marks each kind of avoidctl file, and the command that checks it

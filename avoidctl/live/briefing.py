@@ -1,10 +1,16 @@
 """What people are told before a run, as the paper's ethics section asks: who the robot
-is, who it thinks you are, and what it will do and when, in plain words from the model."""
+is, who it thinks you are, and what it will do and when, in plain words from the model.
+Its distances are true ones, whatever the sensor's calibration."""
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
+from avoidctl.config.calibration import describe
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.step.model import State, advance
 from avoidctl.step.rate import FPS
@@ -20,22 +26,37 @@ def _words(name: str) -> str:
 def frames_to_avoidance(
     pipeline: Pipeline, distances_cm: tuple[float, ...]
 ) -> dict[str, int | None]:
-    """For a hand held still at each distance: the frame the first avoidance fires at
-    (within 30 s), or None when the robot endures it for good."""
+    """For a hand held still at each true distance: the frame the first avoidance fires at
+    (within 30 s), or None when the robot endures it for good. The calibration maps the
+    sensor's raw readings to true distances before anything else, so the model is fed
+    the true distances with the calibration left out (exactly, where feeding the raw
+    reading that maps to one could miss it by a rounding)."""
+    params = dataclasses.replace(pipeline.params, scale=1.0, offset_cm=0.0)
     out: dict[str, int | None] = {}
     for distance in distances_cm:
-        _, frames = advance(pipeline.params, State(), [distance] * (HORIZON_S * FPS))
+        _, frames = advance(params, State(), [distance] * (HORIZON_S * FPS))
         fired = np.flatnonzero(frames.fired)
         out[f"{distance:g}"] = frames.first + int(fired[0]) if len(fired) else None
     return out
 
 
-def briefing(pipeline: Pipeline) -> list[str]:
+def _sensor(calibration: Mapping[str, Any] | None) -> str:
+    if not calibration:
+        return "Sensor calibration: none; the distances below are as the sensor reads them."
+    return f"Sensor calibration: {describe(calibration)}; the distances below are true distances."
+
+
+def briefing(
+    pipeline: Pipeline, calibration: Mapping[str, Any] | None = None, *, about_sensor: bool = True
+) -> list[str]:
+    """The briefing; ``calibration`` is the run's ({path, scale, offset_cm}, as its sidecar
+    records it, or None), named in the second line unless not ``about_sensor``."""
     p = pipeline.params
     profile = pipeline.setup.loaded.profile
     lines = [
         f"Personality: {profile.name}, Dominance {pipeline.dominance.value}; "
         f"it treats you as a {pipeline.relationship.value}.",
+        *([_sensor(calibration)] if about_sensor else []),
         f"Closer than {p.personal_space_cm:g} cm it starts to mind; while it endures it shows "
         f"{_words(p.endurance_motion)}, and past its limit it will {_words(p.avoidance_motion)}.",
     ]

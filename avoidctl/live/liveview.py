@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from avoidctl.config.calibration import describe
 from avoidctl.devices.sensor import LineStats
 from avoidctl.step.envelope import Command
 from avoidctl.step.model import Frame, Params, Phase
@@ -22,6 +24,7 @@ class Snapshot:
     overruns: int
     sensor: LineStats
     status: str
+    calibration: Mapping[str, Any] | None = None  # the run's, as its sidecar records it
 
 
 class View(Protocol):
@@ -68,6 +71,7 @@ class LiveView:
         table.add_column()
         raw = "—" if f.distance_raw_cm is None else f"{f.distance_raw_cm:.1f}"
         table.add_row("distance", f"{f.distance_cm:.1f} cm (raw {raw})")
+        table.add_row("calibration", describe(snap.calibration))
         table.add_row("n", f"{f.n:.3f}")
         table.add_row(
             "s",
@@ -107,6 +111,7 @@ class PlainView:
     def __init__(self, out: Any = None) -> None:
         self.out = out or sys.stdout
         self._phase: Phase | None = None
+        self._started = False
 
     def _print(self, text: str) -> None:
         print(text, file=self.out, flush=True)
@@ -115,6 +120,9 @@ class PlainView:
         self._print(text)
 
     def show(self, snap: Snapshot) -> None:
+        if not self._started:  # the panel's calibration row, which never changes in a run
+            self._started = True
+            self._print(f"sensor calibration: {describe(snap.calibration)}")
         f = snap.frame
         changed = f.phase is not self._phase
         self._phase = f.phase

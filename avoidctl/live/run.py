@@ -22,7 +22,6 @@ import numpy as np
 
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
-from avoidctl.config.profile import resolved
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, drop_stdout
@@ -105,13 +104,13 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         sensor = Sensor(sensor_port, options.sensor_baud)
         sensor.serial_number = sensor_serial
         sensor.open()
-        pipeline, calibration = _calibrated(pipeline, options, sensor_serial)
+        pipeline, calibration = _calibrated(pipeline, options, sensor_port, sensor_serial)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
             )
         arm.open()
-        lines = briefing(pipeline)
+        lines = briefing(pipeline, calibration)
         print("\n".join(lines), flush=True)
         record.write_sidecar(
             log=str(record.log),
@@ -120,7 +119,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             versions=versions(),
             ports={"sensor": sensor_port, "sensor_serial_number": sensor_serial, "arm": arm_port},
             simulated=options.sim,
-            profile=resolved(pipeline.setup.loaded),
+            **pipeline.setup.as_record(),  # the profile resolved, and its files as read
             overrides=options.overrides,
             calibration=calibration,
             relationship=pipeline.relationship.value,
@@ -218,22 +217,21 @@ def _say(message: str) -> None:
 
 
 def _calibrated(
-    pipeline: Pipeline, options: RunOptions, serial_number: str | None
+    pipeline: Pipeline, options: RunOptions, port: str, serial_number: str | None
 ) -> tuple[Pipeline, dict[str, Any] | None]:
     """The pipeline with the sensor's calibration applied before the clamp: the file given,
-    none, or the one saved for this sensor (by USB serial number) if there is one."""
+    none, or the one saved for this sensor (by USB serial number, else by port), checked."""
     from avoidctl.config import calibration as cal
 
     if options.calibration == "none" or options.sim:
         return pipeline, None
-    path = Path(options.calibration) if options.calibration else cal.find_for(serial_number)
+    given = options.calibration
+    path = Path(given) if given else cal.find_for(serial_number, port, notify=_say)
     if path is None:
         return pipeline, None
     found = cal.load(path)
-    scale_offset = (found.scale, found.offset_cm)
-    rebuilt = Pipeline.build(
-        pipeline.setup, pipeline.relationship, pipeline.dominance, scale_offset
-    )
+    setup, rel, dom = pipeline.setup, pipeline.relationship, pipeline.dominance
+    rebuilt = Pipeline.build(setup, rel, dom, (found.scale, found.offset_cm))
     return rebuilt, {"path": str(path), "scale": found.scale, "offset_cm": found.offset_cm}
 
 
@@ -247,10 +245,10 @@ def _ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[st
         cobot = VirtualMyCobot(angles=list(pipeline.setup.loaded.profile.robot.neutral_deg)).start()
         sims.extend([arduino, cobot])
         return arduino.path, None, cobot.path
-    if options.sensor:
-        return options.sensor, None, options.arm
-    port, serial_number = detect_port()
-    return port, serial_number, options.arm
+    from avoidctl.config.calibration import serial_number_of
+
+    port, serial_number = (options.sensor, None) if options.sensor else detect_port()
+    return port, serial_number or serial_number_of(port), options.arm
 
 
 @dataclass
@@ -359,15 +357,12 @@ def _loop(
                 sent.animator = pipeline.animator
                 status = f"profile reloaded from {watcher.path} at frame {frame.frame}"
                 view.message(status)
-                for line in briefing(pipeline)[1:-1]:
+                for line in briefing(pipeline, about_sensor=False)[1:-1]:
                     view.message(f"  now: {line}")
                 reloads.append(
-                    {
-                        "frame": frame.frame,
-                        "time_s": time_s,
-                        "profile": resolved(pipeline.setup.loaded),
-                    }
+                    {"frame": frame.frame, "time_s": time_s, **pipeline.setup.as_record()}
                 )
+                record.write_sidecar(reloads=reloads)  # on disk now, should the run be killed
             view.show(
                 Snapshot(
                     time_s,
@@ -379,6 +374,7 @@ def _loop(
                     timing.overruns,
                     sensor.reader.stats,
                     status,
+                    record.data.get("calibration"),
                 )
             )
             timing.add(

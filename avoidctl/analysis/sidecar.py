@@ -1,0 +1,155 @@
+"""A run's sidecar read back for replay: the settings the run ran under and the files it
+read (at its start and at each hot reload), checked against the log it sits beside.
+
+A sidecar that cannot be read, lacks a field, has one of the wrong type, or does not fit
+its log (another number of frames, a reload after the last frame) is the user's error
+naming the file and the field: replaying a run under settings it did not run with,
+without a word, is what the sidecar is there to prevent. (A log and its sidecar renamed
+together, into a study's folder say, still replay.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from avoidctl.config.pipeline import Setup, Sources, setup_from_sources
+from avoidctl.config.yamlfile import read_text
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.names import Dominance, RelationshipName
+
+
+class _Fields(BaseModel):
+    model_config = ConfigDict(strict=True, extra="ignore", frozen=True)
+
+
+class _Calibration(_Fields):
+    scale: float
+    offset_cm: float
+
+
+class _Reload(_Fields):
+    frame: Annotated[int, Field(ge=1)]
+    source: Sources
+
+
+class _Sidecar(_Fields):
+    """The fields replay needs, as ``avoidctl run`` writes them; the rest is for people."""
+
+    log: str
+    relationship: RelationshipName
+    dominance: Dominance
+    overrides: list[str]
+    calibration: _Calibration | None
+    source: Sources
+    frames: Annotated[int, Field(ge=0)] | None = None  # absent when the run was killed
+    reloads: list[_Reload] = []
+
+
+@dataclass(frozen=True, slots=True)
+class RunSettings:
+    """What a run's sidecar says it ran under."""
+
+    sidecar: Path
+    relationship: RelationshipName
+    dominance: Dominance
+    overrides: list[str]
+    calibration: tuple[float, float]  # the sensor's (scale, offset_cm)
+    source: Sources
+    reloads: list[tuple[int, Sources]]  # the frame after which each reload took effect
+    finished: bool  # the run wrote its end (frames, reloads): it was not killed
+
+    def setups(self, overrides: list[str] | None = None) -> tuple[Setup, list[tuple[int, Setup]]]:
+        """The setup the run started with and each it reloaded, from the stored files only,
+        under the run's overrides, or under ``overrides`` given instead (a motion these
+        name that the run did not read is then looked up as ``load`` would)."""
+        given = overrides is not None
+        sets = overrides if overrides is not None else self.overrides
+        where = str(self.sidecar)
+
+        def setup(sources: Sources) -> Setup:
+            return setup_from_sources(sources, sets, where, read_files=given)
+
+        return setup(self.source), [(frame, setup(src)) for frame, src in self.reloads]
+
+    def changed_files(self) -> list[str]:
+        """The files the run read that are still there but no longer as it read them (each
+        compared with the last version the run read)."""
+        last: dict[str, str] = {}
+        for sources in [self.source, *(src for _, src in self.reloads)]:
+            for stored in [sources.profile, *sources.motions.values()]:
+                last[stored.path] = stored.text
+        changed = []
+        for path, text in last.items():
+            try:
+                now = read_text(Path(path))
+            except InputError:  # gone, or not readable: nothing to compare
+                continue
+            if now != text:
+                changed.append(path)
+        return changed
+
+
+def read_sidecar(log: Path, frames: int) -> RunSettings | None:
+    """The settings in ``LOG.json`` beside a log of ``frames`` frames, or None when there is
+    no sidecar; an error naming the sidecar when it is corrupt or belongs to another log."""
+    path = log.with_suffix(".json")
+    if not path.exists():
+        return None
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(Problem(f"cannot read the run's sidecar: {exc}", source=source)) from None
+    try:
+        side = _Sidecar.model_validate_json(text)
+    except ValidationError as exc:
+        raise InputError([_problem(e, source) for e in exc.errors()]) from None
+    problems = []
+
+    def wrong(field: str, message: str) -> None:
+        problems.append(Problem(message, source=source, field=field))
+
+    if side.frames is not None and side.frames != frames:
+        wrong("frames", f"says the run logged {side.frames} frames; {log.name} has {frames}")
+    after = 0
+    for i, reload in enumerate(side.reloads):
+        if not after < reload.frame <= frames:
+            wrong(
+                f"reloads.{i}.frame",
+                f"{reload.frame} is not after the reload before it and within the log's "
+                f"{frames} frames",
+            )
+        after = reload.frame
+    if problems:
+        raise InputError(problems)
+    calibration = side.calibration or _Calibration(scale=1.0, offset_cm=0.0)
+    return RunSettings(
+        sidecar=path,
+        relationship=side.relationship,
+        dominance=side.dominance,
+        overrides=side.overrides,
+        calibration=(calibration.scale, calibration.offset_cm),
+        source=side.source,
+        reloads=[(r.frame, r.source) for r in side.reloads],
+        finished=side.frames is not None,
+    )
+
+
+def _problem(error: Any, source: str) -> Problem:
+    """One of pydantic's errors, said of the sidecar's field."""
+    field = ".".join(str(part) for part in error["loc"]) or None
+    kind = error["type"]
+    if kind == "json_invalid":
+        return Problem(f"not valid JSON ({error['ctx'].get('error', error['msg'])})", source)
+    if kind == "missing":
+        return Problem("missing: the run always writes it", source=source, field=field)
+    message = str(error["msg"])
+    got = error.get("input")
+    if isinstance(got, (int, float, str, bool)) or got is None:
+        shown = repr(got)
+        message = f"{message}, got {shown if len(shown) <= 60 else shown[:56] + ' ...'}"
+    return Problem(message, source=source, field=field)
