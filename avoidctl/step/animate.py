@@ -223,7 +223,10 @@ class Animator:
             else:
                 tau += FRAME_S * tempo(amplitude)
             if fired[i]:
-                avoid_t, scale, avoid_speed = 0.0, time_scale(levels[i]), speed(levels[i])
+                # the clock advances before it is read, as the endurance clock does, so the
+                # last frame of the window is at the end of the motion, its return done
+                scale = time_scale(levels[i])
+                avoid_t, avoid_speed = FRAME_S * scale, speed(levels[i])
             elif phase == AVOIDANCE:
                 avoid_t += FRAME_S * scale
             if fired[i] or phase != source:  # cross-fade whenever the source changes
