@@ -3,7 +3,8 @@
 Runs the real command as a separate process for --seconds (60 by default) with a hand
 held at 10 cm (so endurance and avoidance both stream targets), then reports what the
 run's sidecar measured: frames, period error, overruns, sensor-read-to-command latency,
-CPU per frame, plus the process's whole CPU time from the OS.
+CPU per frame, plus the process's whole CPU time from the OS; and what the loop's
+running figures cost per frame after a thousand and after a million frames.
 
     python bench/loop.py [--seconds 60] [--json]
 """
@@ -17,11 +18,13 @@ import platform
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.live.timing import Timing
 
 NEUTRAL = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
 
@@ -84,6 +87,27 @@ def bench_loop(seconds: float) -> dict[str, Any]:
     }
 
 
+def figures_cost_us(frames_before: int, samples: int = 2000) -> float:
+    """What the loop's figures cost per frame (Timing.add plus the live panel's reads of
+    the rate and the worst frame) once ``frames_before`` frames have been added."""
+    timing = Timing()
+    for k in range(frames_before):
+        timing.add(k * 0.1, k * 0.1 + 0.0005, k * 0.1 + 0.002, 0.001, 0.0003)
+    t0 = time.perf_counter()
+    for k in range(frames_before, frames_before + samples):
+        timing.add(k * 0.1, k * 0.1 + 0.0005, k * 0.1 + 0.002, 0.001, 0.0003)
+        timing.achieved_hz()
+        timing.worst_ms()
+    return (time.perf_counter() - t0) / samples * 1e6
+
+
+def bench_figures() -> dict[str, float]:
+    """The per-frame cost of the figures after a thousand frames and after a million
+    (28 hours at 10 fps), measured side by side: it must not grow with the run."""
+    early, late = figures_cost_us(1_000), figures_cost_us(1_000_000)
+    return {"per_frame_us_at_1e3": early, "per_frame_us_at_1e6": late, "ratio": late / early}
+
+
 def machine() -> str:
     return (
         f"{platform.machine()}, {os.cpu_count()} cores, "
@@ -98,7 +122,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    result = bench_loop(args.seconds)
+    result = {**bench_loop(args.seconds), **bench_figures()}
     if args.json:
         print(json.dumps({"machine": machine(), "loop": result}, indent=2))
         return

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import statistics
 import time
 from dataclasses import dataclass, field
 from typing import Any
+
+from ddsketch import DDSketch
 
 from avoidctl.step.rate import FRAME_S
 
@@ -42,20 +43,43 @@ class Ticker:
         return deadline, now
 
 
-def _percentile(values: list[float], q: float) -> float:
-    if not values:
-        return 0.0
-    ordered = sorted(values)
-    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+class Stream:
+    """One figure over every frame of a run in constant memory and per-frame time, however
+    long the run (an installation runs for days: 864,000 frames a day): the exact count,
+    mean and maximum, and quantiles from a DDSketch, within 1 % of the true value."""
+
+    def __init__(self) -> None:
+        self._sketch = DDSketch(relative_accuracy=0.01)
+        self.count = 0
+        self.total = 0.0
+        self.peak = 0.0
+
+    def add(self, value: float) -> None:
+        self._sketch.add(value)
+        self.count += 1
+        self.total += value
+        self.peak = max(self.peak, value)
+
+    def quantile(self, q: float) -> float:
+        if not self.count:
+            return 0.0
+        found = self._sketch.get_quantile_value(q)
+        return min(float(found), self.peak) if found is not None else 0.0
+
+    def mean(self) -> float:
+        return self.total / self.count if self.count else 0.0
 
 
 @dataclass
 class Timing:
+    """The loop's figures, kept as running figures: adding a frame and reading them costs
+    the same at the millionth frame as at the first."""
+
     period_s: float = FRAME_S
-    start_errors_s: list[float] = field(default_factory=list)
-    work_s: list[float] = field(default_factory=list)
-    latency_s: list[float] = field(default_factory=list)
-    cpu_s: list[float] = field(default_factory=list)
+    start_errors_s: Stream = field(default_factory=Stream)  # |start - deadline|
+    work_s: Stream = field(default_factory=Stream)
+    latency_s: Stream = field(default_factory=Stream)
+    cpu_s: Stream = field(default_factory=Stream)
     overruns: int = 0
     first_start: float | None = None
     last_start: float = 0.0
@@ -66,16 +90,16 @@ class Timing:
         if self.first_start is None:
             self.first_start = start
         self.last_start = start
-        self.start_errors_s.append(start - deadline)
-        self.work_s.append(end - start)
-        self.latency_s.append(latency_s)
-        self.cpu_s.append(cpu_s)
+        self.start_errors_s.add(abs(start - deadline))
+        self.work_s.add(end - start)
+        self.latency_s.add(latency_s)
+        self.cpu_s.add(cpu_s)
         if end - deadline > self.period_s:
             self.overruns += 1
 
     @property
     def frames(self) -> int:
-        return len(self.work_s)
+        return self.work_s.count
 
     def achieved_hz(self) -> float:
         if self.first_start is None or self.frames < 2:
@@ -83,23 +107,21 @@ class Timing:
         return (self.frames - 1) / (self.last_start - self.first_start)
 
     def worst_ms(self) -> float:
-        return 1000 * max(self.work_s, default=0.0)
+        return 1000 * self.work_s.peak
 
     def summary(self) -> dict[str, Any]:
         ms = 1000.0
-        errors = [abs(e) for e in self.start_errors_s]
+        errors = self.start_errors_s
         return {
             "frames": self.frames,
             "achieved_hz": self.achieved_hz(),
-            "period_error_median_ms": ms * statistics.median(errors) if errors else 0.0,
-            "period_error_p99_ms": ms * _percentile(errors, 0.99),
-            "period_error_max_ms": ms * max(errors, default=0.0),
+            "period_error_median_ms": ms * errors.quantile(0.5),
+            "period_error_p99_ms": ms * errors.quantile(0.99),
+            "period_error_max_ms": ms * errors.peak,
             "overruns": self.overruns,
             "worst_frame_ms": self.worst_ms(),
-            "latency_p50_ms": ms * _percentile(self.latency_s, 0.5),
-            "latency_p99_ms": ms * _percentile(self.latency_s, 0.99),
-            "cpu_per_frame_ms": ms * statistics.fmean(self.cpu_s) if self.cpu_s else 0.0,
-            "cpu_share_of_core": statistics.fmean(self.cpu_s) / self.period_s
-            if self.cpu_s
-            else 0.0,
+            "latency_p50_ms": ms * self.latency_s.quantile(0.5),
+            "latency_p99_ms": ms * self.latency_s.quantile(0.99),
+            "cpu_per_frame_ms": ms * self.cpu_s.mean(),
+            "cpu_share_of_core": self.cpu_s.mean() / self.period_s,
         }
