@@ -35,8 +35,14 @@ class Interpolation(StrEnum):
     smooth = "smooth"
 
 
+MAX_MOTION_S = 60.0  # longer is not a gesture; a keyframe at t=1e7 hung every command
+MAX_KEYFRAMES = 1000
+
+
 class Keyframe(StrictModel):
-    t: Annotated[float, Field(ge=0, description="seconds from the motion's start")]
+    t: Annotated[
+        float, Field(ge=0, le=MAX_MOTION_S, description="seconds from the motion's start")
+    ]
     joints: Joints = Field(description="J1..J6 degrees: offsets from neutral unless absolute")
 
 
@@ -44,7 +50,7 @@ class Return(StrictModel):
     """How an avoidance ends: back to the neutral pose or into the endurance it interrupted."""
 
     to: Literal["neutral", "endurance"] = "endurance"
-    duration_s: Annotated[float, Field(gt=0)] = 1.0
+    duration_s: Annotated[float, Field(gt=0, le=MAX_MOTION_S)] = 1.0
 
 
 class SpeedRange(StrictModel):
@@ -66,7 +72,7 @@ class Motion(StrictModel):
     description: str = Field(min_length=1, description="what the motion expresses, and how")
     absolute: bool = Field(False, description="keyframes are absolute angles, not offsets")
     interpolation: Interpolation = Interpolation.smooth
-    keyframes: list[Keyframe] = Field(min_length=2)
+    keyframes: list[Keyframe] = Field(min_length=2, max_length=MAX_KEYFRAMES)
     approaches_person: bool = Field(
         False, description="moves toward the person: capped by safety.strike_max_speed_pct"
     )
