@@ -30,6 +30,11 @@ class StrictModel(BaseModel):
 
 Positive = Annotated[float, Field(gt=0)]
 NonNegative = Annotated[float, Field(ge=0)]
+# Bounds that keep every accepted profile's frames finite: n <= a, s <= a / (1 - c), and
+# a speed or amplitude times its gain stays a number pymycobot takes.
+MAX_DISLIKE = 1e6
+Dislike = Annotated[float, Field(gt=0, le=MAX_DISLIKE)]
+Gain = Annotated[float, Field(gt=0, le=10)]
 Decay = Annotated[float, Field(ge=0, lt=1, description="c in s_t = n_t + c*s_{t-1}, in [0, 1)")]
 
 
@@ -37,13 +42,13 @@ class Anchor(StrictModel):
     """A point the dislike curve passes through: n at a distance."""
 
     distance_cm: NonNegative
-    n: Positive
+    n: Dislike
 
 
 class Relationship(StrictModel):
     """How the robot feels about one kind of counterpart."""
 
-    a: Positive | None = Field(None, description="n = a*exp(b*d): dislike at 0 cm")
+    a: Dislike | None = Field(None, description="n = a*exp(b*d): dislike at 0 cm")
     b: Annotated[float, Field(lt=0)] | None = Field(
         None, description="n = a*exp(b*d): negative, per cm"
     )
@@ -51,11 +56,11 @@ class Relationship(StrictModel):
         None, description="two points {distance_cm, n} to fit a and b from, instead of a, b"
     )
     personal_space_cm: Positive = Field(description="n is 0 at and beyond this distance")
-    tolerance: Positive = Field(description="e_th: endurance below it, avoidance above")
-    max_dislike: Positive = Field(description="e_max: avoidance intensity is s/e_max")
+    tolerance: Dislike = Field(description="e_th: endurance below it, avoidance above")
+    max_dislike: Dislike = Field(description="e_max: avoidance intensity is s/e_max")
     decay: Decay | None = Field(None, description="overrides the profile's decay")
-    amplitude_gain: Positive = Field(1.0, description="multiplies endurance amplitude")
-    speed_gain: Positive = Field(1.0, description="multiplies avoidance speed")
+    amplitude_gain: Gain = Field(1.0, description="multiplies endurance amplitude")
+    speed_gain: Gain = Field(1.0, description="multiplies avoidance speed")
 
     @field_validator("max_dislike")
     @classmethod
@@ -74,6 +79,16 @@ class Relationship(StrictModel):
             raise ValueError("give either a and b, or anchors, not both")
         if self.anchors is None and (self.a is None or self.b is None):
             raise ValueError("give both a and b, or two anchors")
+        if self.anchors is not None:
+            try:
+                a, _ = self.curve()
+            except (OverflowError, ZeroDivisionError):
+                a = math.inf
+            if not a <= MAX_DISLIKE:
+                raise ValueError(
+                    f"the anchors give a = {a:g} (n at 0 cm), more than {MAX_DISLIKE:g}: "
+                    "put them closer together in n, or nearer"
+                )
         return self
 
     @field_validator("anchors")
@@ -126,7 +141,9 @@ class Clamp(StrictModel):
 class MissingReading(StrictModel):
     """What a frame without a reading counts as."""
 
-    hold_s: NonNegative = Field(0.5, description="the last good reading holds this long")
+    hold_s: Annotated[float, Field(ge=0, le=3600)] = Field(
+        0.5, description="the last good reading holds this long"
+    )
     then_cm: NonNegative = Field(700.0, description="after that: nobody there")
 
 
