@@ -74,12 +74,14 @@ class RunRecord:
         def refused(why: str) -> InputError:
             return InputError(Problem(why, source=str(path), field="--log"))
 
+        if not taken_is_error:
+            path.parent.mkdir(parents=True, exist_ok=True)  # runs/, made on first use
+        elif not path.parent.is_dir():  # as --out: a typo in a study's folder is no folder
+            what = "is a file" if path.parent.exists() else "does not exist"
+            raise refused(f"cannot write the run log: the folder {path.parent} {what}")
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
             log_fd = _create(path)
         except FileExistsError:
-            if not path.parent.is_dir():
-                raise refused(f"cannot write the run log: {path.parent} is a file") from None
             if not taken_is_error:
                 raise
             raise refused(
