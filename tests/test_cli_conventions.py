@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import run_cli
+from conftest import EXAMPLES, run_cli
+
+EXAMPLE = EXAMPLES / "friend_hand_stays.csv"
 
 
 @pytest.mark.parametrize("command", [[], ["replay"], ["profiles", "list"], ["calibrate", "sensor"]])
@@ -27,3 +32,45 @@ def test_a_log_into_a_missing_folder_is_refused_as_out_is(tmp_path: Path) -> Non
     result = run_cli("run", "--sim", "--duration", "1", "--no-live", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert len(list((tmp_path / "runs").glob("*.csv"))) == 1
+
+
+def test_choices_take_any_case_and_a_typo_gets_a_suggestion() -> None:
+    log = str(EXAMPLE)
+    result = run_cli("replay", log, "-r", "Friend", "-d", "HIGH", "--json")
+    assert result.returncode == 0, result.stderr
+    assert '"relationship": "friend", "dominance": "high"' in result.stdout
+    result = run_cli("replay", log, "-r", "frend")
+    assert result.returncode == 2
+    assert "'frend' is not one of stranger, acquaintance, friend, partner" in result.stderr
+    assert "did you mean 'friend'?" in result.stderr and "Value error" not in result.stderr
+    assert "did you mean 'dominance'?" in run_cli("replay", log, "--compare", "dominanc").stderr
+
+
+def test_options_that_do_not_go_together_say_so() -> None:
+    result = run_cli("replay", str(EXAMPLE), "--compare", "relationship", "--compare-profiles", "x")
+    assert result.returncode == 2
+    assert "--compare and --compare-profiles do not go together" in result.stderr
+
+
+@pytest.mark.parametrize("group", [[], ["profiles"], ["motions"], ["sim"], ["calibrate"]])
+def test_command_summaries_are_never_cut(group: list[str]) -> None:
+    """On an 80-column terminal every command's one-line summary is whole."""
+    env = {**os.environ, "COLUMNS": "80"}
+    result = subprocess.run(
+        [sys.executable, "-m", "avoidctl", *group, "--help"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
+    listed = result.stdout.split("Commands:")[1].strip().splitlines()
+    assert listed and all(not line.rstrip().endswith("...") for line in listed), listed
+    assert all(line.rstrip().endswith(".") for line in listed), listed
+
+
+def test_a_tab_in_yaml_says_to_use_spaces(tmp_path: Path) -> None:
+    profile = tmp_path / "tabs.yaml"
+    profile.write_text("name: tabs\n\tdecay: 0.7\n", encoding="utf-8")
+    result = run_cli("profiles", "validate", str(profile))
+    assert result.returncode == 2
+    assert f"{profile}:2: YAML: tabs are not allowed for indentation; use spaces" in result.stderr

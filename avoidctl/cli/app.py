@@ -45,13 +45,15 @@ def _root(
 
 
 # `avoidctl --help` lists the commands, then the groups, each in the order registered here.
-app.command()(replay)
-app.command()(run)
-app.command()(sweep)
-app.add_typer(profiles_app, name="profiles")
+app.command(short_help="Replay a recorded distance log, no hardware.")(replay)
+app.command(short_help="Run the robot live at 10 fps.")(run)
+app.command(short_help="Replay logs over a grid of profile values.")(sweep)
+app.add_typer(profiles_app, name="profiles", short_help="List, show, check and create profiles.")
 app.add_typer(motions_app, name="motions")
-app.add_typer(sim_app, name="sim")
-app.add_typer(calibrate_app, name="calibrate")
+app.add_typer(sim_app, name="sim", short_help="Virtual devices that speak the real protocols.")
+app.add_typer(
+    calibrate_app, name="calibrate", short_help="Calibrate the sensor and pose, fit curves."
+)
 
 
 OUTPUT_ERRORS = (errno.ENOSPC, errno.EFBIG, errno.EIO)

@@ -47,7 +47,7 @@ def calibrate(
     calibrate_pose(arm=arm, profile=profile, yes=yes)
 
 
-@calibrate_app.command("sensor")
+@calibrate_app.command("sensor", short_help="Fit the sensor's scale and offset.")
 def calibrate_sensor(
     sensor: SensorOpt = None,
     sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
@@ -187,7 +187,7 @@ def _measure(
     return stations, serial_number, port
 
 
-@calibrate_app.command("pose")
+@calibrate_app.command("pose", short_help="Set the neutral waiting pose by hand.")
 def calibrate_pose(
     arm: ArmPortOpt = PI_ARM_PORT,
     arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
@@ -219,7 +219,7 @@ def calibrate_pose(
     print(f"neutral pose {angles} written to {path}")
 
 
-@calibrate_app.command("show")
+@calibrate_app.command("show", short_help="List the saved sensor calibrations.")
 def calibrate_show(as_json: JsonOpt = False) -> None:
     """List the saved sensor calibrations (one per sensor); a file that is not a valid
     calibration is named, with its field, and the status is 2."""
@@ -254,7 +254,7 @@ def calibrate_show(as_json: JsonOpt = False) -> None:
         raise InputError(problems)
 
 
-@calibrate_app.command("curve")
+@calibrate_app.command("curve", short_help="Fit n = a*exp(b*d) through two points.")
 def calibrate_curve(
     relationship: Annotated[
         RelationshipName, typer.Option("--relationship", "-r", help="Whose curve.")

@@ -24,7 +24,7 @@ from avoidctl.step.names import PI_ARM_PORT, Dominance
 motions_app = typer.Typer(help="List, show, check and preview motion files.", no_args_is_help=True)
 
 
-@motions_app.command("list")
+@motions_app.command("list", short_help="List motion files: kind, length, Dominance.")
 def motions_list(profile: ProfileOpt = "default", as_json: JsonOpt = False) -> None:
     """List motion files: name, kind, nominal duration and the Dominance that uses each."""
     from avoidctl.config import library
@@ -63,7 +63,7 @@ def motions_list(profile: ProfileOpt = "default", as_json: JsonOpt = False) -> N
     console().print(table)
 
 
-@motions_app.command("show")
+@motions_app.command("show", short_help="Show a motion's settings and keyframes.")
 def motions_show(
     name: Annotated[str, typer.Argument(help="Motion name or path.")],
     as_json: JsonOpt = False,
@@ -89,7 +89,7 @@ def motions_show(
     print_motion(console(), motion, loaded.path)
 
 
-@motions_app.command("validate")
+@motions_app.command("validate", short_help="Check motion files against a profile's envelope.")
 def motions_validate(
     files: Annotated[
         list[Path], typer.Argument(metavar="FILE", help="Motion YAML files to check.")
@@ -104,7 +104,7 @@ def motions_validate(
     validate_each(files, lambda path: check_in_envelope(load_motion(str(path)), prof))
 
 
-@motions_app.command("record")
+@motions_app.command("record", short_help="Author a motion by posing the arm by hand.")
 def motions_record(
     name: Annotated[str, typer.Argument(help="Name of the new motion (motions/NAME.yaml).")],
     kind: Annotated[str, typer.Option(help="endurance or avoidance.")],
@@ -154,7 +154,7 @@ def motions_record(
     print(f"wrote {target}; see it with: avoidctl motions preview {target}")
 
 
-@motions_app.command("preview")
+@motions_app.command("preview", short_help="Draw a motion as the arm would play it.")
 def motions_preview(
     name: Annotated[str, typer.Argument(help="Motion name or path.")],
     intensity: Annotated[

@@ -1,10 +1,12 @@
 """What more than one command shares: the option types (one flag, one help text, everywhere)
 and the small helpers that load a profile, build the pipeline and report a user's mistake."""
 
+import difflib
 import sys
 from collections.abc import Callable
+from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
@@ -12,6 +14,31 @@ from avoidctl.step.names import Dominance, RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.config.pipeline import Pipeline, Setup
+
+E = TypeVar("E", bound=StrEnum)
+
+
+def choice(kind: type[E]) -> Callable[[str], E]:
+    """A parser for one of ``kind``'s values, in any case (`Friend`, `HIGH`), that names
+    the values and the closest one when the text is none of them."""
+    values = [member.value for member in kind]
+
+    def parse(text: str | E) -> E:
+        if isinstance(text, kind):
+            return text
+        for member in kind:
+            if member.value.casefold() == str(text).casefold():
+                return member
+        close = difflib.get_close_matches(str(text).casefold(), values, n=1, cutoff=0.5)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise typer.BadParameter(f"{text!r} is not one of {', '.join(values)}{hint}")
+
+    return parse
+
+
+def metavar(kind: type[StrEnum]) -> str:
+    return "|".join(member.value for member in kind)
+
 
 ProfileOpt = Annotated[
     str,
@@ -27,13 +54,21 @@ ProfileOpt = Annotated[
 RelOpt = Annotated[
     RelationshipName | None,
     typer.Option(
-        "--relationship", "-r", help="Who approaches; default: the profile's own `relationship`."
+        "--relationship",
+        "-r",
+        parser=choice(RelationshipName),
+        metavar=metavar(RelationshipName),
+        help="Who approaches; default: the profile's own `relationship`.",
     ),
 ]
 DomOpt = Annotated[
     Dominance | None,
     typer.Option(
-        "--dominance", "-d", help="The robot's Dominance; default: the profile's own `dominance`."
+        "--dominance",
+        "-d",
+        parser=choice(Dominance),
+        metavar=metavar(Dominance),
+        help="The robot's Dominance; default: the profile's own `dominance`.",
     ),
 ]
 SetOpt = Annotated[

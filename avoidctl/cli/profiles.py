@@ -14,7 +14,7 @@ profiles_app = typer.Typer(
 )
 
 
-@profiles_app.command("list")
+@profiles_app.command("list", short_help="List the profiles you can name, and where from.")
 def profiles_list(as_json: JsonOpt = False) -> None:
     """List the profiles that can be named, the first found in the search order winning."""
     from avoidctl.config import library
@@ -42,7 +42,7 @@ def profiles_list(as_json: JsonOpt = False) -> None:
     console().print(table)
 
 
-@profiles_app.command("show")
+@profiles_app.command("show", short_help="Show a profile resolved: a, b, decays, envelope.")
 def profiles_show(
     name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
     set_: SetOpt = None,
@@ -60,7 +60,7 @@ def profiles_show(
     print_profile(console(), data)
 
 
-@profiles_app.command("validate")
+@profiles_app.command("validate", short_help="Check profile files, each problem with its line.")
 def profiles_validate(
     files: Annotated[
         list[Path], typer.Argument(metavar="FILE", help="Profile YAML files to check.")
@@ -72,7 +72,7 @@ def profiles_validate(
     validate_each(files, lambda path: load(str(path)))
 
 
-@profiles_app.command("curves")
+@profiles_app.command("curves", short_help="Draw the paper's Fig. 1: n against distance.")
 def profiles_curves(
     name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
     out: Annotated[Path, typer.Option("--out", "-o", help="PNG, SVG or PDF to write.")] = Path(
@@ -96,7 +96,7 @@ def profiles_curves(
     print(f"wrote {out}")
 
 
-@profiles_app.command("schema")
+@profiles_app.command("schema", short_help="Print the JSON Schema of profiles.")
 def profiles_schema() -> None:
     """Print the profile JSON Schema (for editors: `# yaml-language-server: $schema=...`)."""
     from avoidctl.config.profile import profile_schema
@@ -104,7 +104,7 @@ def profiles_schema() -> None:
     print(json.dumps(profile_schema(), indent=2))
 
 
-@profiles_app.command("new")
+@profiles_app.command("new", short_help="Copy the default profile to personalities/NAME.")
 def profiles_new(
     name: Annotated[str, typer.Argument(help="Name of the new profile (a file NAME.yaml).")],
     folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path(

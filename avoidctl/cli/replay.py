@@ -15,8 +15,10 @@ from avoidctl.cli.options import (
     RelOpt,
     SetOpt,
     build_pipeline,
+    choice,
     console,
     load_setup,
+    metavar,
     usage_error,
 )
 from avoidctl.step.names import Dominance, RelationshipName
@@ -68,10 +70,18 @@ def replay(
     ] = None,
     compare: Annotated[
         CompareOpt | None,
-        typer.Option(help="Replay under every relationship, or every Dominance, and compare."),
+        typer.Option(
+            parser=choice(CompareOpt),
+            metavar=metavar(CompareOpt),
+            help="Replay under every relationship, or every Dominance, and compare.",
+        ),
     ] = None,
     compare_profiles: Annotated[
-        str | None, typer.Option(help="Replay under each of these profiles (A,B,...) and compare.")
+        str | None,
+        typer.Option(
+            metavar="A,B,...",
+            help="Replay under each of these profiles and compare (not with --compare).",
+        ),
     ] = None,
     calibration: Annotated[
         Path | None,
@@ -106,6 +116,8 @@ def replay(
     if out is not None:
         check_output_path(out, "--out", not_same_as=log)
     distance_log = read_distance_log(log)
+    if compare is not None and compare_profiles is not None:
+        raise usage_error("--compare and --compare-profiles do not go together: give one")
     if compare is not None or compare_profiles is not None:
         if out is not None:
             raise usage_error("--out writes one replay's frames; it does not go with a comparison")

@@ -12,7 +12,7 @@ sim_app = typer.Typer(
 )
 
 
-@sim_app.command("arduino")
+@sim_app.command("arduino", short_help="Serve a virtual Arduino + HC-SR04 on a pty.")
 def sim_arduino(
     scenario: Annotated[
         str,
@@ -35,7 +35,7 @@ def sim_arduino(
     _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
 
 
-@sim_app.command("mycobot")
+@sim_app.command("mycobot", short_help="Serve a virtual myCobot 280 on a pty.")
 def sim_mycobot(
     link: Annotated[
         Path | None, typer.Option(help="Also reachable at this path (a symlink).")

@@ -40,9 +40,7 @@ MAX_KEYFRAMES = 1000
 
 
 class Keyframe(StrictModel):
-    t: Annotated[
-        float, Field(ge=0, le=MAX_MOTION_S, description="seconds from the motion's start")
-    ]
+    t: Annotated[float, Field(ge=0, le=MAX_MOTION_S, description="seconds from the motion's start")]
     joints: Joints = Field(description="J1..J6 degrees: offsets from neutral unless absolute")
 
 

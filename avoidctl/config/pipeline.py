@@ -27,11 +27,11 @@ from avoidctl.config.motion import (
     load_motion,
     resolve_motion_path,
 )
+from avoidctl.config.overrides import apply_overrides
 from avoidctl.config.profile import (
     LoadedProfile,
     Profile,
     Safety,
-    apply_overrides,
     load_profile,
     resolved,
 )

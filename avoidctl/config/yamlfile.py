@@ -113,6 +113,8 @@ def parse_yaml(text: str, source: str) -> YamlDocument:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
         what = exc.problem or exc.context or "invalid YAML"
+        if "tab character" in what:  # libyaml's words for it are hard to act on
+            what = "tabs are not allowed for indentation; use spaces"
         if exc.context and exc.context_mark is not None and exc.context_mark is not mark:
             what = f"{what} ({exc.context} started at line {exc.context_mark.line + 1})"
         raise InputError(Problem(f"YAML: {what}", source=source, line=line)) from None

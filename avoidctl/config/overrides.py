@@ -1,0 +1,68 @@
+"""``--set KEY=VALUE``: one profile value changed for one run, on the profile's raw data
+before it is validated, so an override is checked exactly as the file would be."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+from avoidctl.config.profile import Relationship
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.names import RelationshipName
+
+
+def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
+    """A copy of the raw profile data with each ``KEY=VALUE`` set.
+
+    ``friend.tolerance`` is short for ``relationships.friend.tolerance``. The value is read
+    as YAML (so ``0.9``, ``true`` and ``[1, 2]`` mean what they look like). Setting ``a`` or
+    ``b`` of a relationship given by anchors replaces the anchors with the fitted pair.
+    """
+    if not isinstance(data, dict):
+        raise InputError("the profile is not a mapping; cannot apply --set")
+    out: dict[str, Any] = copy.deepcopy(data)
+    for item in overrides:
+        key, value = _split_override(item)
+        parts = key.split(".")
+        if parts[0] in RelationshipName.__members__:
+            parts = ["relationships", *parts]
+        node: Any = out
+        for part in parts[:-1]:
+            child = node.get(part) if isinstance(node, dict) else None
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise InputError(Problem(f"{part!r} is not a section", field=f"--set {item}"))
+            node = child
+        if parts[:1] == ["relationships"] and parts[-1] in ("a", "b") and "anchors" in node:
+            _anchors_to_ab(node, item)
+        node[parts[-1]] = value
+    return out
+
+
+def _split_override(item: str) -> tuple[str, Any]:
+    import yaml
+
+    key, sep, raw = item.partition("=")
+    if not sep or not key.strip():
+        raise InputError(
+            Problem("expected KEY=VALUE, e.g. friend.tolerance=0.9", field=f"--set {item}")
+        )
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else None
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
+def _anchors_to_ab(node: dict[str, Any], item: str) -> None:
+    try:
+        rel = Relationship.model_validate(
+            {**node, "personal_space_cm": 1, "tolerance": 1, "max_dislike": 2}
+        )
+    except Exception:
+        raise InputError(
+            Problem("the anchors of this relationship are invalid", field=f"--set {item}")
+        ) from None
+    node["a"], node["b"] = rel.curve()
+    del node["anchors"]
