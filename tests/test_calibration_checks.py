@@ -40,7 +40,6 @@ def pairs_csv(path: Path, raw_of: dict[float, float]) -> Path:
     ("raw_of", "field", "figure"),
     [
         ({10: 5, 30: 15, 60: 30, 120: 60}, "scale", "distance = 2 * raw + 0 cm"),  # inches?
-        ({10: 50, 30: 30, 60: 0.5 + 2}, "scale", "* raw +"),  # readings fall: scale < 0
         ({10: 20, 30: 40, 60: 70, 120: 130}, "offset_cm", "distance = 1 * raw - 10 cm"),
         ({10: 10, 30: 36, 60: 60, 120: 120}, "residual_cm", "at 30 cm"),  # held at 36 cm
     ],
@@ -60,6 +59,18 @@ def test_an_implausible_fit_is_shown_and_not_saved(
     )
     assert forced.returncode == 0, forced.stderr
     assert json.loads(out.read_text())["scale"] == json.loads(forced.stdout)["scale"]
+
+
+def test_force_never_saves_a_scale_no_reader_would_load(tmp_path: Path) -> None:
+    """Readings that fall as the object moves away fit a negative scale: shown, and not
+    saved even with --force, since run and replay would refuse the file."""
+    pairs = pairs_csv(tmp_path / "pairs.csv", {10: 50, 30: 30, 60: 2.5})
+    out = tmp_path / "cal.json"
+    for extra in ([], ["--force"]):
+        result = run_cli("calibrate", "sensor", "--from-csv", str(pairs), "--out", str(out), *extra)
+        assert result.returncode == 2, result.stdout + result.stderr
+        assert "pairs.csv: scale: " in result.stderr and not out.exists()
+        assert "--force" not in result.stderr  # no way around it is offered
 
 
 def test_the_limits_are_those_the_help_states() -> None:

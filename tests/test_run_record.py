@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -148,3 +149,47 @@ def test_replay_into_a_closed_pipe_stops_quietly(tmp_path: Path, rows_in_log: in
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=60) == 1
     assert err == ""
+
+
+def test_under_nohup_a_hang_up_is_ignored(tmp_path: Path, arm: VirtualMyCobot) -> None:
+    """`nohup avoidctl run ...`: SIGHUP was set to be ignored, and stays so; the run goes
+    on until it is stopped otherwise."""
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(300.0)) as sensor:
+        env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(tmp_path / "config")}
+        command = [sys.executable, "-m", "avoidctl", "run", "--sensor", sensor.path]
+        command += ["--arm", arm.path, "--no-live", "--log", str(log)]
+        proc = subprocess.Popen(
+            command,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN),
+        )
+        wait_rows(log, 10)
+        proc.send_signal(signal.SIGHUP)
+        wait_rows(log, len(rows(log)) + 10)  # still running
+        proc.send_signal(signal.SIGINT)
+        code, _out, err = finish(proc)
+    assert code == 130, err
+    assert json.loads(log.with_suffix(".json").read_text())["end_reason"] == "SIGINT"
+
+
+def test_sim_applies_a_calibration_given_to_it(tmp_path: Path) -> None:
+    calibration = tmp_path / "cal.json"
+    calibration.write_text('{"scale": 1.1, "offset_cm": -3.0}', encoding="utf-8")
+    log = tmp_path / "run.csv"
+    result = run_cli(
+        "run", "--sim", "--duration", "1", "--no-live", "--log", str(log),
+        "--calibration", str(calibration), cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert str(calibration) in result.stdout  # named in the briefing
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["calibration"]["scale"] == 1.1 and side["calibration"]["offset_cm"] == -3.0
+    missing = run_cli(
+        "run", "--sim", "--duration", "1", "--log", str(tmp_path / "b.csv"),
+        "--calibration", str(tmp_path / "nope.json"), cwd=tmp_path,
+    )  # fmt: skip
+    assert missing.returncode == 2 and "nope.json" in missing.stderr

@@ -373,3 +373,43 @@ def test_replay_switches_pipeline_after_the_frame_as_the_live_loop(
     assert got == expected
     _, figure = trace(first, distance_log, "x", switches=[(switch_at, second)])
     assert figure.s == [e[1] for e in expected]
+
+
+@pytest.mark.parametrize(
+    "calibration", ['{"scale": 0, "offset_cm": 0}', '{"scale": NaN, "offset_cm": 0}']
+)
+def test_a_sidecar_with_a_calibration_no_file_could_hold_is_an_error(
+    recorded: Path, tmp_path: Path, calibration: str
+) -> None:
+    log = copy_run(recorded, tmp_path / "run")
+    side = log.with_suffix(".json")
+    data = json.loads(side.read_text())
+    data["calibration"] = "@"
+    side.write_text(json.dumps(data).replace('"@"', calibration))
+    result = run_cli("replay", str(log), cwd=tmp_path)
+    assert result.returncode == 2, result.stdout
+    assert "run.json: calibration.scale" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_set_on_replay_adds_to_the_runs_own_set_values(recorded: Path, tmp_path: Path) -> None:
+    """The run ran with --set decay=0.8: a replay asking "and if e_th were 0.9" keeps it."""
+    log = copy_run(recorded, tmp_path / "run")
+    side = log.with_suffix(".json")
+    data = json.loads(side.read_text())
+    data["overrides"] = ["decay=0.8"]
+    side.write_text(json.dumps(data))
+    result = run_cli("replay", str(log), "--set", "friend.tolerance=0.9", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "e_th 0.9" in result.stdout and "c 0.8" in result.stdout
+
+
+def test_another_runs_sidecar_by_name_is_said(recorded: Path, tmp_path: Path) -> None:
+    """Same frame count, another log's name inside: replay goes on, and says so."""
+    log = copy_run(recorded, tmp_path / "run")
+    side = log.with_suffix(".json")
+    data = json.loads(side.read_text())
+    data["log"] = "runs/someone-else.csv"
+    side.write_text(json.dumps(data))
+    result = run_cli("replay", str(log), "--json", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "written for someone-else.csv, not run.csv" in result.stderr

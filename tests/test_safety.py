@@ -131,6 +131,7 @@ def test_a_reload_mid_avoidance_waits_for_it_and_never_jumps(
         profile.write_text(moved, encoding="utf-8")
         code, out, err = finish(proc)
     assert code == 0, err
+    assert "profile edit read; it takes effect when this avoidance ends" in out
     reloaded = re.search(r"profile reloaded from .* at frame (\d+)", out)
     assert reloaded, out
     at = int(reloaded.group(1))

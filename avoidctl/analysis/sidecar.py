@@ -27,8 +27,10 @@ class _Fields(BaseModel):
 
 
 class _Calibration(_Fields):
-    scale: float
-    offset_cm: float
+    """As a calibration file is checked: a positive, finite scale and a finite offset."""
+
+    scale: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    offset_cm: Annotated[float, Field(allow_inf_nan=False)]
 
 
 class _Reload(_Fields):
@@ -61,13 +63,15 @@ class RunSettings:
     source: Sources
     reloads: list[tuple[int, Sources]]  # the frame after which each reload took effect
     finished: bool  # the run wrote its end (frames, reloads): it was not killed
+    log_name: str  # the log beside it
+    recorded_log: str  # the log's name when the run wrote it
 
     def setups(self, overrides: list[str] | None = None) -> tuple[Setup, list[tuple[int, Setup]]]:
         """The setup the run started with and each it reloaded, from the stored files only,
-        under the run's overrides, or under ``overrides`` given instead (a motion these
-        name that the run did not read is then looked up as ``load`` would)."""
+        under the run's overrides and then ``overrides`` given on top (a motion these name
+        that the run did not read is then looked up as ``load`` would)."""
         given = overrides is not None
-        sets = overrides if overrides is not None else self.overrides
+        sets = [*self.overrides, *(overrides or [])]  # the run's, then those given (they win)
         where = str(self.sidecar)
 
         def setup(sources: Sources) -> Setup:
@@ -136,6 +140,8 @@ def read_sidecar(log: Path, frames: int) -> RunSettings | None:
         source=side.source,
         reloads=[(r.frame, r.source) for r in side.reloads],
         finished=side.frames is not None,
+        log_name=log.name,
+        recorded_log=Path(side.log).name,
     )
 
 

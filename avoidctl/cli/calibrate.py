@@ -3,6 +3,7 @@ The hand-guided arm (servos released, then held again) that `calibrate pose` and
 record` use is in handguide.py."""
 
 import json
+import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -107,7 +108,10 @@ def calibrate_sensor(
         )
     result = cal.fit(stations, serial_number, port)
     source = None if from_csv is None else str(from_csv)
-    problems = [] if force else cal.implausible(result, source)
+    problems = cal.implausible(result, source)
+    usable = math.isfinite(result.offset_cm) and math.isfinite(result.scale) and result.scale > 0
+    if force and usable:  # --force saves an odd fit, never one no reader would load
+        problems = []
     if not as_json:
         _report(stations, result)
     if problems:
@@ -116,8 +120,8 @@ def calibrate_sensor(
                 *problems,
                 Problem(
                     f"{result.figures()}: not saved; check the distances and that the sensor "
-                    "sees the object square on, and calibrate again (or give --force to save "
-                    "it anyway)",
+                    "sees the object square on, and calibrate again"
+                    + (" (or give --force to save it anyway)" if usable else ""),
                     source=source,
                 ),
             ]

@@ -205,10 +205,10 @@ def _setups(
     run: "RunSettings | None", profile: str | None, sets: list[str] | None
 ) -> tuple["Setup", list[tuple[int, "Setup"]]]:
     """The setup to replay with and the run's reloads to switch to: the run's own files as
-    stored, unless --profile names another (then with the run's --set values unless
-    --set is given too, and no reloads)."""
+    stored, unless --profile names another (then no reloads); either way under the run's
+    --set values, then those given here (which win)."""
     if run is None or profile is not None:
-        overrides = sets if sets is not None or run is None else run.overrides
+        overrides = [*(run.overrides if run is not None else []), *(sets or [])]
         return load_setup(profile or "default", overrides), []
     from avoidctl.errors import InputError
 
@@ -223,6 +223,11 @@ def _setups(
         _warn(
             f"{', '.join(changed)} changed since the run; replaying with the files as the "
             f"run read them (stored in {run.sidecar})"
+        )
+    if run.recorded_log != run.log_name:
+        _warn(
+            f"{run.sidecar} says it was written for {run.recorded_log}, not {run.log_name}: "
+            "if the two were not renamed together, it is another run's"
         )
     if not run.finished:
         _warn(

@@ -70,13 +70,15 @@ def run(
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
-    Exit status: 0 at the end of --duration, 130 on Ctrl-C, 143 on SIGTERM, 3 when the
-    sensor is lost, 4 when the arm is lost, 2 for bad input, 1 when its output closes
-    (a pipe that ended) or on an unexpected error. On every stop the arm returns slowly
-    to neutral and stays powered with its servos held.
+    Exit status: 0 at the end of --duration; 130 on Ctrl-C, 143 on SIGTERM, 129 on
+    SIGHUP (a closed terminal; ignored under nohup), 131 on SIGQUIT; 3 when the sensor
+    is lost; 4 when the arm is lost (then no further command is sent); 5 when the log
+    cannot be written (a full disk); 2 for bad input; 1 when its output closes or on an
+    unexpected error. On every other stop the arm returns slowly to neutral and stays
+    powered with its servos held.
     """
-    from avoidctl.live.run import RunOptions
     from avoidctl.live.run import run as run_loop
+    from avoidctl.live.setup import RunOptions
 
     if sim and (sensor is not None or arm is not None):
         raise usage_error(

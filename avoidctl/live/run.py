@@ -12,7 +12,7 @@ import contextlib
 import signal
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from types import FrameType
@@ -23,16 +23,16 @@ import numpy as np
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
-from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
+from avoidctl.devices.sensor import Sensor, SensorLost
 from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.liveview import Snapshot, View, make_view
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
+from avoidctl.live.setup import RunOptions, calibrated, ports, say
 from avoidctl.live.timing import Ticker, Timing
 from avoidctl.step.animate import Animator, Pose, hold_neutral
 from avoidctl.step.envelope import Commands
-from avoidctl.step.names import PI_ARM_PORT
 from avoidctl.step.stages import StepState
 
 EXIT_OK = 0
@@ -42,23 +42,6 @@ EXIT_ARM_LOST = 4
 EXIT_LOG_FAILED = 5
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
 RELOAD_EVERY_FRAMES = 10
-
-
-@dataclass
-class RunOptions:
-    sensor: str | None = None
-    sensor_baud: int = 115200
-    arm: str = PI_ARM_PORT
-    arm_baud: int = 1_000_000
-    duration_s: float | None = None
-    log: Path | None = None
-    live: bool = True
-    sim: bool = False
-    overrides: list[str] = field(default_factory=list)
-    calibration: str | None = None  # a file, "none", or None for the sensor's saved one
-    sensor_reconnect_s: float = 3.0
-    arm_reply_timeout_s: float = 1.0
-    command_line: list[str] = field(default_factory=lambda: list(sys.argv))
 
 
 class _Stop:
@@ -89,7 +72,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     sensor: Sensor | None = None
     arm: Arm = NoArm()
     stop = _Stop()
-    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS}
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS if _not_ignored(sig)}
     view: View | None = None
     code = EXIT_OK
     reason = "duration"
@@ -100,11 +83,11 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     ticker = Ticker()
     reloads: list[dict[str, Any]] = []
     try:
-        sensor_port, sensor_serial, arm_port = _ports(pipeline, options, sims)
+        sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
         sensor = Sensor(sensor_port, options.sensor_baud)
         sensor.serial_number = sensor_serial
         sensor.open()
-        pipeline, calibration = _calibrated(pipeline, options, sensor_port, sensor_serial)
+        pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
@@ -165,7 +148,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         # the arm first: nothing that fails here (a terminal gone with SIGHUP, a full
         # disk) may keep it from halting and going back to neutral
         if code == EXIT_ARM_LOST:
-            _say(f"the arm is lost: {reason.removeprefix('arm lost: ')}")
+            say(f"the arm is lost: {reason.removeprefix('arm lost: ')}")
             arm_ok = False
         if arm_ok and sent is not None:
             try:
@@ -173,12 +156,12 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 _glide_to_neutral(sent, arm)
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
-                _say(reason)
+                say(reason)
         if view is not None:
             with contextlib.suppress(OSError):
                 view.close()
         if code == EXIT_LOG_FAILED:
-            _say(f"{reason}; the arm is at neutral, {record.rows} frames are in the log")
+            say(f"{reason}; the arm is at neutral, {record.rows} frames are in the log")
         if record.data:
             try:
                 record.write_sidecar(
@@ -193,7 +176,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                     reloads=reloads,
                 )
             except LogFailed as exc:
-                _say(str(exc))
+                say(str(exc))
         record.close()
         if sensor is not None:
             sensor.close()
@@ -210,45 +193,9 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     return code
 
 
-def _say(message: str) -> None:
-    """A line on standard error, if there still is one (SIGHUP may have closed it)."""
-    with contextlib.suppress(OSError):
-        print(f"avoidctl: {message}", file=sys.stderr, flush=True)
-
-
-def _calibrated(
-    pipeline: Pipeline, options: RunOptions, port: str, serial_number: str | None
-) -> tuple[Pipeline, dict[str, Any] | None]:
-    """The pipeline with the sensor's calibration applied before the clamp: the file given,
-    none, or the one saved for this sensor (by USB serial number, else by port), checked."""
-    from avoidctl.config import calibration as cal
-
-    if options.calibration == "none" or options.sim:
-        return pipeline, None
-    given = options.calibration
-    path = Path(given) if given else cal.find_for(serial_number, port, notify=_say)
-    if path is None:
-        return pipeline, None
-    found = cal.load(path)
-    setup, rel, dom = pipeline.setup, pipeline.relationship, pipeline.dominance
-    rebuilt = Pipeline.build(setup, rel, dom, (found.scale, found.offset_cm))
-    return rebuilt, {"path": str(path), "scale": found.scale, "offset_cm": found.offset_cm}
-
-
-def _ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str, str | None, str]:
-    if options.sim:
-        from avoidctl.devices.virtual.arduino import VirtualArduino
-        from avoidctl.devices.virtual.mycobot import VirtualMyCobot
-        from avoidctl.devices.virtual.scenes import approach
-
-        arduino = VirtualArduino(approach(), noise=True).start()
-        cobot = VirtualMyCobot(angles=list(pipeline.setup.loaded.profile.robot.neutral_deg)).start()
-        sims.extend([arduino, cobot])
-        return arduino.path, None, cobot.path
-    from avoidctl.config.calibration import serial_number_of
-
-    port, serial_number = (options.sensor, None) if options.sensor else detect_port()
-    return port, serial_number or serial_number_of(port), options.arm
+def _not_ignored(sig: signal.Signals) -> bool:
+    """A hang-up that ``nohup`` set to be ignored stays ignored: the run goes on."""
+    return not (sig == signal.SIGHUP and signal.getsignal(sig) == signal.SIG_IGN)
 
 
 @dataclass
@@ -350,6 +297,9 @@ def _loop(
                 view.message(f"{status}: {outcome}")
             elif outcome is not None:
                 pending = outcome  # a newer edit replaces one still waiting
+                if state.dislike.avoid_until > frame.frame + 1:
+                    status = "profile edit read; it takes effect when this avoidance ends"
+                    view.message(status)
             if pending is not None and state.dislike.avoid_until <= frame.frame + 1:
                 # between motions only (no avoidance playing on, even if another fires
                 # next): an avoidance plays out under the envelope it began in

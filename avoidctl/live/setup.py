@@ -1,0 +1,73 @@
+"""What a run is given and what it finds before its first frame: its options, the ports of
+its sensor and arm (real, found by USB, or virtual with --sim), and the sensor's
+calibration."""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.devices.sensor import detect_port
+from avoidctl.step.names import PI_ARM_PORT
+
+
+@dataclass
+class RunOptions:
+    sensor: str | None = None
+    sensor_baud: int = 115200
+    arm: str = PI_ARM_PORT
+    arm_baud: int = 1_000_000
+    duration_s: float | None = None
+    log: Path | None = None
+    live: bool = True
+    sim: bool = False
+    overrides: list[str] = field(default_factory=list)
+    calibration: str | None = None  # a file, "none", or None for the sensor's saved one
+    sensor_reconnect_s: float = 3.0
+    arm_reply_timeout_s: float = 1.0
+    command_line: list[str] = field(default_factory=lambda: list(sys.argv))
+
+
+def calibrated(
+    pipeline: Pipeline, options: RunOptions, port: str, serial_number: str | None
+) -> tuple[Pipeline, dict[str, Any] | None]:
+    """The pipeline with the sensor's calibration applied before the clamp: the file given,
+    none, or the one saved for this sensor (by USB serial number, else by port), checked."""
+    from avoidctl.config import calibration as cal
+
+    if options.calibration == "none" or (options.sim and options.calibration is None):
+        return pipeline, None  # a virtual sensor has no saved calibration of its own
+    given = options.calibration
+    path = Path(given) if given else cal.find_for(serial_number, port, notify=say)
+    if path is None:
+        return pipeline, None
+    found = cal.load(path)
+    setup, rel, dom = pipeline.setup, pipeline.relationship, pipeline.dominance
+    rebuilt = Pipeline.build(setup, rel, dom, (found.scale, found.offset_cm))
+    return rebuilt, {"path": str(path), "scale": found.scale, "offset_cm": found.offset_cm}
+
+
+def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str, str | None, str]:
+    if options.sim:
+        from avoidctl.devices.virtual.arduino import VirtualArduino
+        from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+        from avoidctl.devices.virtual.scenes import approach
+
+        arduino = VirtualArduino(approach(), noise=True).start()
+        cobot = VirtualMyCobot(angles=list(pipeline.setup.loaded.profile.robot.neutral_deg)).start()
+        sims.extend([arduino, cobot])
+        return arduino.path, None, cobot.path
+    from avoidctl.config.calibration import serial_number_of
+
+    port, serial_number = (options.sensor, None) if options.sensor else detect_port()
+    return port, serial_number or serial_number_of(port), options.arm
+
+
+def say(message: str) -> None:
+    """A line on standard error, if there still is one (SIGHUP may have closed it)."""
+    with contextlib.suppress(OSError):
+        print(f"avoidctl: {message}", file=sys.stderr, flush=True)
