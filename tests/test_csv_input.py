@@ -12,7 +12,7 @@ import pytest
 from avoidctl.analysis.distance_log import read_distance_log
 from avoidctl.config.calibration import stations_from_csv
 from avoidctl.errors import InputError
-from conftest import run_cli
+from conftest import EXAMPLES, run_cli
 
 BOM = b"\xef\xbb\xbf"
 
@@ -162,3 +162,22 @@ def test_an_undecodable_calibration_csv_is_a_clear_error(tmp_path: Path) -> None
     )
     assert result.returncode == 2 and "not a text CSV file" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_a_frame_log_cut_inside_its_last_row_is_refused(tmp_path: Path) -> None:
+    """A frame log's rows are written whole, so a last row with fewer fields than the
+    header was torn, even when the cut falls inside the distance (399.6 -> 39)."""
+    frames = tmp_path / "frames.csv"
+    made = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--out", str(frames))
+    assert made.returncode == 0, made.stderr
+    lines = frames.read_text().splitlines()
+    cut = lines[-1].split(",")
+    torn = tmp_path / "torn.csv"
+    torn.write_text("\n".join([*lines[:-1], ",".join(cut[:3])[:-1]]))
+    result = run_cli("replay", str(torn))
+    assert result.returncode == 2, result.stdout
+    assert f"torn.csv:{len(lines)}: the row has 3 of the header's 17 fields" in result.stderr
+    # a hand-made log may leave out trailing cells and its last newline: still read
+    plain = tmp_path / "plain.csv"
+    plain.write_text("time_s,distance_cm,note\n0.1,30,start\n0.2,31")
+    assert run_cli("replay", str(plain), "--json").returncode == 0

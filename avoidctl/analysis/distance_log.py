@@ -21,6 +21,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from avoidctl.analysis.frame_log import FRAME_COLUMNS
 from avoidctl.config.csvfile import check_width, opened
 from avoidctl.errors import InputError, Problem
 
@@ -67,6 +68,7 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
             raise InputError(
                 Problem(f"the header names {name} twice: which one to read?", source=source, line=1)
             )
+    whole = set(FRAME_COLUMNS) <= set(names)  # a frame log: avoidctl wrote every row whole
     d_index = names.index(column)
     t_index = names.index("time_s") if "time_s" in names else None
     # in a one-column log an empty line is a blank cell: a missing reading (pandas writes
@@ -75,7 +77,7 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
         cells = _one_column(handle.read())
         quick = None if cells is None else _numbers(cells, None)
     else:
-        quick = _columns(rows, len(names), d_index, t_index)
+        quick = _columns(rows, len(names), d_index, t_index, whole)
     if quick is not None:
         return DistanceLog(path, column, *quick)
     # something is off: go again row by row, to say which line it is on (a one-column log
@@ -90,7 +92,7 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
         line = rows.line_num
         if not row:
             continue
-        check_width(row, len(names), read, source, line)
+        check_width(row, len(names), read, source, line, whole=whole)
         readings.append(_number(row, d_index, column, source, line, blank_ok=True))
         if t_index is not None:
             t = _number(row, t_index, "time_s", source, line, blank_ok=False)
@@ -128,14 +130,16 @@ def _one_column(text: str) -> list[str] | None:
 
 
 def _columns(
-    rows: Iterator[list[str]], width: int, d_index: int, t_index: int | None
+    rows: Iterator[list[str]], width: int, d_index: int, t_index: int | None, whole: bool
 ) -> tuple[list[float | None], list[float] | None] | None:
     """The readings (and times) of a log with more columns when every row has them and
-    no row has more fields than the header's ``width``; None when any row does not."""
+    no row has more fields than the header's ``width`` (with ``whole``, exactly that
+    many); None when any row does not."""
     get = itemgetter(d_index) if t_index is None else itemgetter(d_index, t_index)
+    least = width if whole else 0
 
     def cells_of(row: list[str]) -> Any:
-        if len(row) > width:  # for the row-by-row reading to name
+        if not least <= len(row) <= width:  # for the row-by-row reading to name
             raise IndexError
         return get(row)
 

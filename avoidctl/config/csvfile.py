@@ -36,10 +36,25 @@ def opened(path: Path) -> Iterator[TextIO]:
 
 
 def check_width(
-    row: Sequence[str], width: int, columns: Sequence[tuple[str, int]], source: str, line: int
+    row: Sequence[str],
+    width: int,
+    columns: Sequence[tuple[str, int]],
+    source: str,
+    line: int,
+    *,
+    whole: bool = False,
 ) -> None:
     """``row`` has no more fields than the header's ``width`` and holds every column read
-    (name, index)."""
+    (name, index); with ``whole`` (a file avoidctl wrote), exactly ``width``."""
+    if whole and len(row) < width:
+        raise InputError(
+            Problem(
+                f"the row has {len(row)} of the header's {width} fields: avoidctl writes "
+                "whole rows, so this one was torn or cut",
+                source=source,
+                line=line,
+            )
+        )
     if len(row) > width:
         raise InputError(
             Problem(
