@@ -19,7 +19,7 @@ from avoidctl.config.motion import Motion
 from avoidctl.config.pipeline import avoidance_of, endurance_of, envelope_of, params_of
 from avoidctl.config.profile import Safety
 from avoidctl.step.animate import TEMPO_ONLY_FULL_AT, Animator, Pose, hold_neutral, sample
-from avoidctl.step.curve import ZERO, min_jerk
+from avoidctl.step.curve import ZERO, frames_for, min_jerk
 from avoidctl.step.envelope import Command, Commands, Envelope
 from avoidctl.step.model import AVOIDANCE, ENDURANCE, IDLE, Frame, Frames, Phase, State, advance
 from conftest import params, pipeline
@@ -351,3 +351,60 @@ def test_params_of_the_default_profile() -> None:
     assert p == pipe.params
     assert (p.tolerance, p.max_dislike, p.decay) == (2.0, 2.5, 0.7)
     assert (p.endurance_motion, p.avoidance_motion) == ("slumping", "escape")
+
+
+# --- what the survivors of a mutation run pointed at -----------------------------------
+
+
+def test_frames_for_counts_whole_frames() -> None:
+    assert [frames_for(x) for x in (0.0, 0.05, 0.1, 0.5, 0.55, 1.0, 2.34)] == [
+        1,
+        1,
+        1,
+        5,
+        6,
+        10,
+        24,
+    ]
+
+
+def test_an_endurance_loop_plays_its_keyframes() -> None:
+    """At full intensity the sway reaches its +4 deg keyframe within one loop (1 s) and
+    comes back: the loop clock runs at the tempo, the amplitude reaches 1."""
+    anim = animator(endurance_motion(), avoidance_motion("neutral"))
+    _, commands = anim.play(anim.start(), frames((Phase.endurance, 1.0, 40)))
+    j1 = offsets(commands)[:, 0]
+    assert j1[20:].max() == pytest.approx(4.0) and j1[20:].min() == pytest.approx(0.0)
+
+
+def test_an_avoidance_ending_inside_a_block_ends_there() -> None:
+    """Stepped as one block or as blocks of 1 and 60 (the live loop and replay), an
+    avoidance that began in the first block ends where its window does."""
+    p = params("friend")
+    readings: list[float | None] = [10.0] * 3 + [400.0] * 80
+    _, whole = advance(p, State(), readings)
+    state, first = advance(p, State(), readings[:3])
+    _, rest = advance(p, state, readings[3:])
+    phases = [*first.phase.tolist(), *rest.phase.tolist()]
+    assert phases == whole.phase.tolist()
+    fired_at = int(np.flatnonzero(whole.fired)[0])
+    ends = fired_at + p.avoidance_frames(float(whole.intensity[fired_at]))
+    assert (whole.phase[fired_at:ends] == AVOIDANCE).all() and whole.phase[ends] != AVOIDANCE
+
+
+def test_the_clamp_bounds_themselves_are_readings() -> None:
+    p = params("friend")
+    _, block = advance(p, State(), [p.min_cm, p.max_cm, p.min_cm - 0.01, p.max_cm + 0.01])
+    assert block.distance_cm.tolist() == [p.min_cm, p.max_cm, p.below_min_cm, p.above_max_cm]
+
+
+def test_an_avoidance_speed_never_falls_below_1_and_only_approaching_motions_are_capped() -> None:
+    slow = avoidance_of(avoidance_motion("neutral"), NEUTRAL, envelope_of(SAFETY), 1.0, 0.001)
+    assert slow.speed(0.0) == 1 and slow.speed(1.0) == 1
+    toward = endurance_motion().model_copy(update={"approaches_person": True})
+    anim = animator(toward, avoidance_motion("neutral"))  # the avoidance does not approach
+    anim = replace(anim, avoidance=replace(anim.avoidance, speed_max=80, speed_min=80))
+    _, commands = anim.play(
+        anim.start(), frames((Phase.endurance, 1.0, 3), (Phase.avoidance, 1.0, 3))
+    )
+    assert commands.speeds.tolist() == [30, 30, 30, 80, 80, 80]  # not capped to 50 at all
