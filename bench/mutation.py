@@ -12,13 +12,14 @@ detected), and *survives* when they all pass; "no test" marks a survivor whose f
 no selected test calls at all. Score = (killed + timed out) / mutants.
 
 What is mutated and which tests run is `[tool.mutmut]` in pyproject.toml: the fast,
-in-process tests of tests/test_model.py, test_motion.py, test_safety.py and
-test_replay.py. A test that starts `python -m avoidctl` imports the unmutated install, so
-it can never kill a mutant: bench/mutation_plugin.py (loaded by mutmut's pytest runs)
-deselects every test that reaches `subprocess`, and fails any selected test that starts
-a process all the same. mutmut itself checks that the tests import the mutated copy
-(its "forced fail" run makes every mutated function raise and stops unless tests fail),
-and the plugin stops the run if avoidctl is imported from anywhere but mutants/.
+in-process tests of tests/test_model.py, test_motion.py, test_safety.py, test_replay.py
+and test_step_properties.py. A test that starts `python -m avoidctl` imports the
+unmutated install, so it can never kill a mutant: bench/mutation_plugin.py (loaded by
+mutmut's pytest runs) deselects every test that reaches `subprocess`, and fails any
+selected test that starts a process all the same. mutmut itself checks that the tests
+import the mutated copy (its "forced fail" run makes every mutated function raise and
+stops unless tests fail), and the plugin stops the run if avoidctl is imported from
+anywhere but mutants/.
 
 Printed: per module, mutants, killed, survived (and of those, no test), timed out, score;
 the tests that were left out and why; every survivor with its line and its change as a
