@@ -408,3 +408,23 @@ def test_an_avoidance_speed_never_falls_below_1_and_only_approaching_motions_are
         anim.start(), frames((Phase.endurance, 1.0, 3), (Phase.avoidance, 1.0, 3))
     )
     assert commands.speeds.tolist() == [30, 30, 30, 80, 80, 80]  # not capped to 50 at all
+
+
+def test_frames_made_one_by_one_keep_their_numbers_and_flags() -> None:
+    p = params("friend")
+    state, _ = advance(p, State(), [30.0] * 4)
+    _, block = advance(p, state, [10.0] * 6)
+    assert block.first == 5 and block.fired.dtype == np.bool_ and block.fired.any()
+    again = Frames.of([block.frame(i) for i in range(len(block))])
+    assert again.first == 5 and again.frame(0).frame == 5
+    _, empty = advance(p, state, [])
+    assert empty.n.size == empty.s.size == empty.distance_cm.size == 0
+
+
+def test_going_to_neutral_is_never_capped_as_an_approach() -> None:
+    """The way to neutral goes at the neutral speed even when it is above the strike cap:
+    it never heads for the person."""
+    anim = replace(animator(endurance_motion(), avoidance_motion("neutral")), neutral_speed=70)
+    away = Pose(offset=(20.0, 0, 0, 0, 0, 0), sent=(20.0, -10.0, -50.0, -30.0, 0.0, 0.0))
+    _, command = hold_neutral(anim, away)
+    assert command.speed == 70
