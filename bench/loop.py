@@ -12,6 +12,7 @@ running figures cost per frame after a thousand and after a million frames.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import platform
@@ -19,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -29,14 +31,22 @@ from avoidctl.live.timing import Timing
 NEUTRAL = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
 
 
-def bench_loop(seconds: float) -> dict[str, Any]:
+@contextlib.contextmanager
+def bench_devices() -> Iterator[tuple[Path, VirtualArduino, VirtualMyCobot]]:
+    """A scratch folder, and a virtual Arduino (a hand held at 10 cm for 20 s, so targets
+    stream every frame) and a virtual myCobot at neutral."""
     scene: list[float | None] = [400.0] * 20 + [10.0] * 200 + [400.0] * 50
     with (
         tempfile.TemporaryDirectory() as folder,
         VirtualArduino(scene) as sensor,
         VirtualMyCobot(angles=NEUTRAL) as arm,
     ):
-        log = Path(folder) / "bench.csv"
+        yield Path(folder), sensor, arm
+
+
+def bench_loop(seconds: float) -> dict[str, Any]:
+    with bench_devices() as (folder, sensor, arm):
+        log = folder / "bench.csv"
         command = [
             sys.executable,
             "-m",

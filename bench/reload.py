@@ -30,11 +30,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from loop import NEUTRAL, machine
+from loop import bench_devices, machine
 
 from avoidctl.config.pipeline import Pipeline, load
-from avoidctl.devices.virtual.arduino import VirtualArduino
-from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.errors import InputError
 
 REPO = Path(__file__).resolve().parent.parent
@@ -103,15 +101,10 @@ def strategies(path: Path) -> dict[str, Any]:
 
 
 def real_run(seconds: float, edit: Path | None) -> dict[str, Any]:
-    scene: list[float | None] = [400.0] * 20 + [10.0] * 200 + [400.0] * 50
-    with (
-        tempfile.TemporaryDirectory() as folder,
-        VirtualArduino(scene) as sensor,
-        VirtualMyCobot(angles=NEUTRAL) as arm,
-    ):
-        profile = Path(folder) / "mine.yaml"
+    with bench_devices() as (folder, sensor, arm):
+        profile = folder / "mine.yaml"
         profile.write_text((REPO / "personalities" / "default.yaml").read_text())
-        log = Path(folder) / "run.csv"
+        log = folder / "run.csv"
         command = [sys.executable, "-m", "avoidctl", "run", "--sensor", sensor.path]
         command += ["--arm", arm.path, "--duration", str(seconds), "--no-live"]
         command += ["--log", str(log), "--profile", str(profile), "-r", "friend", "-d", "high"]

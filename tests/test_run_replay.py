@@ -5,8 +5,10 @@ error, not a silent fallback."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
+import subprocess
 import time
 from collections.abc import Iterator
 from dataclasses import replace
@@ -262,19 +264,27 @@ def test_a_run_renamed_with_its_sidecar_replays_and_another_logs_does_not(
     assert run_cli("replay", str(short), "--ignore-sidecar").returncode == 0
 
 
-def test_a_hot_reload_replays_at_its_frame(tmp_path: Path) -> None:
-    """The profile edited mid-run: the replay switches to the reloaded profile after the
-    very frame the run did, carrying the step's state, so every frame is the run's."""
-    profile = study_folder(tmp_path)
+@contextlib.contextmanager
+def reloading_run(folder: Path, *args: str) -> Iterator[tuple[subprocess.Popen[str], Path, Path]]:
+    """A run in a study folder (a friend's hand at 30 cm) whose profile is edited at its
+    tenth frame (tolerance 2.9: taken in when the strike under way ends)."""
+    profile = study_folder(folder)
     text = profile.read_text()
-    log = tmp_path / "run.csv"
+    log = folder / "run.csv"
     with (
         VirtualArduino(hand_at(30.0)) as sensor,
         VirtualMyCobot(angles=[0.0, -10.0, -50.0, -30.0, 0.0, 0.0]) as arm,
     ):
-        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), "--duration", "8")
+        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile), *args)
         wait_rows(log, 10)
         profile.write_text(text.replace(TOLERANCE, "    tolerance: 2.9  ", 1))
+        yield proc, log, profile
+
+
+def test_a_hot_reload_replays_at_its_frame(tmp_path: Path) -> None:
+    """The profile edited mid-run: the replay switches to the reloaded profile after the
+    very frame the run did, carrying the step's state, so every frame is the run's."""
+    with reloading_run(tmp_path, "--duration", "8") as (proc, log, profile):
         code, _out, err = finish(proc)
     assert code == 0, err
     # the file is as the reload read it: nothing to warn of
@@ -305,16 +315,7 @@ def test_a_killed_run_keeps_its_reloads(tmp_path: Path) -> None:
     """kill -9 after a hot reload: the sidecar already holds the reload (it is written
     when the reload is applied), so the log still replays as it ran, with a warning that
     the sidecar has no end."""
-    profile = study_folder(tmp_path)
-    text = profile.read_text()
-    log = tmp_path / "run.csv"
-    with (
-        VirtualArduino(hand_at(30.0)) as sensor,
-        VirtualMyCobot(angles=[0.0, -10.0, -50.0, -30.0, 0.0, 0.0]) as arm,
-    ):
-        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile))
-        wait_rows(log, 10)
-        profile.write_text(text.replace(TOLERANCE, "    tolerance: 2.9  ", 1))
+    with reloading_run(tmp_path) as (proc, log, _profile):
         deadline = time.monotonic() + 20
         while not sidecar_of(log).get("reloads"):
             assert time.monotonic() < deadline, "the reload never reached the sidecar"
