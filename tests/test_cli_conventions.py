@@ -74,3 +74,10 @@ def test_a_tab_in_yaml_says_to_use_spaces(tmp_path: Path) -> None:
     result = run_cli("profiles", "validate", str(profile))
     assert result.returncode == 2
     assert f"{profile}:2: YAML: tabs are not allowed for indentation; use spaces" in result.stderr
+
+
+def test_a_mistyped_profile_or_motion_name_gets_a_suggestion() -> None:
+    result = run_cli("replay", str(EXAMPLE), "-p", "defualt")
+    assert result.returncode == 2 and "did you mean 'default'?" in result.stderr
+    result = run_cli("motions", "show", "jiter")
+    assert result.returncode == 2 and "did you mean 'jitter'?" in result.stderr

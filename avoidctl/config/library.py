@@ -7,6 +7,7 @@ wins over the installed default without touching it.
 
 from __future__ import annotations
 
+import difflib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,12 +76,15 @@ def resolve(kind: Kind, name_or_path: str, option: str) -> Path:
     if found is None:
         from avoidctl.errors import InputError, Problem
 
-        names = ", ".join(e.name for e in entries(kind)) or "none"
+        known = [e.name for e in entries(kind)]
         looked = ", ".join(str(d) for d in search_dirs(kind))
         what = "profile" if kind == "personalities" else kind.removesuffix("s")
+        close = difflib.get_close_matches(name_or_path, known, n=1, cutoff=0.6)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
         raise InputError(
             Problem(
-                f"no {what} named {name_or_path!r} (looked in {looked}); available: {names}",
+                f"no {what} named {name_or_path!r} (looked in {looked}); available: "
+                f"{', '.join(known) or 'none'}{hint}",
                 field=option,
             )
         )
