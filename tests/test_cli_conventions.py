@@ -81,3 +81,18 @@ def test_a_mistyped_profile_or_motion_name_gets_a_suggestion() -> None:
     assert result.returncode == 2 and "did you mean 'default'?" in result.stderr
     result = run_cli("motions", "show", "jiter")
     assert result.returncode == 2 and "did you mean 'jitter'?" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("setting", "meant"),
+    [
+        ("friend.tolerence=0.9", "tolerance"),
+        ("deacy=0.5", "decay"),
+        ("safety.max_stp_deg=3", "max_step_deg"),
+        ("friend.anchors=[{distanse_cm: 1, n: 1}, {distance_cm: 2, n: 0.5}]", "distance_cm"),
+    ],
+)
+def test_a_mistyped_set_key_gets_a_suggestion(setting: str, meant: str) -> None:
+    result = run_cli("replay", str(EXAMPLE), "--set", setting)
+    assert result.returncode == 2
+    assert f"unknown key (did you mean {meant!r}?)" in result.stderr

@@ -188,14 +188,15 @@ def validate(model: type[M], doc: YamlDocument, data: Any | None = None) -> M:
     try:
         return model.model_validate(payload)
     except ValidationError as exc:
-        raise InputError(_problems(doc, exc.errors())) from None
+        raise InputError(_problems(doc, exc.errors(), model)) from None
     except RecursionError:
         raise InputError(doc.problem((), "nested too deeply")) from None
 
 
-def _problems(doc: YamlDocument, errors: list[Any]) -> list[Problem]:
+def _problems(doc: YamlDocument, errors: list[Any], model: type[BaseModel]) -> list[Problem]:
     """One problem per error; an unknown key next to a missing one it resembles becomes a
-    single "did you mean" (a typo such as ``tolernace`` for ``tolerance``)."""
+    single "did you mean" (a typo such as ``tolernace`` for ``tolerance``), and any other
+    unknown key is told the known key it most resembles (a ``--set`` typo)."""
     import difflib
 
     located = [(_clean_loc(e["loc"]), e) for e in errors]
@@ -213,9 +214,39 @@ def _problems(doc: YamlDocument, errors: list[Any]) -> list[Problem]:
     for loc, e in located:
         if loc in meant:
             problems.append(doc.problem(loc, f"unknown key (did you mean {meant[loc]!r}?)"))
+        elif e["type"] == "extra_forbidden" and loc:
+            known = _fields_at(model, loc[:-1])
+            close = difflib.get_close_matches(str(loc[-1]), known, n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]!r}?" if close else "check its spelling"
+            problems.append(doc.problem(loc, f"unknown key ({hint})"))
         elif loc not in paired or e["type"] != "missing":
             problems.append(doc.problem(loc, _describe(e)))
     return problems
+
+
+def _fields_at(model: type[BaseModel], loc: tuple[int | str, ...]) -> list[str]:
+    """The keys the model takes at ``loc`` (through nested models, lists and optionals)."""
+    import typing
+
+    here: type[BaseModel] = model
+    for part in loc:
+        if isinstance(part, int):
+            continue  # an item of a list or tuple: the same element model
+        field = here.model_fields.get(part)
+        if field is None:
+            return []
+        inner: type[BaseModel] | None = None
+        todo: list[Any] = [field.annotation]
+        while todo and inner is None:  # the model inside X | None, list[X], Annotated
+            kind = todo.pop(0)
+            if isinstance(kind, type) and issubclass(kind, BaseModel):
+                inner = kind
+            else:
+                todo.extend(typing.get_args(kind))
+        if inner is None:
+            return []
+        here = inner
+    return list(here.model_fields)
 
 
 def _clean_loc(loc: tuple[int | str, ...]) -> tuple[int | str, ...]:
