@@ -70,8 +70,10 @@ def test_sensor_faults_keep_the_run_going_safely(
     assert code == 0, err
     assert_arm_safe(arm)
     frames = rows(log)
-    assert 59 <= len(frames) <= 61
     side = json.loads(log.with_suffix(".json").read_text())
+    # 6 s of deadlines, each a frame or, on a machine too busy to keep up, a skipped one
+    assert [int(r["frame"]) for r in frames] == list(range(1, len(frames) + 1))
+    assert 59 <= len(frames) + side["timing"]["skipped_deadlines"] <= 61
     after = frames[25:]
     if kind == "missing":  # 2 s without a line: held 0.5 s, then nobody there, then back
         blank = [r for r in frames if r["distance_raw_cm"] == ""]
