@@ -158,7 +158,13 @@ def motions_record(
 def motions_preview(
     name: Annotated[str, typer.Argument(help="Motion name or path.")],
     intensity: Annotated[
-        float, typer.Option(min=0.0, max=1.0, help="s/e_th for endurance, s/e_max for avoidance.")
+        float,
+        typer.Option(
+            min=0.0,
+            max=1.0,
+            metavar="0..1",
+            help="s/e_th for endurance, s/e_max for avoidance.",
+        ),
     ] = 1.0,
     out: Annotated[
         Path | None,

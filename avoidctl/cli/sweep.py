@@ -13,7 +13,9 @@ from avoidctl.cli.options import (
     JsonOpt,
     ProfileOpt,
     SetOpt,
+    choice,
     load_setup,
+    metavar,
     usage_error,
 )
 from avoidctl.step.names import RelationshipName
@@ -24,7 +26,14 @@ def sweep(
         list[Path], typer.Argument(metavar="LOG", help="One or more distance logs (CSV).")
     ],
     relationship: Annotated[
-        RelationshipName, typer.Option("--relationship", "-r", help="Who approaches (required).")
+        RelationshipName,
+        typer.Option(
+            "--relationship",
+            "-r",
+            parser=choice(RelationshipName),
+            metavar=metavar(RelationshipName),
+            help="Who approaches (required).",
+        ),
     ],
     param: Annotated[
         list[str],
