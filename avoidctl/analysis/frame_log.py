@@ -182,6 +182,16 @@ class FrameWriter:
         self.close()
 
 
+def child_process_context() -> (
+    multiprocessing.context.ForkContext | multiprocessing.context.SpawnContext
+):
+    """fork where there is one (a child starts in milliseconds, with what is loaded),
+    spawn elsewhere: for work taken off a process that must keep its pace."""
+    if "fork" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("spawn")
+
+
 class BackgroundFrameWriter:
     """A FrameWriter in a second process: a long replay computes its next blocks of
     frames while the last ones are printed, which on two cores takes most of the printing
@@ -192,12 +202,7 @@ class BackgroundFrameWriter:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        methods = multiprocessing.get_all_start_methods()
-        context = (
-            multiprocessing.get_context("fork")
-            if "fork" in methods
-            else multiprocessing.get_context("spawn")
-        )
+        context = child_process_context()
         self._blocks: Queue[Block | None] = context.Queue(self.QUEUED_BLOCKS)
         self._outcome: Queue[Outcome] = context.Queue()
         self._process = context.Process(

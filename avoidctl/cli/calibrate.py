@@ -3,7 +3,6 @@ The hand-guided arm (servos released, then held again) that `calibrate pose` and
 record` use is in handguide.py."""
 
 import json
-import math
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -109,7 +108,7 @@ def calibrate_sensor(
     result = cal.fit(stations, serial_number, port)
     source = None if from_csv is None else str(from_csv)
     problems = cal.implausible(result, source)
-    usable = math.isfinite(result.offset_cm) and math.isfinite(result.scale) and result.scale > 0
+    usable = result.usable
     if force and usable:  # --force saves an odd fit, never one no reader would load
         problems = []
     if not as_json:

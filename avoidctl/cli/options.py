@@ -18,9 +18,9 @@ if TYPE_CHECKING:
 E = TypeVar("E", bound=StrEnum)
 
 
-def choice(kind: type[E]) -> Callable[[str], E]:
-    """A parser for one of ``kind``'s values, in any case (`Friend`, `HIGH`), that names
-    the values and the closest one when the text is none of them."""
+def choice_option(kind: type[E], *names: str, help: str) -> Any:
+    """An option taking one of ``kind``'s values, in any case (`Friend`, `HIGH`), shown as
+    ``a|b|c``; a text that is none of them is named with the closest value."""
     values = [member.value for member in kind]
 
     def parse(text: str | E) -> E:
@@ -33,11 +33,7 @@ def choice(kind: type[E]) -> Callable[[str], E]:
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise typer.BadParameter(f"{text!r} is not one of {', '.join(values)}{hint}")
 
-    return parse
-
-
-def metavar(kind: type[StrEnum]) -> str:
-    return "|".join(member.value for member in kind)
+    return typer.Option(*names, parser=parse, metavar="|".join(values), help=help)
 
 
 ProfileOpt = Annotated[
@@ -53,21 +49,19 @@ ProfileOpt = Annotated[
 ]
 RelOpt = Annotated[
     RelationshipName | None,
-    typer.Option(
+    choice_option(
+        RelationshipName,
         "--relationship",
         "-r",
-        parser=choice(RelationshipName),
-        metavar=metavar(RelationshipName),
         help="Who approaches; default: the profile's own `relationship`.",
     ),
 ]
 DomOpt = Annotated[
     Dominance | None,
-    typer.Option(
+    choice_option(
+        Dominance,
         "--dominance",
         "-d",
-        parser=choice(Dominance),
-        metavar=metavar(Dominance),
         help="The robot's Dominance; default: the profile's own `dominance`.",
     ),
 ]

@@ -15,10 +15,9 @@ from avoidctl.cli.options import (
     RelOpt,
     SetOpt,
     build_pipeline,
-    choice,
+    choice_option,
     console,
     load_setup,
-    metavar,
     usage_error,
 )
 from avoidctl.step.names import Dominance, RelationshipName
@@ -70,9 +69,9 @@ def replay(
     ] = None,
     compare: Annotated[
         CompareOpt | None,
-        typer.Option(
-            parser=choice(CompareOpt),
-            metavar=metavar(CompareOpt),
+        choice_option(
+            CompareOpt,
+            "--compare",
             help="Replay under every relationship, or every Dominance, and compare.",
         ),
     ] = None,

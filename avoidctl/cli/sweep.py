@@ -13,9 +13,8 @@ from avoidctl.cli.options import (
     JsonOpt,
     ProfileOpt,
     SetOpt,
-    choice,
+    choice_option,
     load_setup,
-    metavar,
     usage_error,
 )
 from avoidctl.step.names import RelationshipName
@@ -27,13 +26,7 @@ def sweep(
     ],
     relationship: Annotated[
         RelationshipName,
-        typer.Option(
-            "--relationship",
-            "-r",
-            parser=choice(RelationshipName),
-            metavar=metavar(RelationshipName),
-            help="Who approaches (required).",
-        ),
+        choice_option(RelationshipName, "--relationship", "-r", help="Who approaches (required)."),
     ],
     param: Annotated[
         list[str],

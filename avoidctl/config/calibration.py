@@ -99,6 +99,11 @@ class Calibration:
         }
 
     @property
+    def usable(self) -> bool:
+        """What ``load`` accepts of it: a positive, finite scale and a finite offset."""
+        return math.isfinite(self.offset_cm) and math.isfinite(self.scale) and self.scale > 0
+
+    @property
     def rms_residual_cm(self) -> float:
         values = list(self.residual_cm.values())
         return math.sqrt(statistics.fmean(v * v for v in values)) if values else 0.0

@@ -9,25 +9,18 @@ reload is read (files over 1 MiB are refused unread), and only the finished pipe
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
 import time
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
+from avoidctl.analysis.frame_log import child_process_context
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
 from avoidctl.step.names import Dominance, RelationshipName
 
 RELOAD_TIMEOUT_S = 10.0
-
-
-def _context() -> multiprocessing.context.ForkContext | multiprocessing.context.SpawnContext:
-    """fork where there is one (the child starts in milliseconds), spawn elsewhere."""
-    if "fork" in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("spawn")
 
 
 def _reload(
@@ -77,7 +70,7 @@ class ProfileWatcher:
         if mtime == self._mtime or self._job is not None:
             return
         self._mtime = mtime
-        context = _context()
+        context = child_process_context()
         mine, theirs = context.Pipe(duplex=False)
         process = context.Process(
             target=_reload,

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import signal
-import sys
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -268,10 +267,9 @@ def _loop(
                 lost_since = None
                 view.message(f"sensor back on {sensor.port}")
             elif start - lost_since > options.sensor_reconnect_s:
-                print(
-                    f"avoidctl: the sensor on {sensor.port} is gone and did not come back "
-                    f"within {options.sensor_reconnect_s:g} s",
-                    file=sys.stderr,
+                say(
+                    f"the sensor on {sensor.port} is gone and did not come back "
+                    f"within {options.sensor_reconnect_s:g} s"
                 )
                 return EXIT_SENSOR_LOST, "sensor lost"
             read_at = time.monotonic()
@@ -292,17 +290,18 @@ def _loop(
             if frame.frame % RELOAD_EVERY_FRAMES == 0:
                 watcher.poll()
             outcome = watcher.take()
+            # an avoidance plays on into the next frame (even if another fires next, this
+            # one is over): a reload waits, so that it plays out under its own envelope
+            avoiding_on = state.dislike.avoid_until > frame.frame + 1
             if isinstance(outcome, InputError):
                 status = "profile edit rejected; running on the previous version"
                 view.message(f"{status}: {outcome}")
             elif outcome is not None:
                 pending = outcome  # a newer edit replaces one still waiting
-                if state.dislike.avoid_until > frame.frame + 1:
+                if avoiding_on:
                     status = "profile edit read; it takes effect when this avoidance ends"
                     view.message(status)
-            if pending is not None and state.dislike.avoid_until <= frame.frame + 1:
-                # between motions only (no avoidance playing on, even if another fires
-                # next): an avoidance plays out under the envelope it began in
+            if pending is not None and not avoiding_on:
                 pipeline, pending = pending, None
                 sent.animator = pipeline.animator
                 status = f"profile reloaded from {watcher.path} at frame {frame.frame}"
