@@ -5,8 +5,8 @@
 #   avoidctl profiles validate personalities/NAME.yaml
 name: default
 description: >-
-  The paper's robot: friend and acquaintance fitted to its worked examples,
-  stranger and partner chosen from Hall's proxemic zones.
+  The paper's robot: friend and acquaintance fitted to its worked examples, stranger
+  and partner from Hall's zones and the paper's rules: the less close, the later it avoids.
 relationship: friend    # who it faces unless --relationship says otherwise
 dominance: medium       # PAD Dominance: deep breathing / push away (Table I)
 decay: 0.7              # c, the paper's example value (s_t = n_t + 0.7 s_{t-1})
@@ -22,7 +22,7 @@ missing_reading:
   then_cm: 700          # then counts as nobody there (same as above_max_cm)
 median_window: 1        # median over the last N raw readings; 1 = off, as in the paper
 zone_n:                 # `calibrate curve --zone Z` fits n through Z's bounds (Hall):
-  near: 0.8             # n at the zone's near bound (as the stranger's anchor at 46 cm)
+  near: 0.8             # n at the zone's near bound: strongly disliked
   far: 0.2              # n at its far bound
 
 robot:
@@ -51,20 +51,56 @@ relationships:
   # anchors {distance_cm, n}; `avoidctl profiles show` prints the fitted values.
   # The paper's rule: a friend's e_th is lower and e_max higher than an acquaintance's,
   # and the gap e_max - e_th is smaller for an acquaintance (harder to show feelings).
+  #
+  # Who avoids first. For a hand held still at d, s_t = n(d) (1 - c^t) / (1 - c), and
+  # with one c for all four (none overrides decay) the first avoidance, the first frame
+  # with s_t > e_th, depends on r = n(d) / ((1 - c) e_th) alone: none if r <= 1 (s
+  # saturates at or below e_th), else the sooner the larger r. The paper: where true
+  # feelings are hard to express "the time to reach the limit becomes longer", and its
+  # honne/tatemae section warns against showing real feelings bluntly while the
+  # relationship is not close. So at every distance inside both personal spaces a
+  # stranger is avoided no sooner than an acquaintance, an acquaintance no sooner than a
+  # friend, a friend no sooner than a partner ("never" the latest of all). That holds if,
+  # wherever the closer of two avoids, the other's r is at most its r, and wherever it
+  # does not, the other's r is <= 1 (tests/test_relationship_order.py walks 5-120 cm).
+  #
+  # Closeness: each one's place on a scale from 0 to 1, strictly rising stranger <
+  # acquaintance < friend < partner (these are the defaults: 0, 1/3, 2/3, 1). `-r 0.5`
+  # is a relationship between two neighbours: ln a, b and ln e_th interpolated linearly
+  # (n a geometric blend), personal space, e_max, decay and gains linearly. Then ln r is
+  # linear in closeness, so the first avoidance at a fixed distance moves monotonically
+  # from one neighbour's to the other's (tests/test_closeness.py walks 0..1 by 0.01).
+  # With these values the first avoidance (stranger / acquaintance / friend / partner)
+  # is at frame 13 / 7 / 3 / 2 at 10 cm, never / 11 / 4 / 3 at 20 cm, never / never / 7
+  # / 5 at 30 cm; the robot avoids at all only closer than 11.8 / 22.3 / 34.5 / 40.3 cm.
+  #
+  # Stranger: the most disliked at every distance (n above the acquaintance's from 5 to
+  # 122 cm, and felt out to 213 cm), hidden the longest (e_th the highest): s stays below
+  # e_th unless the hand is closer than 11.8 cm, and even at 5 cm the robot avoids only
+  # at 1.0 s. For the order, n where the acquaintance stops avoiding (22.3 cm) must be
+  # <= (1 - c) e_th = 0.72: it is 0.68. (With 0.8 at 46 cm, n(30) was 0.93 and the robot
+  # avoided a stranger the soonest of all four: frames 3/4/5/8 at 10/20/30/50 cm.)
   stranger:
     anchors:
-      - {distance_cm: 46, n: 0.8}    # Hall: intimate/personal boundary, strongly disliked
-      - {distance_cm: 122, n: 0.4}   # Hall: personal/social boundary, still felt
+      - {distance_cm: 46, n: 0.6}    # Hall: intimate/personal bound (acquaintance: 0.47)
+      - {distance_cm: 122, n: 0.4}   # Hall: personal/social bound, still felt (acq.: 0.22)
     personal_space_cm: 213   # Hall: end of the social zone's close phase (122-213 cm)
-    tolerance: 2.4           # e_th above the acquaintance's: feelings hidden longest
-    max_dislike: 2.7         # e_max: the smallest gap (0.3) of all relationships
+    closeness: 0             # the far end of the scale
+    tolerance: 2.4           # e_th the highest: feelings hidden longest
+    max_dislike: 2.7         # e_max below the friend's (the paper), the smallest gap (0.3) of all;
+                             # not lowered to 2.5: that would only make its one late avoidance
+                             # blunter (intensity ~ e_th/e_max: 0.96 instead of 0.89)
     amplitude_gain: 0.7      # motions restrained before a stranger (the paper: gains follow social context)
     speed_gain: 0.8          # ...and slower
   acquaintance:
     anchors:
-      - {distance_cm: 30, n: 0.56}   # the paper: n ~ 0.56 at 30 cm (s saturates ~1.87 < e_th)
-      - {distance_cm: 20, n: 0.616}  # avoidance at frame 11 at 20 cm needs n in (0.612, 0.617]
+      # 0.556, not 0.555: both n(30) = 0.556 ~ 0.56 and s -> 0.556/0.3 = 1.853 ~ 1.85 to
+      # the paper's two places, where 0.555 sits on the rounding edge of 0.55/0.56
+      - {distance_cm: 30, n: 0.556}  # the paper: n ~ 0.56 at 30 cm, s saturates at 1.85 < e_th
+      - {distance_cm: 20, n: 0.614}  # frame 11 at 20 cm needs n in (0.6121, 0.6174]; the fit gives
+                                     # n(10) = 0.678, frame 7 at 10 cm (needs (0.6538, 0.6800])
     personal_space_cm: 122   # Hall: outer bound of the personal zone
+    closeness: 0.3333333333333333   # 1/3 (the default), written out to the last digit
     tolerance: 2.0           # e_th(acq), the paper's value
     max_dislike: 2.5         # e_max(acq): lower than the friend's; gap 0.5 < friend's 2.25
     amplitude_gain: 0.85     # somewhat restrained: feelings are harder to show
@@ -74,15 +110,26 @@ relationships:
       - {distance_cm: 30, n: 0.25}   # the paper: n ~ 0.25 at 30 cm (avoidance at frame 7)
       - {distance_cm: 10, n: 0.4}    # avoidance at frame 3 at 10 cm needs n in (0.342, 0.441]
     personal_space_cm: 76    # Hall: end of the personal zone's close phase (46-76 cm)
+    closeness: 0.6666666666666666   # 2/3 (the default)
     tolerance: 0.75          # e_th(friend), the paper's value
     max_dislike: 3.0         # e_max(friend): higher than the acquaintance's (the paper)
     amplitude_gain: 1.0      # the motions as designed
     speed_gain: 1.0          # the speeds as designed
+  # Partner: the close end, one step past the friend. The paper's friend-vs-acquaintance
+  # rule carried on, in the order the paper lists them (stranger, acquaintance, friend,
+  # partner): the closer, the easier casual rejection (e_th lower) and the greater the
+  # real tolerance (e_max higher). Disliked the least (n about 3/4 of the friend's at
+  # every distance, and only inside Hall's intimate zone) yet shown the soonest and the
+  # mildest (intensity ~ e_th/e_max = 0.13): the honne a partner can be shown. For the
+  # order, n >= (0.5/0.75) n(friend) wherever the friend avoids (closer than 34.5 cm).
+  # (With 0.2 at 10 cm and 0.02 at 46 cm the robot avoided a partner later than a friend
+  # at 5 cm and from 8 cm out, and never from 15 cm out: later than an acquaintance.)
   partner:
     anchors:
-      - {distance_cm: 10, n: 0.2}    # close contact still bothers a little
-      - {distance_cm: 46, n: 0.02}   # Hall: at the intimate zone's bound, almost nothing
+      - {distance_cm: 10, n: 0.3}    # close contact bothers, less than a friend's (0.4)
+      - {distance_cm: 30, n: 0.19}   # at 30 cm less than a friend's 0.25
     personal_space_cm: 46    # Hall: outer bound of the intimate zone
+    closeness: 1             # the close end of the scale
     tolerance: 0.5           # e_th lowest: casual rejection is easiest with a partner
     max_dislike: 4.0         # e_max highest: real tolerance is greatest
     amplitude_gain: 1.1      # most open: the fullest gestures

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import settings
 
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
@@ -20,6 +23,11 @@ from avoidctl.step.stages import StepState
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
 DEFAULT_PROFILE = REPO / "personalities" / "default.yaml"
+
+# no timing assertions in the suite: Hypothesis's per-example deadline is one, and a busy
+# machine (the suite runs on four workers) fails it for no fault of the code
+settings.register_profile("suite", deadline=None)
+settings.load_profile("suite")
 
 
 def run_cli(
@@ -75,3 +83,19 @@ def _isolated_config(
 ) -> None:
     """No test reads or writes the real user's config directory."""
     monkeypatch.setenv("AVOIDCTL_CONFIG_DIR", str(tmp_path_factory.mktemp("config")))
+
+
+HORIZON = 300  # a still hand's s is at its fixed point long before (0.7**300 ~ 1e-47)
+NEVER = math.inf  # the first avoidance of a hand that is never avoided: later than any
+
+
+def first_avoidance(pipe: Pipeline, distance_cm: float) -> float:
+    """The frame of the first avoidance for a hand held at ``distance_cm`` from the first
+    frame on, or NEVER: a constant-distance log stepped as replay steps one, through the
+    pipeline's ``Step.advance``."""
+    _, frames, _ = pipe.advance(pipe.start(), [distance_cm] * HORIZON)
+    fired = np.flatnonzero(frames.fired)
+    if len(fired):
+        return frames.first + int(fired[0])
+    assert frames.s[-1] == frames.s[-2] <= pipe.params.tolerance, "s still moving: horizon"
+    return NEVER

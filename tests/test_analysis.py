@@ -15,8 +15,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.analysis.distance_log import read_distance_log
+from avoidctl.analysis.grid import Grid, build_grid, parse_param
 from avoidctl.analysis.replay import replay, trace
-from avoidctl.analysis.sweep import avoidance_frames, parse_param, run_sweep
+from avoidctl.analysis.sweep import CHUNK_BYTES, STATE_BYTES, avoidance_frames, run_sweep
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.step.names import Dominance, RelationshipName
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
@@ -54,7 +55,8 @@ def test_sweep_agrees_exactly_with_replay_on_random_samples(tmp_path: Path) -> N
     logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
     setup = load(str(DEFAULT_PROFILE))
     params = [parse_param(spec) for spec in SWEEP_PARAMS]
-    rows = run_sweep(setup, params, RelationshipName.friend, Dominance.high, logs)
+    grid = build_grid(setup, params, RelationshipName.friend, Dominance.high)
+    rows = list(run_sweep(grid, logs))
     assert len(rows) == 2 * 5 * 3 * 2 * 3 * 2 * 2 * 2
     assert any(r["avoid_count"] > 3 for r in rows) and any(r["avoid_count"] == 0 for r in rows)
     rng = random.Random(3)
@@ -208,9 +210,8 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
     logs = [read_distance_log(Path(log))]
 
     def heatmap(x: str, y: str, metric: str) -> Any:
-        rows = run_sweep(
-            setup, [parse_param(x), parse_param(y)], RelationshipName.friend, None, logs
-        )
+        grid = build_grid(setup, [parse_param(x), parse_param(y)], RelationshipName.friend, None)
+        rows = list(run_sweep(grid, logs))
         return heatmap_figure(rows, x.partition("=")[0], y.partition("=")[0], metric)
 
     ax = heatmap("decay=0.5:0.9:0.1", "friend.tolerance=0.5:1:0.25", "first_avoid_frame").axes[0]
@@ -340,3 +341,95 @@ def test_replay_plot_cli(tmp_path: Path) -> None:
         "replay", str(EXAMPLES / "friend_hand_stays.csv"), "--plot", str(tmp_path / "fig.jpg")
     )
     assert bad.returncode == 2 and ".png" in bad.stderr
+
+
+def test_sweep_in_small_blocks_and_chunks_gives_the_same_rows(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The log read 64 rows at a time and the combinations computed a few at a time (a
+    tight memory budget) give every row as one block and one chunk do."""
+    import avoidctl.analysis.distance_log as distance_log
+
+    logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
+    setup = load(str(DEFAULT_PROFILE))
+    params = [parse_param(spec) for spec in SWEEP_PARAMS]
+    grid = build_grid(setup, params, RelationshipName.friend, Dominance.high)
+    whole = list(run_sweep(grid, logs))
+    monkeypatch.setattr(distance_log, "BLOCK_ROWS", 64)
+    chunks: list[int] = []
+    held = grid.count * (Grid.BYTES_PER_COMBINATION + STATE_BYTES)  # all of them, always
+    tight = (held + 20 * CHUNK_BYTES) / 2**20  # and room for a few more at a time
+    pieces = list(run_sweep(grid, logs, budget_mb=tight, progress=chunks.append))
+    assert pieces == whole
+    # each of the 4 groups (median window x hold) has 360 combinations: they went in
+    # chunks of at most 20, 64 frames at a time
+    assert max(chunks) <= 64 * 20
+    assert sum(chunks) == 2 * 1500 * grid.count  # and every frame of each was counted
+
+
+EXTENDED_PARAMS = [
+    "friend.approach_gain=0:1:0.5",
+    "friend.approach_ref_cm_s=50,150",
+    "approach_max_cm_s=100,300",
+    "decay=0.7,0.9",
+    "friend.tolerance=0.5,1.2",
+    "median_window=1,3",
+]
+
+
+@pytest.mark.parametrize("after", ["refire", "discharge"])
+def test_sweep_with_the_approach_term_and_a_discharge_agrees_exactly_with_replay(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, after: str
+) -> None:
+    """n times the approach factor, s discharged where an avoidance fires: the same
+    figures as replay, bit for bit, and the same in small blocks and chunks."""
+    import avoidctl.analysis.distance_log as distance_log
+
+    logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
+    profile = tmp_path / "profile.yaml"
+    text = DEFAULT_PROFILE.read_text(encoding="utf-8")
+    if after == "discharge":  # the factor is swept; its mode must be in the profile
+        text += "after_avoidance: {mode: discharge, factor: 0.5}\n"
+    profile.write_text(text, encoding="utf-8")
+    specs = EXTENDED_PARAMS + ["after_avoidance.factor=0,0.3,0.9"] * (after == "discharge")
+    params = [parse_param(spec) for spec in specs]
+    grid = build_grid(load(str(profile)), params, RelationshipName.friend, Dominance.high)
+    assert ("discharge" in grid.columns) == (after == "discharge")
+    assert "approach_gain" in grid.columns
+    rows = list(run_sweep(grid, logs))
+    assert len(rows) == 2 * grid.count
+    counts = {}
+    for row in rows:
+        key = tuple(row[p.key] for p in params if p.key != "friend.approach_gain")
+        counts.setdefault(key, {})[row["friend.approach_gain"], row["log"]] = row["avoid_count"]
+    assert any(c["1", log] > c["0", log] for c in counts.values() for (_, log) in c)
+    rng = random.Random(5)
+    by_log = {str(log.path): log for log in logs}
+    for row in rng.sample(rows, 30):
+        overrides = [f"{p.key}={row[p.key]}" for p in params]
+        pipe = Pipeline.build(
+            load(str(profile), overrides), RelationshipName.friend, Dominance.high
+        )
+        stats = replay(pipe, by_log[row["log"]]).stats()
+        assert {k: row[k] for k in STATS} == {k: stats[k] for k in STATS}, overrides
+    monkeypatch.setattr(distance_log, "BLOCK_ROWS", 64)
+    held = grid.count * (grid.bytes_per_combination + STATE_BYTES)
+    tight = (held + 8 * CHUNK_BYTES) / 2**20
+    assert list(run_sweep(grid, logs, budget_mb=tight)) == rows
+
+
+def test_sweep_of_the_approach_gain_on_the_command_line_equals_replay(tmp_path: Path) -> None:
+    log = walk_log(tmp_path / "walk.csv", 600, seed=12)
+    sweep = run_cli(
+        "sweep", str(log), "-r", "friend", "--param", "friend.approach_gain=0:1:0.5", "--json"
+    )
+    assert sweep.returncode == 0, sweep.stderr
+    rows = json.loads(sweep.stdout)
+    assert [row["friend.approach_gain"] for row in rows] == [0, 0.5, 1]
+    for row in rows:
+        setting = f"friend.approach_gain={row['friend.approach_gain']}"
+        replayed = json.loads(
+            run_cli("replay", str(log), "-r", "friend", "--json", "--set", setting).stdout
+        )
+        assert {k: row[k] for k in STATS} == {k: replayed[k] for k in STATS}
+    assert rows[2]["avoid_count"] >= rows[0]["avoid_count"]

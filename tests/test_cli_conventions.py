@@ -2,16 +2,57 @@
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from typer.core import TyperGroup
+from typer.main import get_command
 
+from avoidctl.cli.app import app
 from conftest import EXAMPLES, run_cli
 
 EXAMPLE = EXAMPLES / "friend_hand_stays.csv"
+
+
+def command_paths(group: TyperGroup, above: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    """Every command and group under ``group``, as the words that name it."""
+    paths = [above]
+    for name, command in group.commands.items():
+        if isinstance(command, TyperGroup):
+            paths += command_paths(command, (*above, name))
+        else:
+            paths.append((*above, name))
+    return paths
+
+
+ROOT = get_command(app)
+assert isinstance(ROOT, TyperGroup)
+EVERY_COMMAND = command_paths(ROOT)
+
+# what typer shows of a parameter's Python type: <str>, <float range>, <list[Path]>, ...
+PYTHON_TYPE = re.compile(
+    r"[<>\[\]]|\brange\b|\b(?:str|int|float|bool|Path|list|tuple|dict|datetime|None)\b"
+)
+
+
+def help_terms(command: tuple[str, ...]) -> list[str]:
+    """The left column of the Arguments and Options sections: each name with its metavar."""
+    shown = run_cli(*command, "--help")
+    assert shown.returncode == 0, shown.stderr
+    terms, listing = [], False
+    for line in shown.stdout.splitlines():
+        if line in ("Arguments:", "Options:"):
+            listing = True
+        elif not line.startswith(" "):
+            listing = False
+        elif listing and not line.startswith("   "):
+            terms.append(re.split(r"\s{2,}", line.strip())[0])
+    return terms
 
 
 @pytest.mark.parametrize("command", [[], ["replay"], ["profiles", "list"], ["calibrate", "sensor"]])
@@ -96,3 +137,56 @@ def test_a_mistyped_set_key_gets_a_suggestion(setting: str, meant: str) -> None:
     result = run_cli("replay", str(EXAMPLE), "--set", setting)
     assert result.returncode == 2
     assert f"unknown key (did you mean {meant!r}?)" in result.stderr
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND, ids=" ".join)
+def test_no_help_shows_a_python_type(command: tuple[str, ...]) -> None:
+    """Metavars are words (NAME|PATH, PORT, N, PATH, a|b|c), never `<str>` or `<list[Path]>`."""
+    terms = help_terms(command)
+    assert "-h, --help" in terms
+    assert [term for term in terms if PYTHON_TYPE.search(term)] == []
+
+
+RELATIONSHIPS = "stranger|acquaintance|friend|partner"
+OR_CLOSENESS = f"{RELATIONSHIPS}|0..1"  # a name, or a closeness on the profile's scale
+
+
+@pytest.mark.parametrize(
+    ("command", "term"),
+    [
+        (("replay",), f"-r, --relationship {OR_CLOSENESS}"),
+        (("replay",), "-d, --dominance low|medium|high"),
+        (("replay",), "--compare relationship|dominance"),
+        (("run",), f"-r, --relationship {OR_CLOSENESS}"),
+        (("sweep",), f"-r, --relationship {OR_CLOSENESS}"),
+        (("motions", "preview"), f"-r, --relationship {OR_CLOSENESS}"),
+        (("motions", "record"), "--kind endurance|avoidance"),
+        (("calibrate", "curve"), f"-r, --relationship {RELATIONSHIPS}"),
+        (("calibrate", "curve"), "--zone intimate|personal|social|public"),
+    ],
+)
+def test_a_fixed_set_shows_its_values_in_help(command: tuple[str, ...], term: str) -> None:
+    assert term in help_terms(command)
+
+
+def test_calibrate_curve_takes_a_relationship_in_any_case() -> None:
+    points = ("--point", "30:0.25", "--point", "10:0.4")
+    result = run_cli("calibrate", "curve", "-r", "FRIEND", *points, "--json")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["relationship"] == "friend"
+    result = run_cli("calibrate", "curve", "-r", "frend", *points)
+    assert result.returncode == 2
+    assert "'frend' is not one of stranger, acquaintance, friend, partner" in result.stderr
+    assert "did you mean 'friend'?" in result.stderr
+
+
+def test_a_zone_and_a_motion_kind_take_any_case(tmp_path: Path) -> None:
+    zone = run_cli("calibrate", "curve", "-r", "stranger", "--zone", "Personal", "--json")
+    assert zone.returncode == 0, zone.stderr
+    typo = run_cli("calibrate", "curve", "-r", "stranger", "--zone", "persnal")
+    assert typo.returncode == 2 and "did you mean 'personal'?" in typo.stderr
+    # the kind is read before anything else: a missing --dir is the first thing said
+    kind = run_cli("motions", "record", "new", "--kind", "AVOIDANCE", "--dir", "no", cwd=tmp_path)
+    assert kind.returncode == 2 and "the folder no does not exist (--dir)" in kind.stderr
+    typo = run_cli("motions", "record", "new", "--kind", "endurnce", cwd=tmp_path)
+    assert typo.returncode == 2 and "did you mean 'endurance'?" in typo.stderr

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from avoidctl.analysis.distance_log import read_distance_log
+from avoidctl.analysis.frame_log import FRAME_COLUMNS
 from avoidctl.config.calibration import stations_from_csv
 from avoidctl.errors import InputError
 from conftest import EXAMPLES, run_cli
@@ -25,7 +26,7 @@ def write(path: Path, *lines: str, bom: bool = True, newline: str = "\r\n") -> P
 
 def problem(path: Path) -> str:
     with pytest.raises(InputError) as caught:
-        read_distance_log(path)
+        list(read_distance_log(path).blocks())
     return str(caught.value)
 
 
@@ -176,7 +177,8 @@ def test_a_frame_log_cut_inside_its_last_row_is_refused(tmp_path: Path) -> None:
     torn.write_text("\n".join([*lines[:-1], ",".join(cut[:3])[:-1]]))
     result = run_cli("replay", str(torn))
     assert result.returncode == 2, result.stdout
-    assert f"torn.csv:{len(lines)}: the row has 3 of the header's 17 fields" in result.stderr
+    width = len(FRAME_COLUMNS)
+    assert f"torn.csv:{len(lines)}: the row has 3 of the header's {width} fields" in result.stderr
     # a hand-made log may leave out trailing cells and its last newline: still read
     plain = tmp_path / "plain.csv"
     plain.write_text("time_s,distance_cm,note\n0.1,30,start\n0.2,31")

@@ -81,7 +81,13 @@ def test_sensor_faults_keep_the_run_going_safely(
         assert frames[-1]["distance_raw_cm"] == "10.0"
     elif kind == "flood":  # ten times the lines, still one reading per frame
         assert side["sensor"]["readings"] > 3 * len(frames)
-        assert all(r["distance_raw_cm"] == "10.0" for r in after)
+        times = [float(r["time_s"]) for r in frames]
+        without = [
+            (k + 1, round(times[k] - times[k - 1], 4))
+            for k in range(25, len(frames))
+            if frames[k]["distance_raw_cm"] != "10.0"
+        ]
+        assert not without, f"frames without a reading (frame, s since the one before): {without}"
     elif kind == "garbage":  # every line rejected and counted; the frames count as missing
         assert side["sensor"]["bad_lines"] > 20
         assert all(r["distance_raw_cm"] == "" for r in after[10:])

@@ -118,11 +118,11 @@ def test_any_bytes_as_a_log_read_or_fail_clearly(tmp_path: Path, data: bytes) ->
     path = tmp_path / "log.csv"
     path.write_bytes(b"distance_cm,time_s\n" + data)
     try:
-        log = read_distance_log(path)
+        readings = read_distance_log(path).readings
     except InputError as exc:
         assert str(path) in str(exc)
     else:
-        assert all(r is None or r == r for r in log.readings)
+        assert all(r is None or r == r for r in readings)
 
 
 def test_truncated_last_line_and_huge_fields(tmp_path: Path) -> None:

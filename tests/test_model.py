@@ -22,32 +22,46 @@ def run(p: Params, readings: list[float | None]) -> list:
     return frames
 
 
-def first_avoid(p: Params, distance_cm: float, frames: int = 200) -> int | None:
-    for f in run(p, [distance_cm] * frames):
-        if f.event == "avoid":
-            return f.frame
-    return None
+# The paper's worked examples ("Example Performance Flow", c = 0.7) as it prints them:
+# (relationship, distance cm, n_t, first avoidance frame, the value s_t saturates at),
+# n and s to its two places, None where it gives no number (and no avoidance). The
+# model's numbers are rounded the same way and compared as text, so the acquaintance
+# must saturate at what prints as 1.85 (the old fit's 1.867 prints 1.87 and fails).
+PAPER_EXAMPLES = [
+    ("friend", 30, "0.25", 7, None),
+    ("friend", 10, None, 3, None),
+    ("acquaintance", 30, "0.56", None, "1.85"),
+    ("acquaintance", 20, None, 11, None),
+    ("acquaintance", 10, None, 7, None),
+]
 
 
-@pytest.mark.parametrize(
-    ("relationship", "distance_cm", "frame"),
-    [("friend", 30, 7), ("friend", 10, 3), ("acquaintance", 20, 11), ("acquaintance", 10, 7)],
-)
-def test_paper_avoidance_frames(relationship: str, distance_cm: float, frame: int) -> None:
-    assert first_avoid(params(relationship), distance_cm) == frame
-
-
-def test_paper_momentary_dislike_at_30_cm() -> None:
-    assert momentary_dislike(30, params("friend")) == pytest.approx(0.25, abs=0.005)
-    assert momentary_dislike(30, params("acquaintance")) == pytest.approx(0.56, abs=0.005)
-
-
-def test_acquaintance_at_30_cm_saturates_below_threshold() -> None:
-    p = params("acquaintance")
-    frames = run(p, [30.0] * 300)
+def as_the_paper_prints(
+    relationship: str, distance_cm: float, n_given: bool
+) -> tuple[str | None, int | None, str | None]:
+    """The model's (n, first avoidance frame, saturation) for a hand held still, rounded
+    as the paper rounds. The saturation is s after 300 frames (0.7**300 ~ 1e-47: s has
+    reached its fixed point), given only when no avoidance ever comes."""
+    p = params(relationship)
+    frames = run(p, [distance_cm] * 300)
+    fired = [f.frame for f in frames if f.event == "avoid"]
+    n = f"{frames[0].n:.2f}" if n_given else None
+    if fired:
+        return n, fired[0], None
     assert all(f.phase is Phase.endurance for f in frames)
-    assert frames[-1].s == pytest.approx(1.85, abs=0.03)
     assert max(f.s for f in frames) < p.tolerance == 2.0
+    assert frames[-1].s == frames[-2].s  # settled: this is the value it saturates at
+    return n, None, f"{frames[-1].s:.2f}"
+
+
+@pytest.mark.parametrize(("relationship", "distance_cm", "n", "frame", "s"), PAPER_EXAMPLES)
+def test_the_papers_worked_examples_as_it_prints_them(
+    relationship: str, distance_cm: float, n: str | None, frame: int | None, s: str | None
+) -> None:
+    model = as_the_paper_prints(relationship, distance_cm, n is not None)
+    print(f"{relationship} at {distance_cm} cm, (n, frame, saturation):")
+    print(f"  the paper {(n, frame, s)}\n  the model {model}")
+    assert model == (n, frame, s)
 
 
 def test_paper_rules_between_relationships() -> None:

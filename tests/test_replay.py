@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import random
 import signal
 import struct
@@ -229,14 +230,27 @@ def test_out_never_overwrites_its_input(tmp_path: Path) -> None:
     assert log.read_bytes() == (EXAMPLES / "friend_hand_stays.csv").read_bytes()
 
 
-PIPELINES: dict[tuple[str, str, int, float], Pipeline] = {}
+PIPELINES: dict[tuple[str, str, int, float, str], Pipeline] = {}
+# the model's extensions (none; the approach term; it and a discharge, speeds capped low)
+EXTENSIONS = {
+    "paper": [],
+    "approach": ["{rel}.approach_gain=0.8", "{rel}.approach_ref_cm_s=40"],
+    "discharge": [
+        "{rel}.approach_gain=2",
+        "approach_max_cm_s=120",
+        "after_avoidance={{mode: discharge, factor: 0.3}}",
+    ],
+}
 
 
-def cached_pipeline(rel: str, dom: str, window: int, hold_s: float) -> Pipeline:
-    key = (rel, dom, window, hold_s)
+def cached_pipeline(
+    rel: str, dom: str, window: int, hold_s: float, extension: str = "paper"
+) -> Pipeline:
+    key = (rel, dom, window, hold_s, extension)
     if key not in PIPELINES:
+        extra = [setting.format(rel=rel) for setting in EXTENSIONS[extension]]
         PIPELINES[key] = pipeline(
-            rel, dom, [f"median_window={window}", f"missing_reading.hold_s={hold_s}"]
+            rel, dom, [f"median_window={window}", f"missing_reading.hold_s={hold_s}", *extra]
         )
     return PIPELINES[key]
 
@@ -251,7 +265,7 @@ readings_strategy = st.lists(
 )
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(
     readings_strategy,
     st.sampled_from(["stranger", "acquaintance", "friend", "partner"]),
@@ -259,6 +273,7 @@ readings_strategy = st.lists(
     st.sampled_from([1, 2, 3, 5]),
     st.sampled_from([0.0, 0.3, 1.0]),
     st.lists(st.integers(1, 60), max_size=8),
+    st.sampled_from(sorted(EXTENSIONS)),
 )
 def test_a_log_in_blocks_gives_the_frames_of_one_at_a_time(
     readings: list[float | None],
@@ -267,10 +282,12 @@ def test_a_log_in_blocks_gives_the_frames_of_one_at_a_time(
     window: int,
     hold_s: float,
     sizes: list[int],
+    extension: str,
 ) -> None:
-    """Replay steps a log in blocks, the live loop one frame at a time: the same frames,
-    commands and final state, whatever the split."""
-    pipe = cached_pipeline(rel, dom, window, hold_s)
+    """Replay steps a log in blocks, the live loop one frame at a time: the same frames
+    (approach speeds included), commands and final state, whatever the split, with the
+    paper's model or its extensions."""
+    pipe = cached_pipeline(rel, dom, window, hold_s, extension)
     state = pipe.start()
     one_by_one = []
     for raw in readings:
@@ -323,6 +340,7 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
         fired=np.array([i % 3 == 2 for i in range(count)]),
         endurance_motion="breathe",
         avoidance_motion=motion,
+        approach_cm_s=np.array([r[1] for r in rows]),
     )
     commands = Commands(np.array([r[3] for r in rows]), np.arange(1, count + 1, dtype=np.int64) % 3)
     times = np.array([r[2] for r in rows])
@@ -344,6 +362,7 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
         assert same(row[8], n) and row[9] == ("avoid" if i % 3 == 2 else "")
         assert all(same(c, t) for c, t in zip(row[10:16], targets, strict=True))
         assert int(row[16]) == (i + 1) % 3
+        assert same(row[17], d)
 
 
 def test_resting_frames_share_cells_only_when_equal_bit_for_bit(tmp_path: Path) -> None:
@@ -362,6 +381,7 @@ def test_resting_frames_share_cells_only_when_equal_bit_for_bit(tmp_path: Path) 
         fired=np.zeros(count, dtype=bool),
         endurance_motion="breathe",
         avoidance_motion="push",
+        approach_cm_s=np.zeros(count),
     )
     path = tmp_path / "rest.csv"
     with FrameWriter(path) as writer:
@@ -472,6 +492,45 @@ def test_a_one_column_log_reads_as_the_csv_module_reads_it(
         expected = None  # a cell that is no number: an error naming its line
     if not expected:
         with pytest.raises(InputError):
-            read_distance_log(path)
+            list(read_distance_log(path).blocks())
         return
     assert read_distance_log(path).readings == expected
+
+
+def test_a_frame_log_from_before_the_approach_column_still_reads_and_replays(
+    tmp_path: Path,
+) -> None:
+    """A frame log without approach_cm_s (as written before it existed) is still a frame
+    log: it replays to the same frames, and a torn row in it is still found as one."""
+    log = str(EXAMPLES / "approach_retreat_glitches.csv")
+    new = tmp_path / "new.csv"
+    assert run_cli("replay", log, "--out", str(new), "-r", "friend").returncode == 0
+    with new.open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    assert rows[0][-1] == "approach_cm_s" and rows[0][:-1] == list(FRAME_COLUMNS[:-1])
+    old = tmp_path / "old.csv"
+    with old.open("w", newline="") as handle:
+        csv.writer(handle, lineterminator="\n").writerows(row[:-1] for row in rows)
+    again = tmp_path / "again.csv"
+    assert run_cli("replay", str(old), "--out", str(again), "-r", "friend").returncode == 0
+    assert again.read_bytes() == new.read_bytes()
+    torn = tmp_path / "torn.csv"
+    torn.write_text(old.read_text().rstrip("\n").rsplit(",", 3)[0] + "\n")
+    result = run_cli("replay", str(torn), "-r", "friend")
+    assert result.returncode == 2 and "torn" in result.stderr, result.stderr
+    assert f"{torn}:{len(rows)}:" in result.stderr
+
+
+def test_the_approach_column_is_the_speed_n_was_computed_with(tmp_path: Path) -> None:
+    out = tmp_path / "frames.csv"
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    result = run_cli("replay", log, "--out", str(out), "--set", "friend.approach_gain=0.5")
+    assert result.returncode == 0, result.stderr
+    rows = list(read_frames(out))
+    speeds = [float(r["approach_cm_s"]) for r in rows]
+    assert speeds[0] == 0.0 and max(speeds) > 0 and min(speeds) == 0.0
+    p = pipeline("friend", "medium", ["friend.approach_gain=0.5"]).params
+    for r, v in zip(rows, speeds, strict=True):
+        d = float(r["distance_cm"])
+        static = p.a * math.exp(p.b * d) if d < p.personal_space_cm else 0.0
+        assert float(r["n"]) == static * (1.0 + 0.5 * v / p.approach_ref_cm_s)

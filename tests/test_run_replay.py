@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from avoidctl.analysis.distance_log import DistanceLog, read_distance_log
+from avoidctl.analysis.distance_log import read_distance_log
 from avoidctl.analysis.replay import replay, trace
 from avoidctl.config.pipeline import Pipeline, Sources, load, setup_from_sources
 from avoidctl.devices.virtual.arduino import VirtualArduino
@@ -366,7 +366,9 @@ def test_replay_switches_pipeline_after_the_frame_as_the_live_loop(
     for i, raw in enumerate(readings):
         state, frame, command = step_one(first if i < switch_at else second, state, raw)
         expected.append((frame.frame, frame.s, frame.phase.value, command.speed))
-    distance_log = DistanceLog(tmp_path / "made.csv", "distance_cm", readings, None)
+    made = tmp_path / "made.csv"
+    made.write_text("distance_cm\n" + "".join(f"{'none' if r is None else r}\n" for r in readings))
+    distance_log = read_distance_log(made)
     monkeypatch.setattr(replay_module, "BLOCK_FRAMES", 16)  # blocks end at 16, 32, 48, 64
     out = tmp_path / "frames.csv"
     replay(first, distance_log, out, switches=[(switch_at, second)])

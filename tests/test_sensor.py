@@ -110,3 +110,24 @@ def test_detect_port_picks_the_one_arduino(monkeypatch: pytest.MonkeyPatch) -> N
     ports[:] = [_port("/dev/ttyS0", None, None)]
     with pytest.raises(InputError, match="no Arduino found"):
         detect_port()
+
+
+class LaggingPort:
+    """A port whose in_waiting does not count yet what a read returns, as a busy machine's
+    tty does while the kernel has not moved received bytes into the port's queue (that
+    lag cannot be made to happen on demand with a real pty, so this stands in for it)."""
+
+    in_waiting = 0
+
+    def __init__(self, data: bytes) -> None:
+        self.data = data
+
+    def read(self, size: int) -> bytes:
+        out, self.data = self.data[:size], self.data[size:]
+        return out
+
+
+def test_lines_not_yet_counted_by_in_waiting_are_read_whole() -> None:
+    sensor = Sensor("lagging")
+    sensor._serial = LaggingPort(b"10.0\r\n" * 10)  # type: ignore[assignment]
+    assert sensor.read() == 10.0 and sensor.reader.stats.readings == 10

@@ -279,14 +279,48 @@ def test_a_change_of_motion_cross_fades_over_half_a_second() -> None:
     assert got.tolist() == pytest.approx((own * np.array(weights)).tolist())
 
 
-def test_the_amplitude_decays_at_rest_so_the_next_endurance_starts_from_zero() -> None:
+def test_the_amplitude_is_s_over_e_th_from_the_first_frame_and_zero_at_rest() -> None:
+    """The paper: endurance "with intensity proportional to s/e_th". From rest the loop
+    starts at neutral and plays at the frame's intensity at once, with no fade; at rest the
+    amplitude and the loop clock are zero, so the next endurance starts from neutral."""
     anim = animator(endurance_motion(), avoidance_motion("neutral"))
-    pose, _ = anim.play(anim.start(), frames((Phase.endurance, 1.0, 20)))
-    assert pose.amplitude == pytest.approx(1.0)
+    pose, commands = anim.play(anim.start(), frames((Phase.endurance, 0.6, 3)))
+    assert pose.amplitude == 0.6
+    tau = np.array([0.1, 0.2, 0.3])  # the clock advances before it is read
+    own = anim.endurance.offsets(tau, np.full(3, 0.6))
+    assert offsets(commands) == pytest.approx(own)
+    assert offsets(commands)[0, 0] == pytest.approx(0.6 * 0.8)  # 0.1 s up the 4 deg ramp
+    pose, _ = anim.play(pose, frames((Phase.endurance, 1.0, 20)))
+    assert pose.amplitude == 1.0
     pose, _ = anim.play(pose, frames((Phase.idle, 0.0, 30)))
-    assert pose.amplitude == 0.0 and pose.tau == 0.0
-    pose, _ = anim.play(pose, frames((Phase.endurance, 1.0, 1)))
-    assert pose.amplitude == pytest.approx(0.1)  # one slew step from zero, not from 1
+    assert pose.amplitude == 0.0 and pose.tau == 0.0 and pose.offset == ZERO
+    pose, commands = anim.play(pose, frames((Phase.endurance, 0.3, 1)))
+    assert pose.amplitude == 0.3  # s/e_th itself, not a step from zero
+    assert offsets(commands)[0, 0] == pytest.approx(0.3 * 0.8)
+
+
+def test_an_endurance_resumed_while_the_arm_is_still_on_its_way_back_fades_in() -> None:
+    """Only an endurance that starts at rest skips the fade: one that starts while the arm
+    is still easing back to neutral blends from where the arm is, and so does one right
+    after the arm was held toward neutral from elsewhere (a lost sensor); after idle
+    frames that want neutral the arm is at rest again."""
+    anim = animator(endurance_motion(), avoidance_motion("neutral"))
+    pose, _ = anim.play(anim.start(), frames((Phase.endurance, 1.0, 5)))  # at +4 deg
+    pose, back = anim.play(pose, frames((Phase.idle, 0.0, 2)))
+    assert pose.blend_left == 3
+    pose, commands = anim.play(pose, frames((Phase.endurance, 1.0, 1)))
+    first = offsets(commands)[0, 0]
+    own = anim.endurance.offsets(np.array([pose.tau]), np.array([1.0]))[0, 0]
+    arm = offsets(back)[-1, 0]
+    w = min_jerk(1 / 5)
+    assert first == pytest.approx(arm + (own - arm) * w) and first != pytest.approx(own)
+    away = Pose(offset=(3.0, 0, 0, 0, 0, 0), sent=(3.0, -10.0, -50.0, -30.0, 0.0, 0.0))
+    _, commands = anim.play(away, frames((Phase.endurance, 1.0, 1)))
+    own = anim.endurance.offsets(np.array([0.1]), np.array([1.0]))[0, 0]
+    assert offsets(commands)[0, 0] == pytest.approx(3.0 + (own - 3.0) * w)
+    # held away, then idle back at neutral: at rest again, in one block as in several
+    _, commands = anim.play(away, frames((Phase.idle, 0.0, 3), (Phase.endurance, 1.0, 1)))
+    assert offsets(commands)[:, 0] == pytest.approx([0.0, 0.0, 0.0, own])
 
 
 def test_nothing_to_play_changes_nothing() -> None:

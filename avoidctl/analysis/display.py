@@ -62,11 +62,20 @@ def print_profile(console: Console, data: dict[str, Any]) -> None:
         f"decay {data['decay']:g}, median window {data['median_window']}"
     )
     table = Table(
-        "relationship", "a", "b", "personal space cm", "e_th", "e_max", "decay", title="dislike"
+        "relationship",
+        "closeness",
+        "a",
+        "b",
+        "personal space cm",
+        "e_th",
+        "e_max",
+        "decay",
+        title="dislike",
     )
     for name, rel in data["relationships"].items():
         table.add_row(
             name,
+            f"{rel['closeness']:.4g}",
             f"{rel['a']:.4g}",
             f"{rel['b']:.4g}",
             f"{rel['personal_space_cm']:g}",

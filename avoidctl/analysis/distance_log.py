@@ -11,43 +11,115 @@ Every problem names the file and line, so a study's log that cannot be read says
 from __future__ import annotations
 
 import csv
-import io
+import functools
+import itertools
 import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from operator import itemgetter
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, NoReturn, TextIO
 
 import numpy as np
 
-from avoidctl.analysis.frame_log import FRAME_COLUMNS
+from avoidctl.analysis.frame_log import is_frame_log
 from avoidctl.config.csvfile import check_width, opened
 from avoidctl.errors import InputError, Problem
 
 _MAX_FIELD = 1 << 16
 
 
-@dataclass(frozen=True, slots=True)
-class DistanceLog:
-    """A log's readings (None where missing) and their times when the log has them."""
+BLOCK_ROWS = 1 << 16  # rows read at a time: memory bounded however long the log
 
-    path: Path
-    column: str
+
+@dataclass(frozen=True, slots=True)
+class Block:
+    """Consecutive readings of a log (None where missing) and their times when it has them."""
+
     readings: list[float | None]
     times_s: list[float] | None
 
 
+@dataclass(frozen=True, slots=True)
+class _Layout:
+    width: int
+    d_index: int
+    t_index: int | None
+    whole: bool  # a frame log: avoidctl wrote every row whole
+
+
+@dataclass(frozen=True)
+class DistanceLog:
+    """A log whose header has been read: ``blocks`` streams its rows, so a log of any
+    length goes through replay and sweep in bounded memory. A problem further down the
+    file is found when its block is read; ``readings`` and ``times_s`` read it whole
+    (for short logs: a scene, a test)."""
+
+    path: Path
+    column: str
+    _layout: _Layout
+
+    def blocks(self, size: int | None = None) -> Iterator[Block]:
+        """The rows ``size`` (default BLOCK_ROWS) at a time; an InputError naming the line
+        of the first row that is not right, when its block is reached."""
+        size = size or BLOCK_ROWS
+        layout = self._layout
+        last_time: float | None = None
+        empty = True
+        with opened(self.path) as handle:
+            next(csv.reader(handle))  # the header, checked before
+            parsed = (
+                map(lambda cells: _numbers(cells, None), _cells(handle, size))
+                if layout.width == 1
+                else map(lambda rows: _columns(rows, layout), _rows(handle, size))
+            )
+            for quick in parsed:
+                if quick is None:
+                    self._raise_first_problem()
+                readings, times = quick
+                if times and last_time is not None and times[0] <= last_time:
+                    self._raise_first_problem()
+                if readings:
+                    empty = False
+                    last_time = times[-1] if times else None
+                    yield Block(readings, times)
+        if empty:
+            raise InputError(Problem("no readings after the header", source=str(self.path), line=2))
+
+    @functools.cached_property
+    def _whole(self) -> Block:
+        blocks = list(self.blocks())
+        readings = [r for b in blocks for r in b.readings]
+        if self._layout.t_index is None:
+            return Block(readings, None)
+        return Block(readings, [t for b in blocks for t in b.times_s or ()])
+
+    @property
+    def readings(self) -> list[float | None]:
+        return self._whole.readings
+
+    @property
+    def times_s(self) -> list[float] | None:
+        return self._whole.times_s
+
+    def _raise_first_problem(self) -> NoReturn:
+        """Something in a block is off: go again row by row from the top, to say which
+        line it is on (slow, and only ever on the way to an error)."""
+        with opened(self.path) as handle:
+            _row_by_row(handle, self.path, self.column, self._layout)
+        raise AssertionError(f"{self.path}: a block was refused, yet every row reads")
+
+
 def read_distance_log(path: Path) -> DistanceLog:
+    """The log at ``path`` with its header checked; its rows are read as they are used."""
     csv.field_size_limit(_MAX_FIELD)
     with opened(path) as handle:
-        return _parse(handle, path)
+        return _header(handle, path)
 
 
-def _parse(handle: TextIO, path: Path) -> DistanceLog:
+def _header(handle: TextIO, path: Path) -> DistanceLog:
     source = str(path)
-    rows = csv.reader(handle)
-    header = next(rows, None)
+    header = next(csv.reader(handle), None)
     if header is None:
         raise InputError(
             Problem("empty file: expected a header with distance_cm", source=source, line=1)
@@ -68,75 +140,88 @@ def _parse(handle: TextIO, path: Path) -> DistanceLog:
             raise InputError(
                 Problem(f"the header names {name} twice: which one to read?", source=source, line=1)
             )
-    whole = set(FRAME_COLUMNS) <= set(names)  # a frame log: avoidctl wrote every row whole
-    d_index = names.index(column)
-    t_index = names.index("time_s") if "time_s" in names else None
-    # in a one-column log an empty line is a blank cell: a missing reading (pandas writes
-    # NaN so); elsewhere it is no row at all. Empty lines at the very end are not data.
-    if len(names) == 1:
-        cells = _one_column(handle.read())
-        quick = None if cells is None else _numbers(cells, None)
-    else:
-        quick = _columns(rows, len(names), d_index, t_index, whole)
-    if quick is not None:
-        return DistanceLog(path, column, *quick)
-    # something is off: go again row by row, to say which line it is on (a one-column log
-    # reads quickly unless a cell is wrong, so only a log with more columns gets through)
-    handle.seek(0)
+    layout = _Layout(
+        width=len(names),
+        d_index=names.index(column),
+        t_index=names.index("time_s") if "time_s" in names else None,
+        whole=is_frame_log(names),
+    )
+    return DistanceLog(path, column, layout)
+
+
+def _row_by_row(handle: TextIO, path: Path, column: str, layout: _Layout) -> None:
+    """Every row checked in turn: an InputError at the first that is not right."""
+    source = str(path)
     rows = csv.reader(handle)
     next(rows)
-    readings: list[float | None] = []
-    times: list[float] = []
-    read = [(column, d_index)] + ([] if t_index is None else [("time_s", t_index)])
+    read = [(column, layout.d_index)]
+    if layout.t_index is not None:
+        read.append(("time_s", layout.t_index))
+    last: float | None = None
     for row in rows:
         line = rows.line_num
         if not row:
             continue
-        check_width(row, len(names), read, source, line, whole=whole)
-        readings.append(_number(row, d_index, column, source, line, blank_ok=True))
-        if t_index is not None:
-            t = _number(row, t_index, "time_s", source, line, blank_ok=False)
+        check_width(row, layout.width, read, source, line, whole=layout.whole)
+        _number(row, layout.d_index, column, source, line, blank_ok=True)
+        if layout.t_index is not None:
+            t = _number(row, layout.t_index, "time_s", source, line, blank_ok=False)
             assert t is not None
-            if times and t <= times[-1]:
+            if last is not None and t <= last:
                 raise InputError(
                     Problem(
-                        f"time_s must increase: {t:g} after {times[-1]:g}",
+                        f"time_s must increase: {t:g} after {last:g}",
                         source=source,
                         line=line,
                         field="time_s",
                     )
                 )
-            times.append(t)
-    if not readings:
-        raise InputError(Problem("no readings after the header", source=source, line=2))
-    return DistanceLog(path, column, readings, times if t_index is not None else None)
+            last = t
 
 
-def _one_column(text: str) -> list[str] | None:
-    """The cells of a one-column log after its header, one per line: split as plain lines
-    when nothing in it is quoted (several times quicker than the csv module), and
-    without the empty lines at the end; None when a row has more than one field (a line
-    with a comma fails float() in the plain split, and so is found row by row too)."""
-    if '"' in text or text.count("\r") != text.count("\r\n"):  # quotes, or \r alone
-        rows = list(csv.reader(io.StringIO(text, newline="")))
-        if any(len(row) > 1 for row in rows):
-            return None
-        cells = [row[0] if row else "" for row in rows]
-    else:  # a \r before \n stays on its cell: float() and strip() take it as space
-        cells = text.split("\n")
-    while cells and not cells[-1].strip():
-        cells.pop()
-    return cells
+def _cells(handle: TextIO, size: int) -> Iterator[list[str]]:
+    """The cells of a one-column log after its header, ``size`` lines at a time, without
+    the empty lines at its end (an empty line before more data is a blank cell: pandas
+    writes NaN so). Plain lines while nothing is quoted (several times quicker than the
+    csv module); from a quote on, the csv module's rows, a row of more than one field
+    joined back with its commas so that it fails float() and is found row by row."""
+    blanks: list[str] = []  # empty lines that may be the file's end
+    while lines := list(itertools.islice(handle, size)):
+        if '"' in "".join(lines):
+            rows = csv.reader(itertools.chain(lines, handle))
+            quoted = (",".join(row) for row in rows)
+            while lines := list(itertools.islice(quoted, size)):
+                blanks, chunk = _held_back(blanks, lines)
+                yield chunk
+            return
+        blanks, chunk = _held_back(blanks, lines)
+        yield chunk
+
+
+def _held_back(blanks: list[str], lines: list[str]) -> tuple[list[str], list[str]]:
+    """(the empty lines at the chunk's end, the chunk before them with the empty lines held
+    back from the chunk before it)."""
+    end = len(lines)
+    while end and not lines[end - 1].strip():
+        end -= 1
+    return lines[end:], blanks + lines[:end]
+
+
+def _rows(handle: TextIO, size: int) -> Iterator[list[list[str]]]:
+    rows = csv.reader(handle)
+    while chunk := list(itertools.islice(rows, size)):
+        yield chunk
 
 
 def _columns(
-    rows: Iterator[list[str]], width: int, d_index: int, t_index: int | None, whole: bool
+    rows: list[list[str]], layout: _Layout
 ) -> tuple[list[float | None], list[float] | None] | None:
-    """The readings (and times) of a log with more columns when every row has them and
-    no row has more fields than the header's ``width`` (with ``whole``, exactly that
+    """The readings (and times) of rows of a log with more columns when every row has them
+    and no row has more fields than the header's width (for a frame log, exactly that
     many); None when any row does not."""
+    d_index, t_index, width = layout.d_index, layout.t_index, layout.width
     get = itemgetter(d_index) if t_index is None else itemgetter(d_index, t_index)
-    least = width if whole else 0
+    least = width if layout.whole else 0
 
     def cells_of(row: list[str]) -> Any:
         if not least <= len(row) <= width:  # for the row-by-row reading to name
@@ -147,7 +232,10 @@ def _columns(
     try:
         if t_index is None:
             return _numbers(list(picked), None)
-        cells, time_cells = zip(*picked, strict=True)
+        pairs = list(picked)
+        if not pairs:
+            return [], []
+        cells, time_cells = zip(*pairs, strict=True)
     except (IndexError, ValueError):
         return None
     return _numbers(cells, time_cells)
@@ -170,8 +258,10 @@ def _numbers(
             readings = [None if c.strip().lower() in MISSING else float(c) for c in cells]
         except ValueError:
             return None
+    if not readings:
+        return readings, times
     missing = readings.count(None)
-    if not readings or (~np.isfinite(np.array(readings, dtype=float))).sum() != missing:
+    if (~np.isfinite(np.array(readings, dtype=float))).sum() != missing:
         return None
     if times is not None:
         stamps = np.array(times)

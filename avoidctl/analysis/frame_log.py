@@ -39,7 +39,16 @@ FRAME_COLUMNS = (
     "event",
     *(f"target_j{j}" for j in range(1, 7)),
     "speed",
+    "approach_cm_s",
 )
+# Columns added since the first frame logs, last in each row: a log without them is
+# still a frame log (it reads, and replays, as it always did).
+ADDED_COLUMNS = ("approach_cm_s",)
+
+
+def is_frame_log(names: list[str]) -> bool:
+    """A header avoidctl wrote, at this version or an earlier one."""
+    return set(FRAME_COLUMNS) - set(ADDED_COLUMNS) <= set(names)
 
 
 def _cells(values: np.ndarray) -> list[bytes]:
@@ -120,6 +129,7 @@ def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> byte
         _cells(np.arange(frames.first, frames.first + count)),
         _rows(numbers, blank_null=bool(np.isnan(frames.distance_raw_cm).any())),
         itemgetter(*(np.cumsum(new) - 1).tolist())(tails) if count > 1 else tails,
+        _cells(frames.approach_cm_s),
         strict=True,
     )
     return b"\n".join(map(b",".join, lines)) + b"\n"

@@ -4,6 +4,7 @@ without the robot. matplotlib is imported only here, and only when a figure is d
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -259,10 +260,15 @@ def compare_figure(traces: list[Trace], title: str) -> Any:
 
 
 def curves_figure(
-    curves: list[tuple[str, float, float, float]], sensor: tuple[float, float], title: str
+    curves: list[tuple[str, float, float, float]],
+    sensor: tuple[float, float],
+    title: str,
+    family: Sequence[tuple[float, float, float, float]] = (),
 ) -> Any:
     """The paper's Fig. 1: n = a*exp(b*d) against distance for each relationship, cut off
-    at its personal space; Hall's zones shaded and named; the sensor's range marked."""
+    at its personal space; Hall's zones shaded and named; the sensor's range marked.
+    ``family``: (closeness, a, b, personal space) of blends between them, drawn thin and
+    coloured by closeness."""
     import math
 
     plt = _pyplot()
@@ -296,9 +302,14 @@ def curves_figure(
         color="0.25",
         bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8},
     )
+    xs = [i * 0.5 for i in range(int(far * 2) + 1)]
+    shade = plt.get_cmap("viridis")
+    for k, (closeness, a, b, personal) in enumerate(family):
+        ys = [a * math.exp(b * x) if x < personal else 0.0 for x in xs]
+        label = "in between, by closeness (dark: 0)" if k == 0 else "_family"
+        ax.plot(xs, ys, color=shade(closeness), linewidth=0.7, alpha=0.8, label=label)
     colours = plt.get_cmap("tab10")
     for k, (name, a, b, personal) in enumerate(curves):
-        xs = [i * 0.5 for i in range(int(far * 2) + 1)]
         ys = [a * math.exp(b * x) if x < personal else 0.0 for x in xs]
         ax.plot(xs, ys, color=colours(k), label=f"{name} (a={a:.3g}, b={b:.3g})")
         ax.axvline(personal, color=colours(k), linestyle=":", linewidth=1.2)

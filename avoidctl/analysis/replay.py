@@ -29,37 +29,41 @@ def replay(
     out: Path | None = None,
     on_frames: Callable[[np.ndarray, Frames], None] | None = None,
     switches: Switches = (),
+    check_length: Callable[[int], None] | None = None,
 ) -> Summary:
     """Run every reading through the pipeline; write the frame CSV to ``out`` when given.
 
     Frame times are the log's own ``time_s`` when it has them (a run log replays with its
-    measured times), else frame * 0.1 s, so frame 7 is at 0.7 s as in the paper. The log
-    goes through in blocks, each continuing from the state the one before left, which
-    gives the very frames a frame-by-frame pass would. At each of the ``switches`` a
+    measured times), else frame * 0.1 s, so frame 7 is at 0.7 s as in the paper. The log is
+    read and stepped in blocks, each continuing from the state the one before left, which
+    gives the very frames a frame-by-frame pass would, in memory that does not grow with
+    the log's length. At each of the ``switches`` a
     block ends and the next pipeline goes on from that state, as the live loop swaps a
-    reloaded pipeline in after a frame.
+    reloaded pipeline in after a frame. ``check_length(frames)``, once the log is read to
+    its end, may refuse it (a run's sidecar that says another length): then, as on any
+    error, ``out`` is not written.
     """
     summary = Summary()
     state = pipeline.start()
-    readings = log.readings
     writer: FrameWriter | BackgroundFrameWriter | None = None
-    if out is not None:
-        long = len(readings) > BLOCK_FRAMES and (os.cpu_count() or 1) > 1
-        writer = BackgroundFrameWriter(out) if long else FrameWriter(out)
     try:
-        for pipe, start, stop in _blocks(pipeline, switches, len(readings)):
-            block = readings[start:stop]
-            state, frames, commands = pipe.advance(state, block)
+        for pipe, readings, times_s in _pieces(pipeline, switches, log):
+            state, frames, commands = pipe.advance(state, readings)
             times = (
-                np.array(log.times_s[start : start + len(block)])
-                if log.times_s is not None
-                else np.arange(frames.first, frames.first + len(block)) / FPS
+                np.array(times_s)
+                if times_s is not None
+                else np.arange(frames.first, frames.first + len(readings)) / FPS
             )
             summary.add(times, frames)
             if on_frames is not None:
                 on_frames(times, frames)
+            if out is not None and writer is None:  # a log of many blocks: in a process
+                long = len(readings) == BLOCK_FRAMES and (os.cpu_count() or 1) > 1
+                writer = BackgroundFrameWriter(out) if long else FrameWriter(out)
             if writer is not None:
                 writer.write(times, frames, commands)
+        if check_length is not None:
+            check_length(summary.frames)
     except BaseException:
         if writer is not None:
             writer.discard()
@@ -69,20 +73,32 @@ def replay(
     return summary
 
 
-def _blocks(
-    pipeline: Pipeline, switches: Switches, count: int
-) -> Iterator[tuple[Pipeline, int, int]]:
-    """(pipeline, start, stop) of each block of a log of ``count`` readings: at most
-    BLOCK_FRAMES long, and ending at every switch."""
-    pipes = [pipeline, *(pipe for _, pipe in switches)]
-    starts = [0, *(min(max(frame, 0), count) for frame, _ in switches)]
-    for pipe, begin, end in zip(pipes, starts, [*starts[1:], count], strict=True):
-        for start in range(begin, end, BLOCK_FRAMES):
-            yield pipe, start, min(start + BLOCK_FRAMES, end)
+def _pieces(
+    pipeline: Pipeline, switches: Switches, log: DistanceLog
+) -> Iterator[tuple[Pipeline, list[float | None], list[float] | None]]:
+    """(pipeline, readings, times) of each piece of the log in turn: its blocks of at most
+    BLOCK_FRAMES, each cut again at every switch."""
+    pipe = pipeline
+    waiting = list(switches)
+    done = 0
+    for block in log.blocks(BLOCK_FRAMES):
+        at, size = 0, len(block.readings)
+        while at < size:
+            while waiting and waiting[0][0] <= done:
+                pipe = waiting.pop(0)[1]
+            stop = size if not waiting else min(size, at + waiting[0][0] - done)
+            times = None if block.times_s is None else block.times_s[at:stop]
+            yield pipe, block.readings[at:stop], times
+            done += stop - at
+            at = stop
 
 
 def trace(
-    pipeline: Pipeline, log: DistanceLog, label: str, switches: Switches = ()
+    pipeline: Pipeline,
+    log: DistanceLog,
+    label: str,
+    switches: Switches = (),
+    check_length: Callable[[int], None] | None = None,
 ) -> tuple[Summary, Trace]:
     """Replay a log and keep its columns for a figure (the thresholds drawn are the first
     pipeline's)."""
@@ -92,6 +108,7 @@ def trace(
         log,
         on_frames=lambda times, frames: blocks.append((times, frames)),
         switches=switches,
+        check_length=check_length,
     )
     p = pipeline.params
     return summary, Trace(

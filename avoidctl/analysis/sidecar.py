@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from avoidctl.config.pipeline import Setup, Sources, setup_from_sources
 from avoidctl.config.yamlfile import read_text
 from avoidctl.errors import InputError, Problem
-from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
 
 class _Fields(BaseModel):
@@ -42,7 +42,7 @@ class _Sidecar(_Fields):
     """The fields replay needs, as ``avoidctl run`` writes them; the rest is for people."""
 
     log: str
-    relationship: RelationshipName
+    relationship: RelationshipName | Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
     dominance: Dominance
     overrides: list[str]
     calibration: _Calibration | None
@@ -56,15 +56,46 @@ class RunSettings:
     """What a run's sidecar says it ran under."""
 
     sidecar: Path
-    relationship: RelationshipName
+    relationship: RelationshipChoice  # a name, or a closeness (`run -r 0.5`)
     dominance: Dominance
     overrides: list[str]
     calibration: tuple[float, float]  # the sensor's (scale, offset_cm)
     source: Sources
     reloads: list[tuple[int, Sources]]  # the frame after which each reload took effect
-    finished: bool  # the run wrote its end (frames, reloads): it was not killed
     log_name: str  # the log beside it
     recorded_log: str  # the log's name when the run wrote it
+    frames: int | None  # as many as the run logged, when it wrote its end
+
+    @property
+    def finished(self) -> bool:
+        """The run wrote its end (frames, reloads): it was not killed."""
+        return self.frames is not None
+
+    def check_length(self, frames: int) -> None:
+        """An error naming the sidecar when its log, now read to the end, has another
+        number of frames than the run logged, or fewer than a reload's frame (the log is
+        streamed, so this is known only once replay has stepped it)."""
+        source = str(self.sidecar)
+        problems = []
+        if self.frames is not None and self.frames != frames:
+            problems.append(
+                Problem(
+                    f"says the run logged {self.frames} frames; {self.log_name} has {frames}",
+                    source=source,
+                    field="frames",
+                )
+            )
+        for i, (frame, _) in enumerate(self.reloads):
+            if frame > frames:
+                problems.append(
+                    Problem(
+                        f"{frame} is after the log's last frame, {frames}",
+                        source=source,
+                        field=f"reloads.{i}.frame",
+                    )
+                )
+        if problems:
+            raise InputError(problems)
 
     def setups(self, overrides: list[str] | None = None) -> tuple[Setup, list[tuple[int, Setup]]]:
         """The setup the run started with and each it reloaded, from the stored files only,
@@ -97,9 +128,10 @@ class RunSettings:
         return changed
 
 
-def read_sidecar(log: Path, frames: int) -> RunSettings | None:
-    """The settings in ``LOG.json`` beside a log of ``frames`` frames, or None when there is
-    no sidecar; an error naming the sidecar when it is corrupt or belongs to another log."""
+def read_sidecar(log: Path) -> RunSettings | None:
+    """The settings in ``LOG.json`` beside a log, or None when there is no sidecar; an error
+    naming the sidecar when it is corrupt (its fit to the log's length is
+    ``RunSettings.check_length``)."""
     path = log.with_suffix(".json")
     if not path.exists():
         return None
@@ -113,19 +145,15 @@ def read_sidecar(log: Path, frames: int) -> RunSettings | None:
     except ValidationError as exc:
         raise InputError([_problem(e, source) for e in exc.errors()]) from None
     problems = []
-
-    def wrong(field: str, message: str) -> None:
-        problems.append(Problem(message, source=source, field=field))
-
-    if side.frames is not None and side.frames != frames:
-        wrong("frames", f"says the run logged {side.frames} frames; {log.name} has {frames}")
     after = 0
     for i, reload in enumerate(side.reloads):
-        if not after < reload.frame <= frames:
-            wrong(
-                f"reloads.{i}.frame",
-                f"{reload.frame} is not after the reload before it and within the log's "
-                f"{frames} frames",
+        if reload.frame <= after:
+            problems.append(
+                Problem(
+                    f"{reload.frame} is not after the reload before it, {after}",
+                    source=source,
+                    field=f"reloads.{i}.frame",
+                )
             )
         after = reload.frame
     if problems:
@@ -133,15 +161,19 @@ def read_sidecar(log: Path, frames: int) -> RunSettings | None:
     calibration = side.calibration or _Calibration(scale=1.0, offset_cm=0.0)
     return RunSettings(
         sidecar=path,
-        relationship=side.relationship,
+        relationship=(
+            RelationshipChoice(name=side.relationship)
+            if isinstance(side.relationship, RelationshipName)
+            else RelationshipChoice(closeness=side.relationship)
+        ),
         dominance=side.dominance,
         overrides=side.overrides,
         calibration=(calibration.scale, calibration.offset_cm),
         source=side.source,
         reloads=[(r.frame, r.source) for r in side.reloads],
-        finished=side.frames is not None,
         log_name=log.name,
         recorded_log=Path(side.log).name,
+        frames=side.frames,
     )
 
 

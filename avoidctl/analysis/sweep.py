@@ -1,108 +1,37 @@
-"""Parameter sweeps: every combination of some profile values over one or more logs,
-vectorized across combinations with numpy, agreeing exactly with replay.
+"""Parameter sweeps: every combination of a grid over one or more logs, vectorized across
+combinations with numpy, agreeing exactly with replay, in bounded memory.
 
-Each combination is built the ordinary way (overrides applied to the profile, validated,
-its Pipeline built), so its parameters are the very numbers replay would use. The
-distances of a log depend only on the clamp, missing-reading and median settings, so
-they are computed once per group of combinations sharing those with the model's own
-step; n comes from the model's own function for each distinct curve; then s and the
-phases advance for all combinations of the group at once, with the same floating-point
-operations, in the same order, as the scalar step.
+A log is read block by block, once. The distances of a block and their approach speeds
+depend only on the clamp, missing-reading and median settings and the speed cap, so
+they are computed once per group of combinations sharing those, with the model's own
+step; n comes from the model's own function for each distinct curve, times each
+combination's approach factor; then s (discharged where an avoidance fires) and the
+phases advance for a chunk of the group's combinations at once, with the same
+floating-point operations, in the same order, as the scalar step. Chunks are sized so
+that the work stays within a memory budget, however many combinations and however long
+the logs.
 """
 
 from __future__ import annotations
 
-import itertools
-import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from avoidctl.analysis.distance_log import DistanceLog
-from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
-from avoidctl.errors import InputError, Problem
-from avoidctl.step.model import Params, State, advance, momentary_dislike
-from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.analysis.grid import Grid, combinations
+from avoidctl.errors import InputError
+from avoidctl.step.model import State, advance, momentary_dislike
 from avoidctl.step.rate import FPS
 
-MAX_COMBINATIONS = 1_000_000
-METRICS = ("first_avoid_frame", "avoid_count", "mean_intensity", "endurance_share")
+DEFAULT_BUDGET_MB = 1024
+STATE_BYTES = 8 * 6  # s, until, first, count, intensity sum, endurance
+CHUNK_BYTES = 8 * 36  # a combination's settings gathered and the temporaries of a frame
 
-
-@dataclass(frozen=True)
-class SweepParam:
-    key: str
-    texts: list[str]
-
-
-def _text(value: float) -> str:
-    return str(int(value)) if value.is_integer() else repr(value)
-
-
-def parse_param(spec: str) -> SweepParam:
-    """``KEY=START:STOP:STEP`` (STOP included when a step lands on it), ``KEY=A,B,C`` or
-    ``KEY=VALUE``."""
-    key, sep, values = spec.partition("=")
-    key = key.strip()
-    where = f"--param {spec}"
-    if not sep or not key or not values.strip():
-        raise InputError(Problem("expected KEY=START:STOP:STEP or KEY=A,B,C", field=where))
-    try:
-        if ":" in values:
-            parts = [float(x) for x in values.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, step_ = parts
-        else:
-            numbers = [float(x) for x in values.split(",")]
-            if not all(math.isfinite(x) for x in numbers):
-                raise ValueError
-            return SweepParam(key, [_text(x) for x in numbers])
-    except ValueError:
-        raise InputError(
-            Problem("values must be finite numbers: START:STOP:STEP or A,B,C", field=where)
-        ) from None
-    if not all(math.isfinite(x) for x in (start, stop, step_)) or step_ <= 0:
-        raise InputError(Problem("STEP must be a positive finite number", field=where))
-    if stop < start:
-        raise InputError(Problem(f"STOP {stop:g} is below START {start:g}", field=where))
-    count = math.floor((stop - start) / step_ + 1e-9) + 1
-    if count > MAX_COMBINATIONS:
-        raise InputError(Problem(f"{count} values is too many", field=where))
-    return SweepParam(key, [_text(round(start + i * step_, 12)) for i in range(count)])
-
-
-def combinations(params: Sequence[SweepParam]) -> list[tuple[str, ...]]:
-    total = math.prod(len(p.texts) for p in params)
-    if total > MAX_COMBINATIONS:
-        raise InputError(f"{total} combinations is more than {MAX_COMBINATIONS}")
-    return list(itertools.product(*(p.texts for p in params)))
-
-
-def build_pipelines(
-    setup: Setup,
-    params: Sequence[SweepParam],
-    relationship: RelationshipName,
-    dominance: Dominance | None,
-) -> tuple[list[tuple[str, ...]], list[Pipeline]]:
-    combos = combinations(params)
-    pipelines = []
-    for combo in combos:
-        overrides = [f"{p.key}={value}" for p, value in zip(params, combo, strict=True)]
-        try:
-            pipelines.append(
-                Pipeline.build(with_overrides(setup, overrides), relationship, dominance)
-            )
-        except InputError as exc:
-            raise InputError(
-                [
-                    Problem(f"the combination {' '.join(overrides)} is not a valid profile:"),
-                    *exc.problems,
-                ]
-            ) from None
-    return combos, pipelines
+Progress = Callable[[int], None]
 
 
 def avoidance_frames(
@@ -122,157 +51,190 @@ def avoidance_frames(
     return frames
 
 
-def _distances(p: Params, readings: Sequence[float | None]) -> list[float]:
-    _, frames = advance(p, State(), readings)
-    distances: list[float] = frames.distance_cm.tolist()
-    return distances
+def estimated_frames(path: Path) -> int:
+    """About how many rows a log has (its lines, counted in its bytes): for a progress
+    bar's total only, so a quoted or blank line counted wrong does no harm."""
+    lines = 0
+    with path.open("rb") as handle:
+        while chunk := handle.read(1 << 20):
+            lines += chunk.count(b"\n")
+    return max(lines - 1, 1)
 
 
-def _group_key(p: Params) -> tuple[object, ...]:
-    return (
-        p.scale,
-        p.offset_cm,
-        p.min_cm,
-        p.below_min_cm,
-        p.max_cm,
-        p.above_max_cm,
-        p.hold_frames,
-        p.missing_cm,
-        p.median_window,
-    )
+def check_budget(count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION) -> None:
+    """An error when the combinations' numbers (``each`` bytes a combination) and state
+    alone pass the budget."""
+    need = count * (each + STATE_BYTES)
+    if need > budget_mb * 2**20:
+        raise InputError(
+            f"{count:,} combinations need about {need / 2**20:,.0f} MB for their settings "
+            f"and state; --memory-budget is {budget_mb:,g} MB: raise it or sweep fewer values"
+        )
 
 
-Progress = Callable[[int], None]
+@dataclass
+class _Figures:
+    """What each combination has done so far over one log."""
+
+    count: int
+    s: np.ndarray = field(init=False)
+    until: np.ndarray = field(init=False)
+    first: np.ndarray = field(init=False)
+    avoid_count: np.ndarray = field(init=False)
+    intensity_sum: np.ndarray = field(init=False)
+    endurance: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.s = np.zeros(self.count)
+        self.until = np.zeros(self.count)
+        self.first = np.zeros(self.count, dtype=np.int64)
+        self.avoid_count = np.zeros(self.count, dtype=np.int64)
+        self.intensity_sum = np.zeros(self.count)
+        self.endurance = np.zeros(self.count, dtype=np.int64)
+
+    def stats(self, i: int, frames: int) -> dict[str, Any]:
+        """The replay figures (Summary.stats, without times) of combination ``i``."""
+        count = int(self.avoid_count[i])
+        return {
+            "first_avoid_frame": int(self.first[i]) if self.first[i] else None,
+            "avoid_count": count,
+            "mean_intensity": float(self.intensity_sum[i]) / count if count else None,
+            "endurance_share": int(self.endurance[i]) / max(frames, 1),
+        }
 
 
-def groups_of(pipelines: Sequence[Pipeline]) -> list[list[int]]:
-    """Indices of the pipelines that share a distance sequence (clamp, missing, median)."""
-    groups: dict[tuple[object, ...], list[int]] = {}
-    for i, pipe in enumerate(pipelines):
-        groups.setdefault(_group_key(pipe.params), []).append(i)
-    return list(groups.values())
+def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator[slice]:
+    """Slices of a group's combinations (sorted by curve) whose table of n (one column per
+    distinct curve, one row per distinct distance) and work fit ``budget_bytes``;
+    at least one combination each."""
+    new_curve = np.ones(len(curves), dtype=np.int64)
+    new_curve[1:] = curves[1:] != curves[:-1]
+    seen = np.cumsum(new_curve)  # distinct curves among the first j + 1
+    table, each = 8.0 * distances, float(CHUNK_BYTES)
+    # the chunk start..j costs table * (seen[j] - seen[start] + 1) + each * (j - start + 1);
+    # cost(j) = table * seen[j] + each * j rises with j, so its bound is found by bisection
+    cost = table * seen + each * np.arange(len(curves))
+    start = 0
+    while start < len(curves):
+        limit = budget_bytes + table * (seen[start] - 1) + each * (start - 1)
+        end = int(np.searchsorted(cost, limit, side="right"))
+        stop = max(start + 1, end)
+        yield slice(start, stop)
+        start = stop
 
 
-def simulate(
-    pipelines: Sequence[Pipeline],
-    readings: Sequence[float | None],
-    progress: Progress | None = None,
-) -> list[dict[str, Any]]:
-    """The replay figures (Summary.stats, without times) of every pipeline over one log;
-    ``progress(frames)`` is told of every 1000 frames stepped."""
-    results: list[dict[str, Any]] = [{} for _ in pipelines]
-    for members in groups_of(pipelines):
-        group = [pipelines[i] for i in members]
-        for i, stats in zip(members, _simulate_group(group, readings, progress), strict=True):
-            results[i] = stats
-    return results
+def _simulate(
+    grid: Grid, log: DistanceLog, budget_mb: float, progress: Progress | None
+) -> tuple[_Figures, int]:
+    """Every combination over one log; (figures, frames)."""
+    figures = _Figures(grid.count)
+    cols = grid.columns
+    order = np.lexsort((grid.curve, grid.group))
+    members = np.split(order, np.flatnonzero(np.diff(grid.group[order])) + 1)
+    states = [State() for _ in grid.groups]
+    fixed = grid.count * (grid.bytes_per_combination + STATE_BYTES)
+    budget = max(budget_mb * 2**20 - fixed, 0.0)
+    done = 0
+    for block in log.blocks():
+        for group in members:
+            g = int(grid.group[group[0]])
+            states[g], frames = advance(grid.groups[g], states[g], block.readings)
+            unique, rows = np.unique(frames.distance_cm, return_inverse=True)
+            for part in _chunks(grid.curve[group], len(unique), budget):
+                idx = group[part]
+                curves, local = np.unique(grid.curve[idx], return_inverse=True)
+                table = np.empty((len(unique), len(curves)))
+                for column, c in enumerate(curves.tolist()):
+                    p = grid.curves[c]
+                    table[:, column] = [momentary_dislike(d, p) for d in unique.tolist()]
+                n_of = table[:, 0] if len(curves) == 1 else None
+                lookup = _Lookup(rows, table, n_of, local, frames.approach_cm_s)
+                _step(figures, cols, idx, lookup, done, progress)
+        done += len(block.readings)
+    return figures, done
 
 
-def _simulate_group(
-    pipelines: Sequence[Pipeline],
-    readings: Sequence[float | None],
+@dataclass(frozen=True)
+class _Lookup:
+    """n of a block's frames for a chunk: ``rows`` (each frame's distinct distance) into
+    ``table`` (n per distinct distance and curve; ``n_of`` its one column when the chunk
+    has one curve), ``local`` each combination's curve; ``speeds`` the frames' v."""
+
+    rows: np.ndarray
+    table: np.ndarray
+    n_of: np.ndarray | None
+    local: np.ndarray
+    speeds: np.ndarray
+
+
+def _step(
+    figures: _Figures,
+    cols: dict[str, np.ndarray],
+    idx: np.ndarray,
+    lookup: _Lookup,
+    done: int,
     progress: Progress | None,
-) -> list[dict[str, Any]]:
-    params = [pipe.params for pipe in pipelines]
-    distances = _distances(params[0], readings)
-    curves: dict[tuple[float, float, float], int] = {}
-    curve_of = np.array(
-        [curves.setdefault((p.a, p.b, p.personal_space_cm), len(curves)) for p in params]
-    )
-    unique = sorted(set(distances))
-    index_of = {d: i for i, d in enumerate(unique)}
-    table = np.empty((len(unique), len(curves)))
-    probe = {k: params[int(np.argmax(curve_of == v))] for k, v in curves.items()}
-    for curve, column in curves.items():
-        for d, row in index_of.items():
-            table[row, column] = momentary_dislike(d, probe[curve])
-    rows = np.array([index_of[d] for d in distances], dtype=np.intp)
-
-    count = len(params)
-    decay = np.array([p.decay for p in params])
-    tolerance = np.array([p.tolerance for p in params])
-    max_dislike = np.array([p.max_dislike for p in params])
-    idle_floor = np.array([p.idle_floor for p in params])
-    av = [pipe.animator.avoidance for pipe in pipelines]
-    speed_min = np.array([a.speed_min for a in av], dtype=float)
-    speed_max = np.array([a.speed_max for a in av], dtype=float)
-    speed_gain = np.array([a.speed_gain for a in av])
-    speed_cap = np.array([a.speed_cap for a in av], dtype=float)
-    total_s = np.array([a.curve.end_s + a.return_s for a in av])
-
-    s = np.zeros(count)
-    until = np.zeros(count)
-    first = np.zeros(count, dtype=np.int64)
-    avoid_count = np.zeros(count, dtype=np.int64)
-    intensity_sum = np.zeros(count)
-    endurance = np.zeros(count, dtype=np.int64)
-    single_curve = len(curves) == 1
-    for t, row in enumerate(rows, start=1):
-        n = table[row, 0] if single_curve else table[row][curve_of]
+) -> None:
+    """The frames of one block for the combinations ``idx``: n, s, the avoidance windows
+    and the figures, carried on from the block before."""
+    table, n_of, local = lookup.table, lookup.n_of, lookup.local
+    gain = ref = np.ones(0)
+    speeds: list[float] | None = None  # the approach factor: only when a k is not 0
+    if "approach_gain" in cols and cols["approach_gain"][idx].any():
+        gain, ref = cols["approach_gain"][idx], cols["approach_ref_cm_s"][idx]
+        speeds = lookup.speeds.tolist()
+    discharge = cols["discharge"][idx] if "discharge" in cols else None
+    decay, tolerance = cols["decay"][idx], cols["tolerance"][idx]
+    max_dislike, idle_floor = cols["max_dislike"][idx], cols["idle_floor"][idx]
+    speed_min, speed_max = cols["speed_min"][idx], cols["speed_max"][idx]
+    speed_gain, speed_cap = cols["speed_gain"][idx], cols["speed_cap"][idx]
+    total_s = cols["total_s"][idx]
+    s, until = figures.s[idx], figures.until[idx]
+    first, avoid_count = figures.first[idx], figures.avoid_count[idx]
+    intensity_sum, endurance = figures.intensity_sum[idx], figures.endurance[idx]
+    for t, row in enumerate(lookup.rows.tolist(), start=done + 1):
+        n = n_of[row] if n_of is not None else table[row][local]
+        if speeds is not None:  # as the model: n * (1 + k * v / v_ref)
+            n = n * (1.0 + gain * speeds[t - done - 1] / ref)
         s = n + decay * s
         free = until <= t
         fire = free & (s > tolerance)
         if fire.any():
-            idx = np.flatnonzero(fire)
-            intensity = np.minimum(s[idx] / max_dislike[idx], 1.0)
-            until[idx] = t + avoidance_frames(
-                speed_min[idx],
-                speed_max[idx],
-                speed_gain[idx],
-                speed_cap[idx],
-                total_s[idx],
-                intensity,
+            at = np.flatnonzero(fire)
+            intensity = np.minimum(s[at] / max_dislike[at], 1.0)
+            until[at] = t + avoidance_frames(
+                speed_min[at], speed_max[at], speed_gain[at], speed_cap[at], total_s[at], intensity
             )
-            intensity_sum[idx] += intensity
-            avoid_count[idx] += 1
-            first[idx[first[idx] == 0]] = t
+            if discharge is not None:  # 1 for refire: s as it was
+                s[at] = s[at] * discharge[at]
+            intensity_sum[at] += intensity
+            avoid_count[at] += 1
+            first[at[first[at] == 0]] = t
         endurance += free & ~fire & (s > idle_floor)
-        if progress is not None and t % 1000 == 0:
-            progress(1000)
+        if progress is not None and (t - done) % 1000 == 0:
+            progress(1000 * len(idx))
     if progress is not None:
-        progress(len(rows) % 1000)
-    frames = max(len(rows), 1)
-    return [
-        {
-            "first_avoid_frame": int(first[i]) if first[i] else None,
-            "avoid_count": int(avoid_count[i]),
-            "mean_intensity": float(intensity_sum[i]) / int(avoid_count[i])
-            if avoid_count[i]
-            else None,
-            "endurance_share": int(endurance[i]) / frames,
-        }
-        for i in range(count)
-    ]
+        progress(len(lookup.rows) % 1000 * len(idx))
+    figures.s[idx], figures.until[idx] = s, until
+    figures.first[idx], figures.avoid_count[idx] = first, avoid_count
+    figures.intensity_sum[idx], figures.endurance[idx] = intensity_sum, endurance
 
 
 def run_sweep(
-    setup: Setup,
-    params: Sequence[SweepParam],
-    relationship: RelationshipName,
-    dominance: Dominance | None,
+    grid: Grid,
     logs: Sequence[DistanceLog],
-    progress: Callable[[int, int], None] | None = None,
-) -> list[dict[str, Any]]:
-    """One row per combination and log: the parameter values, then the figures.
-    ``progress(done, total)`` counts frames stepped across all groups and logs."""
-    combos, pipelines = build_pipelines(setup, params, relationship, dominance)
-    total = len(groups_of(pipelines)) * sum(len(log.readings) for log in logs)
-    done = 0
-
-    def advance(frames: int) -> None:
-        nonlocal done
-        done += frames
-        if progress is not None:
-            progress(done, total)
-
-    rows = []
+    budget_mb: float = DEFAULT_BUDGET_MB,
+    progress: Progress | None = None,
+) -> Iterator[dict[str, Any]]:
+    """One row per combination and log, log by log: the parameter values, then the
+    figures. ``progress(n)`` is told of every n frames stepped for a combination."""
+    check_budget(grid.count, budget_mb, grid.bytes_per_combination)
+    keys = [p.key for p in grid.params]
     for log in logs:
-        for combo, stats in zip(combos, simulate(pipelines, log.readings, advance), strict=True):
-            rows.append(
-                {
-                    **{p.key: v for p, v in zip(params, combo, strict=True)},
-                    "log": str(log.path),
-                    **stats,
-                }
-            )
-    return rows
+        figures, frames = _simulate(grid, log, budget_mb, progress)
+        for i, combo in enumerate(combinations(grid.params)):
+            yield {
+                **dict(zip(keys, combo, strict=True)),
+                "log": str(log.path),
+                **figures.stats(i, frames),
+            }

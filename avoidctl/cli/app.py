@@ -9,6 +9,7 @@ import typer
 
 from avoidctl.cli.calibrate import calibrate_app
 from avoidctl.cli.motions import motions_app
+from avoidctl.cli.options import PlainHelpGroup
 from avoidctl.cli.profiles import profiles_app
 from avoidctl.cli.replay import replay
 from avoidctl.cli.run import run
@@ -20,8 +21,8 @@ app = typer.Typer(
         "Run a myCobot 280 that endures, then avoids, a hand coming too close "
         "(accumulated dislike s_t = a*exp(b*d_t) + c*s_{t-1}, 10 fps)."
     ),
+    cls=PlainHelpGroup,
     no_args_is_help=True,
-    add_completion=False,
     rich_markup_mode=None,
     context_settings={"help_option_names": ["-h", "--help"]},
 )

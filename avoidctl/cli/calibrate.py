@@ -4,6 +4,7 @@ record` use is in handguide.py."""
 
 import json
 import sys
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -17,13 +18,24 @@ from avoidctl.cli.options import (
     SensorOpt,
     YesOpt,
     build_pipeline,
+    choice_option,
     load_setup,
     usage_error,
 )
-from avoidctl.step.names import PI_ARM_PORT, RelationshipName
+from avoidctl.step.names import HALL_ZONES_CM, PI_ARM_PORT, RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.config.pipeline import Setup
+
+
+class Zone(StrEnum):
+    """Hall's zones by name, for `calibrate curve --zone` (their bounds: HALL_ZONES_CM)."""
+
+    intimate = "intimate"
+    personal = "personal"
+    social = "social"
+    public = "public"
+
 
 calibrate_app = typer.Typer(
     help="Calibrate the sensor and the neutral pose, and fit dislike curves. Alone: the "
@@ -50,9 +62,9 @@ def calibrate(
 @calibrate_app.command("sensor", short_help="Fit the sensor's scale and offset.")
 def calibrate_sensor(
     sensor: SensorOpt = None,
-    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
+    sensor_baud: Annotated[int, typer.Option(metavar="BAUD", help="Sensor baud rate.")] = 115200,
     at: Annotated[
-        str, typer.Option(help="True distances to hold the object at, cm.")
+        str, typer.Option(metavar="CM,CM,...", help="True distances to hold the object at, cm.")
     ] = "10,30,60,120",
     samples: Annotated[int, typer.Option(min=2, help="Readings per distance.")] = 20,
     from_csv: Annotated[
@@ -71,8 +83,8 @@ def calibrate_sensor(
         bool,
         typer.Option(
             "--force",
-            help="Save the fit even when it is unlike any HC-SR04's (scale outside "
-            "0.8..1.25, offset over 5 cm, RMS residual over 2 cm).",
+            help="Save the fit even when it is unlike any HC-SR04's: a scale outside "
+            "0.8..1.25, an offset over 5 cm, an RMS residual over 2 cm.",
         ),
     ] = False,
     as_json: JsonOpt = False,
@@ -193,7 +205,7 @@ def _measure(
 @calibrate_app.command("pose", short_help="Set the neutral waiting pose by hand.")
 def calibrate_pose(
     arm: ArmPortOpt = PI_ARM_PORT,
-    arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
+    arm_baud: Annotated[int, typer.Option(metavar="BAUD", help="Arm baud rate.")] = 1_000_000,
     profile: ProfileOpt = "default",
     yes: YesOpt = False,
 ) -> None:
@@ -260,7 +272,8 @@ def calibrate_show(as_json: JsonOpt = False) -> None:
 @calibrate_app.command("curve", short_help="Fit n = a*exp(b*d) through two points.")
 def calibrate_curve(
     relationship: Annotated[
-        RelationshipName, typer.Option("--relationship", "-r", help="Whose curve.")
+        RelationshipName,
+        choice_option(RelationshipName, "--relationship", "-r", help="Whose curve."),
     ],
     point: Annotated[
         list[str] | None,
@@ -271,11 +284,12 @@ def calibrate_curve(
         ),
     ] = None,
     zone: Annotated[
-        str | None,
-        typer.Option(
-            help="Instead of --point: a Hall zone (intimate, personal, social, public); the "
-            "curve passes through the profile's zone_n.near at its near bound and "
-            "zone_n.far at its far bound."
+        Zone | None,
+        choice_option(
+            Zone,
+            "--zone",
+            help="Instead of --point: a Hall zone; the curve passes through the profile's "
+            "zone_n.near at its near bound and zone_n.far at its far bound.",
         ),
     ] = None,
     profile: ProfileOpt = "default",
@@ -289,13 +303,10 @@ def calibrate_curve(
     keeping the file's comments and layout."""
     from avoidctl.config.profile import Anchor, Relationship
     from avoidctl.live.briefing import frames_to_avoidance
-    from avoidctl.step.names import HALL_ZONES_CM
 
     if zone is not None:
         if point:
             raise usage_error("give either --zone or two --point, not both")
-        if zone not in HALL_ZONES_CM:
-            raise usage_error(f"--zone must be one of {', '.join(HALL_ZONES_CM)}")
         near, far = HALL_ZONES_CM[zone]
         convention = load_setup(profile, None).loaded.profile.zone_n
         point = [f"{near:g}:{convention.near!r}", f"{far:g}:{convention.far!r}"]

@@ -2,6 +2,7 @@
 
 import json
 import sys
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -11,9 +12,11 @@ from avoidctl.cli.handguide import released_arm
 from avoidctl.cli.options import (
     ArmPortOpt,
     JsonOpt,
+    MotionArg,
     ProfileOpt,
     RelOpt,
     YesOpt,
+    choice_option,
     console,
     load_setup,
     usage_error,
@@ -22,6 +25,14 @@ from avoidctl.cli.options import (
 from avoidctl.step.names import PI_ARM_PORT, Dominance
 
 motions_app = typer.Typer(help="List, show, check and preview motion files.", no_args_is_help=True)
+
+
+class MotionKind(StrEnum):
+    """What `motions record --kind` takes: the motion model's kinds, without importing the
+    model (pydantic) to read a command line."""
+
+    endurance = "endurance"
+    avoidance = "avoidance"
 
 
 @motions_app.command("list", short_help="List motion files: kind, length, Dominance.")
@@ -65,7 +76,7 @@ def motions_list(profile: ProfileOpt = "default", as_json: JsonOpt = False) -> N
 
 @motions_app.command("show", short_help="Show a motion's settings and keyframes.")
 def motions_show(
-    name: Annotated[str, typer.Argument(help="Motion name or path.")],
+    name: MotionArg,
     as_json: JsonOpt = False,
 ) -> None:
     """Show a motion's settings and its keyframes as a table."""
@@ -107,11 +118,20 @@ def motions_validate(
 @motions_app.command("record", short_help="Author a motion by posing the arm by hand.")
 def motions_record(
     name: Annotated[str, typer.Argument(help="Name of the new motion (motions/NAME.yaml).")],
-    kind: Annotated[str, typer.Option(help="endurance or avoidance.")],
+    kind: Annotated[
+        MotionKind,
+        choice_option(
+            MotionKind,
+            "--kind",
+            help="endurance (played while the robot endures) or avoidance (played once).",
+        ),
+    ],
     arm: ArmPortOpt = PI_ARM_PORT,
-    arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
+    arm_baud: Annotated[int, typer.Option(metavar="BAUD", help="Arm baud rate.")] = 1_000_000,
     profile: ProfileOpt = "default",
-    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path("motions"),
+    folder: Annotated[Path, typer.Option("--dir", metavar="DIR", help="Where to write it.")] = Path(
+        "motions"
+    ),
     yes: YesOpt = False,
 ) -> None:
     """Author a motion by hand: the servos are released, you pose the arm; Enter captures
@@ -120,8 +140,6 @@ def motions_record(
     again whatever happens, and nothing half-done is written."""
     from avoidctl.config.recording import capture_time, write_recorded
 
-    if kind not in ("endurance", "avoidance"):
-        raise usage_error("--kind must be endurance or avoidance")
     target = folder / f"{name.removesuffix('.yaml')}.yaml"
     if target.exists():
         raise usage_error(f"{target} already exists: choose another name")
@@ -150,13 +168,13 @@ def motions_record(
             )
     if not frames:
         raise usage_error("no keyframe captured: nothing written")
-    write_recorded(target, name.removesuffix(".yaml"), kind, frames, setup.loaded.profile)
+    write_recorded(target, name.removesuffix(".yaml"), kind.value, frames, setup.loaded.profile)
     print(f"wrote {target}; see it with: avoidctl motions preview {target}")
 
 
 @motions_app.command("preview", short_help="Draw a motion as the arm would play it.")
 def motions_preview(
-    name: Annotated[str, typer.Argument(help="Motion name or path.")],
+    name: MotionArg,
     intensity: Annotated[
         float,
         typer.Option(

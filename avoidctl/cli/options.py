@@ -1,18 +1,22 @@
-"""What more than one command shares: the option types (one flag, one help text, everywhere)
-and the small helpers that load a profile, build the pipeline and report a user's mistake."""
+"""What more than one command shares: the option types (one flag, one help text, one
+metavar and one shell completion, everywhere), the root group that keeps Python types out
+of every command's help, and the small helpers that load a profile, build the pipeline and
+report a user's mistake."""
 
 import difflib
 import sys
 from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar, get_args
 
 import typer
+from typer.core import TyperArgument, TyperGroup, TyperOption
 
-from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
 if TYPE_CHECKING:
+    from avoidctl.config.library import Kind
     from avoidctl.config.pipeline import Pipeline, Setup
 
 E = TypeVar("E", bound=StrEnum)
@@ -20,7 +24,8 @@ E = TypeVar("E", bound=StrEnum)
 
 def choice_option(kind: type[E], *names: str, help: str) -> Any:
     """An option taking one of ``kind``'s values, in any case (`Friend`, `HIGH`), shown as
-    ``a|b|c``; a text that is none of them is named with the closest value."""
+    ``a|b|c``; a text that is none of them is named with the closest value. The shell
+    completes the values, in any case too (typer completes an enum's values itself)."""
     values = [member.value for member in kind]
 
     def parse(text: str | E) -> E:
@@ -33,27 +38,111 @@ def choice_option(kind: type[E], *names: str, help: str) -> Any:
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise typer.BadParameter(f"{text!r} is not one of {', '.join(values)}{hint}")
 
-    return typer.Option(*names, parser=parse, metavar="|".join(values), help=help)
+    return typer.Option(
+        *names, parser=parse, metavar="|".join(values), case_sensitive=False, help=help
+    )
 
 
-ProfileOpt = Annotated[
+def relationship_option(*names: str, help: str) -> Any:
+    """An option taking a relationship by name, in any case (`Friend`), or by closeness, a
+    number in [0, 1] on the profile's scale (`0.5`: between acquaintance and friend by
+    default); a text that is neither is named with the closest name, and a number
+    outside [0, 1] is said to be. The shell completes the names (see ``_plain``)."""
+    values = [member.value for member in RelationshipName]
+
+    def parse(text: str | RelationshipChoice) -> RelationshipChoice:
+        if isinstance(text, RelationshipChoice):
+            return text
+        for member in RelationshipName:
+            if member.value.casefold() == text.strip().casefold():
+                return RelationshipChoice(name=member)
+        try:
+            number = float(text)
+        except ValueError:
+            close = difflib.get_close_matches(text.casefold(), values, n=1, cutoff=0.5)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise typer.BadParameter(
+                f"{text!r} is not one of {', '.join(values)}, nor a closeness in [0, 1]{hint}"
+            ) from None
+        try:
+            return RelationshipChoice(closeness=number)
+        except ValueError:
+            raise typer.BadParameter(
+                f"closeness {text} is outside [0, 1] (0 the stranger's end of the scale, "
+                "1 the partner's)"
+            ) from None
+
+    return typer.Option(*names, parser=parse, metavar=RELATIONSHIP_METAVAR, help=help)
+
+
+RELATIONSHIP_METAVAR = "|".join([*(r.value for r in RelationshipName), "0..1"])
+
+
+def _complete_relationship(ctx: Any, param: Any, incomplete: str) -> list[Any]:
+    """The names, in any case (typer's own ``autocompletion`` matches case-sensitively)."""
+    from click.shell_completion import CompletionItem
+
+    return [
+        CompletionItem(r.value)
+        for r in RelationshipName
+        if r.value.startswith(incomplete.casefold())
+    ]
+
+
+def _names(kind: "Kind") -> list[str]:
+    """The names `profiles list` / `motions list` give: imported here, on a completion
+    request, so that neither `--help` nor a command pays for it."""
+    from avoidctl.config import library
+
+    return [entry.name for entry in library.entries(kind)]
+
+
+def complete_profile(incomplete: str) -> list[str]:
+    """Profile names for the shell; a path is left to the shell's own file completion."""
+    return [name for name in _names("personalities") if name.startswith(incomplete)]
+
+
+def complete_profiles(incomplete: str) -> list[str]:
+    """The last name of a comma-separated list of profiles (``--compare-profiles``)."""
+    given, comma, last = incomplete.rpartition(",")
+    return [given + comma + name for name in _names("personalities") if name.startswith(last)]
+
+
+def complete_motion(incomplete: str) -> list[str]:
+    """Motion names for the shell, as `motions list` gives them."""
+    return [name for name in _names("motions") if name.startswith(incomplete)]
+
+
+PROFILE_HELP = (
+    "Profile name (looked up in ./personalities, the config dir, then the shipped ones) or a "
+    "YAML path."
+)
+
+
+def profile_option(help: str = PROFILE_HELP) -> Any:
+    """``--profile/-p``: the flag, metavar and completion every command shares; `replay`
+    gives its own help (its default is the run's own profile)."""
+    return typer.Option(
+        "--profile", "-p", metavar="NAME|PATH", autocompletion=complete_profile, help=help
+    )
+
+
+ProfileOpt = Annotated[str, profile_option()]
+ProfileArg = Annotated[
     str,
-    typer.Option(
-        "--profile",
-        "-p",
-        help=(
-            "Profile name (looked up in ./personalities, the config dir, then the shipped "
-            "ones) or a YAML path."
-        ),
-    ),
+    typer.Argument(metavar="NAME", autocompletion=complete_profile, help="Profile name or path."),
+]
+MotionArg = Annotated[
+    str,
+    typer.Argument(metavar="NAME", autocompletion=complete_motion, help="Motion name or path."),
 ]
 RelOpt = Annotated[
-    RelationshipName | None,
-    choice_option(
-        RelationshipName,
+    RelationshipChoice | None,
+    relationship_option(
         "--relationship",
         "-r",
-        help="Who approaches; default: the profile's own `relationship`.",
+        help="Who approaches: a name, or a closeness from 0 (stranger) to 1 (partner), "
+        "e.g. 0.5; default: the profile's own `relationship`.",
     ),
 ]
 DomOpt = Annotated[
@@ -80,13 +169,67 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs i
 SensorOpt = Annotated[
     str | None,
     typer.Option(
-        "--sensor", help="Arduino port (device path or pyserial URL); default: found by USB."
+        "--sensor",
+        metavar="PORT",
+        help="Arduino port (device path or pyserial URL); default: found by USB.",
     ),
 ]
-ArmPortOpt = Annotated[str, typer.Option("--arm", help="myCobot 280 port.")]
+ArmPortOpt = Annotated[str, typer.Option("--arm", metavar="PORT", help="myCobot 280 port.")]
 YesOpt = Annotated[
     bool, typer.Option("--yes", help="Do not ask before releasing the servos (scripts).")
 ]
+
+
+class PlainHelpGroup(TyperGroup):
+    """The root group. typer writes a parameter's Python type into the help (`--duration
+    <float range>`, `LOG <list[Path]>`); once it has built the whole tree, this gives every
+    parameter a plain metavar, so that no command's help shows one, whoever wrote it."""
+
+    def __init__(self, **attrs: Any) -> None:
+        super().__init__(**attrs)
+        _plain_metavars(self)
+
+
+class _PlainArgument(TyperArgument):
+    """An argument that shows its metavar alone: typer adds the type after it even when
+    there is a metavar, with no setting to turn that off."""
+
+    def display_type_rich(self, ctx: Any) -> str | None:
+        return None
+
+
+PLAIN_TYPES: dict[Any, str] = {int: "N", float: "NUMBER", Path: "PATH"}
+
+
+def _plain_metavars(group: TyperGroup) -> None:
+    """The group's parameters and those of every command under it."""
+    for param in group.params:
+        _plain(param)
+    for command in group.commands.values():
+        if isinstance(command, TyperGroup):
+            _plain_metavars(command)
+        else:
+            for param in command.params:
+                _plain(param)
+
+
+def _plain(param: object) -> None:
+    if isinstance(param, TyperArgument):
+        param.metavar = param.metavar or param.name.upper()
+        param.__class__ = _PlainArgument
+    elif isinstance(param, TyperOption) and not (param.is_flag or param.count):
+        param.metavar = param.metavar or _plain_metavar(param)
+        if param.metavar == RELATIONSHIP_METAVAR:  # a name or a number: names complete
+            param._custom_shell_complete = _complete_relationship
+
+
+def _plain_metavar(option: TyperOption) -> str:
+    """A metavar from what the option takes: its values, or PATH, N, NUMBER, TEXT."""
+    described = option.type_descriptor
+    if described.choices:
+        return "|".join(str(getattr(c, "value", c)) for c in described.choices)
+    taken = get_args(described.annotation)[0] if described.is_list else described.annotation
+    return PLAIN_TYPES.get(taken, "TEXT")
 
 
 def console() -> Any:
@@ -103,7 +246,7 @@ def load_setup(profile: str, sets: list[str] | None) -> "Setup":
 
 def build_pipeline(
     setup: "Setup",
-    relationship: RelationshipName | None,
+    relationship: RelationshipName | RelationshipChoice | None,
     dominance: Dominance | None,
     calibration: tuple[float, float] = (1.0, 0.0),
 ) -> "Pipeline":

@@ -1,13 +1,14 @@
 """`avoidctl profiles`: list, show, check, draw and create personality profiles."""
 
+import itertools
 import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from avoidctl.cli.options import JsonOpt, SetOpt, console, load_setup, validate_each
-from avoidctl.step.names import RelationshipName
+from avoidctl.cli.options import JsonOpt, ProfileArg, SetOpt, console, load_setup, validate_each
+from avoidctl.step.names import RelationshipChoice
 
 profiles_app = typer.Typer(
     help="List, show, check and create personality profiles.", no_args_is_help=True
@@ -44,7 +45,7 @@ def profiles_list(as_json: JsonOpt = False) -> None:
 
 @profiles_app.command("show", short_help="Show a profile resolved: a, b, decays, envelope.")
 def profiles_show(
-    name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
+    name: ProfileArg = "default",
     set_: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -74,25 +75,43 @@ def profiles_validate(
 
 @profiles_app.command("curves", short_help="Draw the paper's Fig. 1: n against distance.")
 def profiles_curves(
-    name: Annotated[str, typer.Argument(help="Profile name or path.")] = "default",
+    name: ProfileArg = "default",
     out: Annotated[Path, typer.Option("--out", "-o", help="PNG, SVG or PDF to write.")] = Path(
         "curves.png"
     ),
     set_: SetOpt = None,
+    closeness_steps: Annotated[
+        int,
+        typer.Option(
+            "--closeness-steps",
+            min=0,
+            max=50,
+            help="Also draw this many curves between each two neighbouring relationships, "
+            "evenly spaced in closeness: the continuous family (0: the four alone).",
+        ),
+    ] = 0,
 ) -> None:
     """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,
-    with Hall's zones, the sensor's range and each personal-space cut-off (plot extra)."""
+    with Hall's zones, the sensor's range and each personal-space cut-off (plot extra);
+    with --closeness-steps, the blends between them (n geometric, cut-off linear)."""
     from avoidctl.analysis.plots import check_output, curves_figure, save
+    from avoidctl.config.closeness import relationship_at, scale
 
     check_output(out)
     p = load_setup(name, set_).loaded.profile
     curves = []
-    for rel in RelationshipName:
-        r = p.relationships.get(rel)
-        a, b = r.curve()
-        curves.append((rel.value, a, b, r.personal_space_cm))
+    for at, rel in scale(p.relationships):
+        a, b = p.relationships.get(rel).curve()
+        label = f"{rel.value}, closeness {at:.3g}"
+        curves.append((label, a, b, p.relationships.get(rel).personal_space_cm))
+    family = []
+    for (low, _), (high, _) in itertools.pairwise(scale(p.relationships)):
+        for k in range(1, closeness_steps + 1):
+            c = low + (high - low) * k / (closeness_steps + 1)
+            r = relationship_at(p, RelationshipChoice(closeness=c))
+            family.append((c, *r.curve(), r.personal_space_cm))
     title = f"momentary dislike n = a·exp(b·d), profile {p.name}"
-    save(curves_figure(curves, (p.clamp.min_cm, p.clamp.max_cm), title), out)
+    save(curves_figure(curves, (p.clamp.min_cm, p.clamp.max_cm), title, family), out)
     print(f"wrote {out}")
 
 
@@ -107,13 +126,13 @@ def profiles_schema() -> None:
 @profiles_app.command("new", short_help="Copy the default profile to personalities/NAME.")
 def profiles_new(
     name: Annotated[str, typer.Argument(help="Name of the new profile (a file NAME.yaml).")],
-    folder: Annotated[Path, typer.Option("--dir", help="Where to write it.")] = Path(
+    folder: Annotated[Path, typer.Option("--dir", metavar="DIR", help="Where to write it.")] = Path(
         "personalities"
     ),
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
 ) -> None:
     """Copy the default profile, comments and all, to ./personalities/NAME.yaml to edit."""
-    from avoidctl.config.profile import new_profile
+    from avoidctl.config.profile_new import new_profile
 
     path = new_profile(name, folder, force=force)
     print(f"wrote {path}; edit it, then: avoidctl profiles validate {path}")

@@ -3,6 +3,7 @@ or compared across relationships, Dominances or profiles."""
 
 import json
 import sys
+from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -16,11 +17,13 @@ from avoidctl.cli.options import (
     SetOpt,
     build_pipeline,
     choice_option,
+    complete_profiles,
     console,
     load_setup,
+    profile_option,
     usage_error,
 )
-from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.analysis.sidecar import RunSettings
@@ -48,11 +51,9 @@ def replay(
     ],
     profile: Annotated[
         str | None,
-        typer.Option(
-            "--profile",
-            "-p",
+        profile_option(
             help="Profile name or YAML path; default: the run's own, as it ran (stored in the "
-            "log's sidecar .json), else default.",
+            "log's sidecar .json), else default."
         ),
     ] = None,
     relationship: RelOpt = None,
@@ -79,6 +80,7 @@ def replay(
         str | None,
         typer.Option(
             metavar="A,B,...",
+            autocompletion=complete_profiles,
             help="Replay under each of these profiles and compare (not with --compare).",
         ),
     ] = None,
@@ -135,7 +137,8 @@ def replay(
     from avoidctl.analysis.replay import replay as run_replay
     from avoidctl.analysis.replay import trace
 
-    run = None if ignore_sidecar else _read_sidecar(log, len(distance_log.readings))
+    run = None if ignore_sidecar else _read_sidecar(log)
+    fits = None if run is None else _fits_its_log(run)
     setup, reloads = _setups(run, profile, set_)
     scale_offset = (1.0, 0.0) if run is None else run.calibration
     if run is not None:
@@ -154,16 +157,16 @@ def replay(
     if plot is not None:
         from avoidctl.analysis.plots import dislike_figure, save
 
-        summary, frames = trace(pipeline, distance_log, log.name, switches)
+        summary, frames = trace(pipeline, distance_log, log.name, switches, fits)
         if out is not None:
-            run_replay(pipeline, distance_log, out, switches=switches)
+            run_replay(pipeline, distance_log, out, switches=switches, check_length=fits)
         title = (
             f"{log.name}: profile {pipeline.setup.loaded.profile.name}, "
-            f"{pipeline.relationship.value}, Dominance {pipeline.dominance.value}"
+            f"{pipeline.relationship}, Dominance {pipeline.dominance.value}"
         )
         save(dislike_figure(frames, title), plot)
     else:
-        summary = run_replay(pipeline, distance_log, out, switches=switches)
+        summary = run_replay(pipeline, distance_log, out, switches=switches, check_length=fits)
     if as_json:
         head = {
             "profile": pipeline.setup.loaded.profile.name,
@@ -183,15 +186,28 @@ def replay(
         console().print(f"figure written to {plot}")
 
 
-def _read_sidecar(log: Path, frames: int) -> "RunSettings | None":
+def _read_sidecar(log: Path) -> "RunSettings | None":
     """The run's settings from the sidecar beside the log, None if it has none."""
     from avoidctl.analysis.sidecar import read_sidecar
     from avoidctl.errors import InputError
 
     try:
-        return read_sidecar(log, frames)
+        return read_sidecar(log)
     except InputError as exc:
         raise _with_hint(exc) from None
+
+
+def _fits_its_log(run: "RunSettings") -> Callable[[int], None]:
+    """The check, once the log is read to its end, that the sidecar is this log's."""
+    from avoidctl.errors import InputError
+
+    def check(frames: int) -> None:
+        try:
+            run.check_length(frames)
+        except InputError as exc:
+            raise _with_hint(exc) from None
+
+    return check
 
 
 def _with_hint(exc: "InputError") -> "InputError":
@@ -243,7 +259,7 @@ def _warn(message: str) -> None:
 def _compare(
     distance_log: Any,
     profile: str,
-    relationship: RelationshipName | None,
+    relationship: RelationshipChoice | None,
     dominance: Dominance | None,
     sets: list[str] | None,
     compare: CompareOpt | None,

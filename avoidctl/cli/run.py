@@ -67,6 +67,15 @@ def run(
             "calibrate sensor` for this sensor, if any."
         ),
     ] = None,
+    realtime: Annotated[
+        bool,
+        typer.Option(
+            "--realtime",
+            help="Run the loop at real-time priority (SCHED_FIFO 10) for steady frames on a "
+            "busy machine; where that is not permitted, a higher nice priority, said on "
+            "stderr. The sidecar records what the run obtained.",
+        ),
+    ] = False,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -97,5 +106,6 @@ def run(
         sim=sim,
         overrides=set_ or [],
         calibration=calibration,
+        realtime=realtime,
     )
     raise typer.Exit(run_loop(pipeline, options))

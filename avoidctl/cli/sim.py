@@ -17,7 +17,8 @@ def sim_arduino(
     scenario: Annotated[
         str,
         typer.Option(
-            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave) or a distance-log CSV."
+            metavar="approach|CSV",
+            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave) or a distance-log CSV.",
         ),
     ] = "approach",
     noise: Annotated[

@@ -1,8 +1,11 @@
 """`avoidctl sweep`: replay logs under every combination of some profile values, one row
 per combination and log, as CSV, JSON or a heatmap."""
 
+import itertools
 import json
 import sys
+from collections.abc import Iterator
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -15,18 +18,24 @@ from avoidctl.cli.options import (
     SetOpt,
     choice_option,
     load_setup,
+    relationship_option,
     usage_error,
 )
-from avoidctl.step.names import RelationshipName
+from avoidctl.step.names import RelationshipChoice
+
+
+class Metric(StrEnum):
+    """The figures of a sweep's row (those of replay --json), one of which a heatmap shows."""
+
+    first_avoid_frame = "first_avoid_frame"
+    avoid_count = "avoid_count"
+    mean_intensity = "mean_intensity"
+    endurance_share = "endurance_share"
 
 
 def sweep(
     logs: Annotated[
         list[Path], typer.Argument(metavar="LOG", help="One or more distance logs (CSV).")
-    ],
-    relationship: Annotated[
-        RelationshipName,
-        choice_option(RelationshipName, "--relationship", "-r", help="Who approaches (required)."),
     ],
     param: Annotated[
         list[str],
@@ -35,10 +44,20 @@ def sweep(
             metavar="KEY=RANGE",
             help=(
                 "KEY=START:STOP:STEP (STOP included when a step lands on it), or KEY=A,B,C; "
-                "keys as in --set: decay, friend.tolerance, friend.b, ... (repeatable)."
+                "keys as in --set: decay, friend.tolerance, friend.b, ...; closeness sweeps "
+                "the relationship itself, e.g. closeness=0:1:0.05 (repeatable)."
             ),
         ),
     ],
+    relationship: Annotated[
+        RelationshipChoice | None,
+        relationship_option(
+            "--relationship",
+            "-r",
+            help="Who approaches: a name or a closeness in [0, 1] (required, unless "
+            "--param closeness=... sweeps it).",
+        ),
+    ] = None,
     profile: ProfileOpt = "default",
     dominance: DomOpt = None,
     set_: SetOpt = None,
@@ -51,81 +70,134 @@ def sweep(
         typer.Option(help="A heatmap of --metric for two parameters (PNG, SVG or PDF)."),
     ] = None,
     metric: Annotated[
-        str,
+        Metric, choice_option(Metric, "--metric", help="What the heatmap shows.")
+    ] = Metric.first_avoid_frame,
+    memory_budget: Annotated[
+        float,
         typer.Option(
-            help="What the heatmap shows: first_avoid_frame, avoid_count, mean_intensity "
-            "or endurance_share."
+            "--memory-budget",
+            metavar="MB",
+            min=64,
+            help="Memory for the combinations' work, in MB: they are computed in chunks "
+            "that fit it.",
         ),
-    ] = "first_avoid_frame",
+    ] = 1024,
     as_json: JsonOpt = False,
 ) -> None:
     """Replay logs under every combination of some profile values, fast (vectorized), one
     row per combination and log: the values, first_avoid_frame, avoid_count,
-    mean_intensity, endurance_share — exactly what replay --set ... --json reports."""
+    mean_intensity, endurance_share — exactly what replay --set ... --json reports.
+
+    Every combination is checked before any is computed. Rows are written as each log is
+    done; a progress bar with the time left shows on a terminal (not with --json).
+    """
     from avoidctl.analysis.distance_log import read_distance_log
-    from avoidctl.analysis.sweep import METRICS, parse_param, run_sweep
+    from avoidctl.analysis.grid import (
+        CLOSENESS_KEY,
+        build_grid,
+        count_combinations,
+        parse_param,
+    )
+    from avoidctl.analysis.sweep import check_budget, estimated_frames, run_sweep
 
     params = [parse_param(spec) for spec in param]
     keys = [p.key for p in params]
     twice = sorted({k for k in keys if keys.count(k) > 1})
     if twice:
         raise usage_error(f"--param {', '.join(twice)} is given more than once: give each key once")
+    if CLOSENESS_KEY in keys and relationship is not None:
+        raise usage_error(
+            f"--param {CLOSENESS_KEY} sweeps the relationship: leave out --relationship"
+        )
+    if CLOSENESS_KEY not in keys and relationship is None:
+        raise usage_error(
+            "give --relationship (a name or a closeness), or sweep it with --param "
+            f"{CLOSENESS_KEY}=START:STOP:STEP"
+        )
     if out is not None:
         from avoidctl.errors import check_output_path
 
         for path in logs:
             check_output_path(out, "--out", not_same_as=path)
-    if metric not in METRICS:
-        raise usage_error(f"--metric must be one of {', '.join(METRICS)}")
     if plot is not None:
         from avoidctl.analysis.plots import check_output
 
         check_output(plot, "--plot")
         if len(params) != 2:
             raise usage_error("--plot draws a heatmap of two parameters: give exactly two --param")
+    count = count_combinations(params)
+    check_budget(count, memory_budget)
     setup = load_setup(profile, set_)
     distance_logs = [read_distance_log(path) for path in logs]
+    from rich.console import Console
     from rich.progress import Progress
 
-    with Progress(transient=True, disable=not sys.stderr.isatty()) as bar:
-        task = bar.add_task("sweeping", total=None)
-        rows = run_sweep(
-            setup,
-            params,
-            relationship,
-            dominance,
-            distance_logs,
-            lambda done, total: bar.update(task, completed=done, total=total),
+    shown = not as_json and sys.stderr.isatty()
+    # on stderr, and stdout left alone: it may be the rows, piped on
+    bar = Progress(
+        console=Console(stderr=True), transient=True, disable=not shown, redirect_stdout=False
+    )
+    with bar:
+        checking = bar.add_task("checking combinations", total=count)
+        grid = build_grid(
+            setup, params, relationship, dominance, lambda n: bar.advance(checking, n)
         )
-    if plot is not None:
-        from avoidctl.analysis.plots import save_heatmap
+        bar.remove_task(checking)
+        frames = sum(estimated_frames(path) for path in logs)
+        sweeping = bar.add_task(f"sweeping {count:,} combinations", total=frames * count)
+        rows = run_sweep(grid, distance_logs, memory_budget, lambda n: bar.advance(sweeping, n))
+        if plot is not None:
+            from avoidctl.analysis.plots import save_heatmap
 
-        save_heatmap(plot, rows, params[0].key, params[1].key, metric)
-        print(f"figure written to {plot}", file=sys.stderr)  # stdout may be the rows
-    if as_json:  # the swept values as the numbers they are (the CSV prints them as given)
-        numbers = [{**row, **{k: float(row[k]) for k in keys}} for row in rows]
-        print(json.dumps(numbers))
-        return
-    _write_rows(rows, out)
+            kept = list(rows)
+            save_heatmap(plot, kept, params[0].key, params[1].key, metric.value)
+            print(f"figure written to {plot}", file=sys.stderr)  # stdout may be the rows
+            rows = iter(kept)
+        if as_json:
+            _write_json(rows, keys)
+        else:
+            _write_rows(rows, out)
 
 
-def _write_rows(rows: list[dict[str, Any]], out: Path | None) -> None:
+def _write_json(rows: Iterator[dict[str, Any]], keys: list[str]) -> None:
+    """One JSON array, written row by row: the swept values as the numbers they are (the
+    CSV prints them as given)."""
+    sys.stdout.write("[")
+    for i, row in enumerate(rows):
+        sys.stdout.write(
+            (", " if i else "") + json.dumps({**row, **{k: float(row[k]) for k in keys}})
+        )
+    sys.stdout.write("]\n")
+
+
+def _write_rows(rows: Iterator[dict[str, Any]], out: Path | None) -> None:
+    """The rows as CSV, to ``out`` (as NAME.partial until the last row is written, so a
+    sweep that fails leaves no file that passes for a whole one) or to stdout."""
     import csv
 
-    if not rows:
+    first = next(rows, None)
+    if first is None:
         return
-    handle = out.open("w", newline="", encoding="utf-8") if out is not None else sys.stdout
+    writing = out.with_name(out.name + ".partial") if out is not None else None
+    handle = writing.open("w", newline="", encoding="utf-8") if writing is not None else sys.stdout
     try:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]), lineterminator="\n")
+        writer = csv.DictWriter(handle, fieldnames=list(first), lineterminator="\n")
         writer.writeheader()
-        for row in rows:
+        count = 0
+        for row in itertools.chain([first], rows):
             writer.writerow(
                 {
                     k: ("" if v is None else repr(v) if isinstance(v, float) else v)
                     for k, v in row.items()
                 }
             )
-    finally:
-        if out is not None:
+            count += 1
+    except BaseException:
+        if writing is not None:
             handle.close()
-            print(f"wrote {len(rows)} rows to {out}", file=sys.stderr)
+            writing.unlink(missing_ok=True)
+        raise
+    if out is not None and writing is not None:
+        handle.close()
+        writing.replace(out)
+        print(f"wrote {count} rows to {out}", file=sys.stderr)

@@ -3,7 +3,7 @@ before it is validated, so an override is checked exactly as the file would be."
 
 from __future__ import annotations
 
-import copy
+import functools
 from typing import Any
 
 from avoidctl.config.profile import Relationship
@@ -20,27 +20,31 @@ def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
     """
     if not isinstance(data, dict):
         raise InputError("the profile is not a mapping; cannot apply --set")
-    out: dict[str, Any] = copy.deepcopy(data)
+    out: dict[str, Any] = dict(data)  # sections are copied on the way down, as they change
     for item in overrides:
         key, value = _split_override(item)
         parts = key.split(".")
         if parts[0] in RelationshipName.__members__:
             parts = ["relationships", *parts]
-        node: Any = out
+        node: dict[str, Any] = out
         for part in parts[:-1]:
-            child = node.get(part) if isinstance(node, dict) else None
+            child = node.get(part)
             if child is None:
-                child = node[part] = {}
+                child = {}
             if not isinstance(child, dict):
                 raise InputError(Problem(f"{part!r} is not a section", field=f"--set {item}"))
-            node = child
+            node[part] = dict(child)  # a copy: the profile's own data stays as it was read
+            node = node[part]
         if parts[:1] == ["relationships"] and parts[-1] in ("a", "b") and "anchors" in node:
             _anchors_to_ab(node, item)
         node[parts[-1]] = value
     return out
 
 
+@functools.lru_cache(maxsize=4096)
 def _split_override(item: str) -> tuple[str, Any]:
+    """(key, value read as YAML); remembered, as a sweep sets each of its values thousands
+    of times (the value is never changed in place: sections are copied, values replaced)."""
     import yaml
 
     key, sep, raw = item.partition("=")

@@ -18,6 +18,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict
 
+from avoidctl.config.closeness import relationship_at
 from avoidctl.config.motion import (
     Kind,
     LoadedMotion,
@@ -41,7 +42,7 @@ from avoidctl.step.animate import Animator, Avoidance, Endurance
 from avoidctl.step.curve import Joints
 from avoidctl.step.envelope import Commands, Envelope
 from avoidctl.step.model import Frames, Params
-from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
 from avoidctl.step.stages import Step, StepState
 
@@ -129,18 +130,20 @@ def with_overrides(setup: Setup, overrides: list[str], *, read_files: bool = Tru
     """The setup with ``KEY=VALUE`` overrides applied to its profile, validated, and its
     motions checked against the resulting envelope. Motion files are read once and kept
     (sweeps build thousands of setups from one); a motion the setup does not have is read
-    from its file, or, without ``read_files``, is a problem."""
+    from its file, or, without ``read_files``, is a problem. Overrides the setup already
+    has stay, and the new ones go on top (a sweep's values over the run's ``--set``)."""
     loaded = setup.loaded
     if overrides:
         doc = loaded.doc
+        every = (*loaded.overrides, *overrides)
         try:
-            profile = validate(Profile, doc, apply_overrides(doc.data, overrides))
+            profile = validate(Profile, doc, apply_overrides(doc.data, list(every)))
         except InputError as exc:  # the file itself validated: the overrides are at fault
-            given = "--set " + " ".join(overrides)
+            given = "--set " + " ".join(every)
             raise InputError(
                 [Problem(e.message, source=given, field=e.field) for e in exc.problems]
             ) from None
-        loaded = LoadedProfile(profile, loaded.path, doc)
+        loaded = LoadedProfile(profile, loaded.path, doc, every)
     p, doc = loaded.profile, loaded.doc
     motions = dict(setup.motions)
     problems = []
@@ -190,14 +193,15 @@ def _checked_envelope(motion: LoadedMotion, p: Profile) -> None:
 
 def params_of(
     p: Profile,
-    relationship: RelationshipName,
+    relationship: RelationshipName | RelationshipChoice,
     dominance: Dominance,
     avoidance_frames: Callable[[float], int],
     calibration: tuple[float, float] = (1.0, 0.0),
 ) -> Params:
-    """The model's parameters for one relationship and Dominance; ``calibration`` is the
-    sensor's (scale, offset_cm)."""
-    rel = p.relationships.get(relationship)
+    """The model's parameters for one relationship (a name, or a closeness: see
+    ``closeness.relationship_at``) and Dominance; ``calibration`` is the sensor's
+    (scale, offset_cm)."""
+    rel = relationship_at(p, relationship)
     a, b = rel.curve()
     motions = p.motions.get(dominance)
     return Params(
@@ -220,6 +224,10 @@ def params_of(
         avoidance_motion=motions.avoidance,
         scale=calibration[0],
         offset_cm=calibration[1],
+        approach_gain=rel.approach_gain,
+        approach_ref_cm_s=rel.approach_ref_cm_s,
+        approach_max_cm_s=p.approach_max_cm_s,
+        discharge=1.0 if p.after_avoidance.factor is None else p.after_avoidance.factor,
     )
 
 
@@ -267,10 +275,16 @@ def avoidance_of(
 
 
 def make_animator(
-    p: Profile, relationship: RelationshipName, endurance: Motion, avoidance: Motion
+    p: Profile,
+    relationship: RelationshipName | RelationshipChoice,
+    endurance: Motion,
+    avoidance: Motion,
 ) -> Animator:
-    """The motion generator for two motions under a profile's pose, gains and envelope."""
-    gains = p.relationships.get(relationship)
+    """The motion generator for two motions under a profile's pose, gains and envelope.
+    The relationship's ``amplitude_gain`` scales both motions' offsets from neutral (the
+    paper: "motion gains" per relationship; the load-time envelope check applies the
+    largest one to every motion), its ``speed_gain`` the avoidance's speed only."""
+    gains = relationship_at(p, relationship)
     neutral = p.robot.neutral_deg
     envelope = envelope_of(p.safety)
     return Animator(
@@ -283,7 +297,9 @@ def make_animator(
 
 
 def animator_for(
-    setup: Setup, motion: Motion, relationship: RelationshipName | None = None
+    setup: Setup,
+    motion: Motion,
+    relationship: RelationshipName | RelationshipChoice | None = None,
 ) -> Animator:
     """An animator playing ``motion`` (any file, not only the profile's), for previews: the
     other slot takes the profile's own motion of the other kind."""
@@ -296,11 +312,11 @@ def animator_for(
 
 @dataclass(frozen=True, slots=True)
 class Pipeline:
-    """A setup resolved for one relationship, Dominance and sensor calibration: the step
-    it runs, and where that step came from."""
+    """A setup resolved for one relationship (by name or closeness), Dominance and sensor
+    calibration: the step it runs, and where that step came from."""
 
     setup: Setup
-    relationship: RelationshipName
+    relationship: RelationshipChoice
     dominance: Dominance
     step: Step
 
@@ -308,13 +324,13 @@ class Pipeline:
     def build(
         cls,
         setup: Setup,
-        relationship: RelationshipName | None = None,
+        relationship: RelationshipName | RelationshipChoice | None = None,
         dominance: Dominance | None = None,
         calibration: tuple[float, float] = (1.0, 0.0),
     ) -> Pipeline:
         """``calibration``: the sensor's (scale, offset_cm), applied to raw readings."""
         p = setup.loaded.profile
-        rel = relationship or p.relationship
+        rel = RelationshipChoice.of(relationship or p.relationship)
         dom = dominance or p.dominance
         pair = p.motions.get(dom)
         animator = make_animator(

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from avoidctl.config import library
+from avoidctl.config.profile_new import new_profile as new_profile
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
-from avoidctl.errors import InputError, Problem
 from avoidctl.step.curve import Joints
 from avoidctl.step.names import Dominance, RelationshipName
 
@@ -35,6 +35,8 @@ MAX_DISLIKE = 1e6
 Dislike = Annotated[float, Field(gt=0, le=MAX_DISLIKE)]
 Gain = Annotated[float, Field(gt=0, le=10)]
 Decay = Annotated[float, Field(ge=0, lt=1, description="c in s_t = n_t + c*s_{t-1}, in [0, 1)")]
+# The approach term's bounds keep n finite too: n <= a * (1 + 10 * 1000 / 1).
+Speed = Annotated[float, Field(ge=1, le=1000)]
 
 
 class Anchor(StrictModel):
@@ -58,8 +60,29 @@ class Relationship(StrictModel):
     tolerance: Dislike = Field(description="e_th: endurance below it, avoidance above")
     max_dislike: Dislike = Field(description="e_max: avoidance intensity is s/e_max")
     decay: Decay | None = Field(None, description="overrides the profile's decay")
-    amplitude_gain: Gain = Field(1.0, description="multiplies endurance amplitude")
-    speed_gain: Gain = Field(1.0, description="multiplies avoidance speed")
+    amplitude_gain: Gain = Field(
+        1.0,
+        description="multiplies the size of both motions: the endurance's amplitude and the "
+        "avoidance's excursion from neutral",
+    )
+    speed_gain: Gain = Field(
+        1.0,
+        description="multiplies the avoidance's speed (a slower one plays longer); the "
+        "endurance keeps its tempo and speed",
+    )
+    approach_gain: Annotated[float, Field(ge=0, le=10)] = Field(
+        0.0,
+        description="k in n = a*exp(b*d)*(1 + k*v/v_ref), v the approach speed: how much a "
+        "hand coming closer fast adds to the dislike; 0 (the default) is the paper's n",
+    )
+    approach_ref_cm_s: Speed = Field(
+        100.0, description="v_ref (cm/s): at this approach speed n is (1 + k) times n at rest"
+    )
+    closeness: Annotated[float, Field(ge=0, le=1)] | None = Field(
+        None,
+        description="its place on the closeness scale, rising stranger < acquaintance < "
+        "friend < partner; default 0, 1/3, 2/3, 1 (avoidctl.config.closeness)",
+    )
 
     @field_validator("max_dislike")
     @classmethod
@@ -117,6 +140,13 @@ class Relationships(StrictModel):
     friend: Relationship
     partner: Relationship
 
+    @field_validator("acquaintance", "friend", "partner")
+    @classmethod
+    def _closer(cls, rel: Relationship, info: Any) -> Relationship:
+        from avoidctl.config.closeness import check_closer  # it imports this module
+
+        return check_closer(rel, RelationshipName(info.field_name), info.data)
+
     def get(self, name: RelationshipName) -> Relationship:
         rel: Relationship = getattr(self, name.value)
         return rel
@@ -144,6 +174,27 @@ class MissingReading(StrictModel):
         0.5, description="the last good reading holds this long"
     )
     then_cm: NonNegative = Field(700.0, description="after that: nobody there")
+
+
+class AfterAvoidance(StrictModel):
+    """What firing an avoidance does to s: the two readings of the paper's "one-shot"."""
+
+    mode: Literal["refire", "discharge"] = Field(
+        "refire",
+        description="refire: s is kept, and another avoidance fires when this one ends while "
+        "s is still above e_th; discharge: s is multiplied by factor on the frame it fires",
+    )
+    factor: Annotated[float, Field(ge=0, lt=1)] | None = Field(
+        None, description="discharge only: s is multiplied by this, in [0, 1), when it fires"
+    )
+
+    @model_validator(mode="after")
+    def _factor_for_discharge(self) -> AfterAvoidance:
+        if self.mode == "discharge" and self.factor is None:
+            raise ValueError("mode: discharge needs a factor in [0, 1), e.g. factor: 0.3")
+        if self.mode == "refire" and self.factor is not None:
+            raise ValueError("factor is for mode: discharge; refire keeps s as it is")
+        return self
 
 
 class MotionPair(StrictModel):
@@ -232,6 +283,12 @@ class Profile(StrictModel):
     median_window: Annotated[int, Field(ge=1, le=99)] = Field(
         1, description="median over the last N raw readings; 1 = off"
     )
+    approach_max_cm_s: Speed = Field(
+        300.0, description="a faster approach (cm/s) counts as this: it is the sensor, not a hand"
+    )
+    after_avoidance: AfterAvoidance = Field(
+        AfterAvoidance(), description="what firing an avoidance does to s (default: refire)"
+    )
     zone_n: ZoneConvention = Field(
         ZoneConvention(),
         description="n at a Hall zone's near and far bound (calibrate curve --zone)",
@@ -259,12 +316,16 @@ class Profile(StrictModel):
 
 
 class LoadedProfile:
-    """A validated profile with the file it came from (for messages and reloads)."""
+    """A validated profile with the file it came from (for messages and reloads) and the
+    ``--set`` overrides applied to the file's data to give it."""
 
-    def __init__(self, profile: Profile, path: Path, doc: YamlDocument) -> None:
+    def __init__(
+        self, profile: Profile, path: Path, doc: YamlDocument, overrides: tuple[str, ...] = ()
+    ) -> None:
         self.profile = profile
         self.path = path
         self.doc = doc
+        self.overrides = overrides
 
 
 def resolve_profile_path(name_or_path: str) -> Path:
@@ -289,6 +350,8 @@ def profile_schema() -> dict[str, Any]:
 
 def resolved(loaded: LoadedProfile) -> dict[str, Any]:
     """Everything a profile decides, with a and b fitted and decays resolved."""
+    from avoidctl.config.closeness import closeness_of
+
     p = loaded.profile
     rels = {}
     for name in RelationshipName:
@@ -303,6 +366,9 @@ def resolved(loaded: LoadedProfile) -> dict[str, Any]:
             "decay": p.decay if rel.decay is None else rel.decay,
             "amplitude_gain": rel.amplitude_gain,
             "speed_gain": rel.speed_gain,
+            "approach_gain": rel.approach_gain,
+            "approach_ref_cm_s": rel.approach_ref_cm_s,
+            "closeness": closeness_of(p.relationships, name),
         }
     return {
         "name": p.name,
@@ -315,30 +381,10 @@ def resolved(loaded: LoadedProfile) -> dict[str, Any]:
         "idle_floor": p.idle_floor,
         "missing_reading": p.missing_reading.model_dump(),
         "median_window": p.median_window,
+        "approach_max_cm_s": p.approach_max_cm_s,
+        "after_avoidance": p.after_avoidance.model_dump(exclude_none=True),
         "robot": p.robot.model_dump(),
         "safety": p.safety.model_dump(),
         "relationships": rels,
         "motions": p.motions.model_dump(),
     }
-
-
-def new_profile(name: str, folder: Path, *, force: bool = False) -> Path:
-    """Copy the shipped default profile as NAME.yaml, keeping its comments to guide edits."""
-    import re
-
-    name = name.removesuffix(".yaml").removesuffix(".yml")
-    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
-        raise InputError(Problem("use letters, digits, '-', '_' or '.' only", field="NAME"))
-    target = folder / f"{name}.yaml"
-    if target.exists() and not force:
-        raise InputError(Problem("already exists (use --force to overwrite)", source=str(target)))
-    text = (library.packaged_dir("personalities") / "default.yaml").read_text(encoding="utf-8")
-    text = re.sub(r"^name: .*$", f"name: {name}", text, count=1, flags=re.MULTILINE)
-    text = text.replace("$schema=./profile.schema.json", f"$schema={_schema_uri()}")
-    folder.mkdir(parents=True, exist_ok=True)
-    target.write_text(text, encoding="utf-8")
-    return target
-
-
-def _schema_uri() -> str:
-    return (library.packaged_dir("personalities") / "profile.schema.json").resolve().as_uri()

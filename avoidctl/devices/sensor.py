@@ -147,8 +147,10 @@ class Sensor:
         import serial
 
         try:
-            waiting = self._serial.in_waiting
-            data: bytes = self._serial.read(waiting or 1)
+            # in_waiting counts only what the kernel has moved into the port's queue, which
+            # lags on a busy machine: reading a byte then left whole lines unread, and the
+            # frame without a reading. The port does not block (timeout 0), so ask for all.
+            data: bytes = self._serial.read(max(self._serial.in_waiting, 4096))
         except (serial.SerialException, OSError) as exc:
             raise SensorLost(str(exc)) from None
         return data

@@ -23,6 +23,13 @@ def _words(name: str) -> str:
     return name.replace("_", " ")
 
 
+def _who(pipeline: Pipeline) -> str:
+    rel = pipeline.relationship
+    if rel.name is not None:
+        return f"a {rel.name.value}"
+    return f"someone at closeness {rel.closeness:g} on its scale from stranger to partner"
+
+
 def frames_to_avoidance(
     pipeline: Pipeline, distances_cm: tuple[float, ...]
 ) -> dict[str, int | None]:
@@ -55,7 +62,7 @@ def briefing(
     profile = pipeline.setup.loaded.profile
     lines = [
         f"Personality: {profile.name}, Dominance {pipeline.dominance.value}; "
-        f"it treats you as a {pipeline.relationship.value}.",
+        f"it treats you as {_who(pipeline)}.",
         *([_sensor(calibration)] if about_sensor else []),
         f"Closer than {p.personal_space_cm:g} cm it starts to mind; while it endures it shows "
         f"{_words(p.endurance_motion)}, and past its limit it will {_words(p.avoidance_motion)}.",

@@ -35,7 +35,7 @@ class LogFailed(Exception):
     user's input."""
 
 
-def default_stem(relationship: str, dominance: str) -> str:
+def default_stem(relationship: str | float, dominance: str) -> str:
     """``runs/``'s name for a run started now; a second run in the same second gets -2."""
     return f"{datetime.now().strftime('%Y%m%d-%H%M%S')}-{relationship}-{dominance}"
 

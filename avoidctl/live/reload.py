@@ -18,7 +18,7 @@ from multiprocessing.process import BaseProcess
 from avoidctl.analysis.frame_log import child_process_context
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
-from avoidctl.step.names import Dominance, RelationshipName
+from avoidctl.step.names import Dominance, RelationshipChoice
 
 RELOAD_TIMEOUT_S = 10.0
 
@@ -27,7 +27,7 @@ def _reload(
     reply: Connection,
     path: str,
     overrides: list[str],
-    relationship: RelationshipName,
+    relationship: RelationshipChoice,
     dominance: Dominance,
     calibration: tuple[float, float],
 ) -> None:

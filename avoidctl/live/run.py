@@ -26,6 +26,7 @@ from avoidctl.devices.sensor import Sensor, SensorLost
 from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.liveview import Snapshot, View, make_view
+from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
 from avoidctl.live.setup import RunOptions, calibrated, ports, say
@@ -92,6 +93,11 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
             )
         arm.open()
+        realtime: str | None = None  # not asked for
+        if options.realtime:
+            realtime, note = raise_priority()
+            if note is not None:
+                say(note)
         lines = briefing(pipeline, calibration)
         print("\n".join(lines), flush=True)
         record.write_sidecar(
@@ -107,6 +113,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             relationship=pipeline.relationship.value,
             dominance=pipeline.dominance.value,
             briefing=lines,
+            realtime=realtime,
         )
         now = arm.connect()
         sent = _Sent(Pose(sent=now), pipeline.animator)
@@ -244,6 +251,8 @@ def _loop(
     lost_since: float | None = None
     pending: Pipeline | None = None  # a reload waiting for the avoidance to end
     status = ""
+    collector = FrameGc()
+    collector.start()
     ticker.start()
     try:
         while True:
@@ -329,7 +338,9 @@ def _loop(
             timing.add(
                 deadline, start, time.monotonic(), sent_at - read_at, time.process_time() - cpu
             )
+            collector.between_frames(ticker.slack_s())
     finally:
+        collector.stop()
         watcher.close()  # a reload still being read has no run to go to
 
 

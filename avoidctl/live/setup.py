@@ -29,6 +29,7 @@ class RunOptions:
     calibration: str | None = None  # a file, "none", or None for the sensor's saved one
     sensor_reconnect_s: float = 3.0
     arm_reply_timeout_s: float = 1.0
+    realtime: bool = False  # SCHED_FIFO, else a higher nice priority (avoidctl.live.realtime)
     command_line: list[str] = field(default_factory=lambda: list(sys.argv))
 
 

@@ -10,12 +10,23 @@ from ddsketch import DDSketch
 
 from avoidctl.step.rate import FRAME_S
 
+SPIN_S = 0.0015  # the last stretch before a deadline, waited by spinning on the clock
+
 
 class Ticker:
     """Frame k starts at t0 + k * period on the monotonic clock: no drift. A frame whose
     work runs past the next deadline is an overrun (Timing counts it); when the loop
     falls a whole period behind, the missed deadlines are skipped and counted here,
-    never silently stretched."""
+    never silently stretched.
+
+    The wait for a deadline is a sleep to ``SPIN_S`` before it, then a spin on the
+    clock until it: a sleep ends when the kernel's timer fires plus however long the
+    scheduler takes to run the process again (0.1-0.3 ms on an idle machine, more on a
+    busy one), while a spinning process is already running when the deadline comes.
+    The spin costs at most ``SPIN_S`` of CPU a frame (1.5 % of a core), and a wait never
+    returns before its deadline, whatever the sleep did. On a busy machine the process
+    can be preempted while it spins, too: ``--realtime`` is what keeps it on time
+    there (avoidctl.live.realtime; bench/load.py measures both)."""
 
     def __init__(self, period_s: float = FRAME_S) -> None:
         self.period_s = period_s
@@ -28,19 +39,25 @@ class Ticker:
         self.index = -1
 
     def wait(self) -> tuple[float, float]:
-        """Sleep until the next deadline; (deadline, actual start) in monotonic seconds."""
+        """Wait until the next deadline; (deadline, actual start) in monotonic seconds."""
         self.index += 1
         deadline = self.t0 + self.index * self.period_s
         now = time.monotonic()
         if now < deadline:
-            time.sleep(deadline - now)
-            now = time.monotonic()
+            if deadline - now > SPIN_S:
+                time.sleep(deadline - now - SPIN_S)
+            while (now := time.monotonic()) < deadline:
+                pass
         elif now - deadline > self.period_s:
             behind = int((now - deadline) / self.period_s)
             self.skipped += behind
             self.index += behind
             deadline = self.t0 + self.index * self.period_s
         return deadline, now
+
+    def slack_s(self) -> float:
+        """The time left before the next deadline (negative when it has passed)."""
+        return self.t0 + (self.index + 1) * self.period_s - time.monotonic()
 
 
 class Stream:

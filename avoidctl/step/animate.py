@@ -1,11 +1,19 @@
 """Motion generation: from each frame's phase and intensity to a joint target, continuously.
 
 Endurance: target = neutral + amplitude * offset(tau), the loop's clock tau running at a
-tempo set by the intensity; the amplitude follows s/e_th at a bounded rate so a jump in s
-is not a jump of the arm. Avoidance: its keyframes play once, time-scaled by its speed
-(set by s/e_max), then it returns to neutral or into the endurance it interrupted.
-Whenever the source of the target changes, the output cross-fades from where the arm was
-to the new trajectory, so nothing jumps; the envelope then bounds every step anyway.
+tempo set by the intensity; the amplitude is s/e_th itself, from the first frame of
+endurance (the paper: intensity proportional to s/e_th). Avoidance: its keyframes play
+once, time-scaled by its speed (set by s/e_max), then it returns to neutral or into the
+endurance it interrupted. The relationship's amplitude gain scales both motions' offsets,
+its speed gain the avoidance's speed.
+
+Whenever the source of the target changes with the arm away from neutral (an avoidance
+takes over, the robot goes idle, endurance resumes while the arm is still on its way back)
+the output cross-fades from where the arm was to the new trajectory. An endurance that
+starts with the arm at rest at neutral needs none: its loop starts at neutral, so it is
+shown at its full intensity at once. The envelope (``max_step_deg``, the speed caps and
+the limits) bounds every step whatever the motion asks: a jump in s is at most a step of
+``max_step_deg`` of the arm.
 """
 
 from __future__ import annotations
@@ -21,7 +29,6 @@ from avoidctl.step.model import AVOIDANCE, ENDURANCE, IDLE, PHASES, Frame, Frame
 from avoidctl.step.rate import FRAME_S
 
 BLEND_S = 0.5
-AMPLITUDE_SLEW_PER_FRAME = 0.1
 TEMPO_ONLY_FULL_AT = 0.25  # a tempo-only motion fades in up to a quarter of e_th
 
 
@@ -39,10 +46,10 @@ class Endurance:
         return lo + (hi - lo) * min(amplitude, 1.0)
 
     def offsets(self, tau: np.ndarray, amplitude: np.ndarray) -> np.ndarray:
-        """Intensity times the looped offset (times the relationship's gain), a row per
-        frame. A motion whose intensity scales only its tempo still fades in from neutral,
-        reaching its full amplitude at a quarter of e_th, so intensity 0 is always the
-        neutral pose."""
+        """Intensity (s/e_th) times the looped offset (times the relationship's gain), a
+        row per frame. A motion whose intensity scales only its tempo still fades in from
+        neutral, reaching its full amplitude at a quarter of e_th, so intensity 0 is always
+        the neutral pose."""
         level = np.minimum(amplitude, 1.0)
         if not self.scales_amplitude:
             level = np.minimum(level / TEMPO_ONLY_FULL_AT, 1.0)
@@ -79,8 +86,9 @@ class Avoidance:
         return frames_for((self.curve.end_s + self.return_s) / self.time_scale(intensity))
 
     def offsets(self, t: np.ndarray, endurance: np.ndarray) -> np.ndarray:
-        """The action at its clock ``t``, a row per frame; after its last keyframe it
-        eases back to neutral, or into ``endurance``, the motion it interrupted."""
+        """The action at its clock ``t`` (times the relationship's amplitude gain, as the
+        endurance is), a row per frame; after its last keyframe it eases back to neutral,
+        or into ``endurance``, the motion it interrupted."""
         g = self.amplitude_gain
         end = self.curve.end_s
         rows: np.ndarray = g * self.curve.sample(t)
@@ -193,8 +201,10 @@ class Animator:
         tau, amplitude = pose.tau, pose.amplitude
         avoid_t, scale, avoid_speed = pose.avoid_t, pose.avoid_scale, pose.avoid_speed
         source, blend_left = PHASES.index(pose.source), pose.blend_left
+        # the wanted target is neutral and no cross-fade is under way: an endurance
+        # starting now starts where its loop does, and is shown at once, without a fade
+        at_rest = source == IDLE and not blend_left and pose.offset == ZERO
         fade_frames = frames_for(BLEND_S)
-        slew = AMPLITUDE_SLEW_PER_FRAME
         tempo, time_scale, speed = (
             self.endurance.tempo,
             self.avoidance.time_scale,
@@ -213,11 +223,10 @@ class Animator:
                 # resting at neutral: nothing changes until a frame that is not idle
                 later = int(np.searchsorted(moving, i))
                 i = int(moving[later]) if later < len(moving) else count
+                at_rest = True  # the frames skipped want neutral, as the arm does
                 continue
             if phase != AVOIDANCE:  # the amplitude is held while an avoidance plays
-                goal = levels[i] if phase == ENDURANCE else 0.0
-                low, high = amplitude - slew, amplitude + slew
-                amplitude = low if goal < low else high if goal > high else goal
+                amplitude = levels[i] if phase == ENDURANCE else 0.0
             if phase == IDLE == source:
                 tau = 0.0
             else:
@@ -229,14 +238,15 @@ class Animator:
                 avoid_t, avoid_speed = FRAME_S * scale, speed(levels[i])
             elif phase == AVOIDANCE:
                 avoid_t += FRAME_S * scale
-            if fired[i] or phase != source:  # cross-fade whenever the source changes
-                fades.append(i)
+            if (fired[i] or phase != source) and not (phase == ENDURANCE and at_rest):
+                fades.append(i)  # cross-fade whenever the source changes, from the arm
                 blend_left = fade_frames
             if blend_left > 0:
                 weight_of.append(min_jerk(1.0 - (blend_left - 1) / fade_frames))
                 blend_left -= 1
             else:
                 weight_of.append(math.nan)
+            at_rest = phase == IDLE and not blend_left
             stepped.append(i)
             amplitude_of.append(amplitude)
             tau_of.append(tau)

@@ -1,6 +1,10 @@
 """The paper's internal state, one 10 fps frame at a time (the Step).
 
-    calibration -> median -> clamp -> n_t = a*exp(b*d_t) -> s_t = n_t + c*s_{t-1} -> phase
+    calibration -> median -> clamp -> v_t -> n_t = a*exp(b*d_t)*(1 + k*v_t/v_ref)
+        -> s_t = n_t + c*s_{t-1} -> phase (and, after an avoidance, s_t * discharge)
+
+With the defaults, k = 0 (no ``approach_gain``) and a discharge of 1 (``after_avoidance:
+refire``), every frame is the paper's model's.
 
 ``advance`` is pure: the parameters, the previous state and the readings (None for a
 missing one) give the next state and the frames' records. No clock, no I/O, no
@@ -19,6 +23,8 @@ from itertools import accumulate
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from avoidctl.step.rate import FPS
+
 
 class Phase(StrEnum):
     idle = "idle"
@@ -35,6 +41,8 @@ class Params:
 
     ``avoidance_frames(intensity)``: how long the avoidance motion plays at it; ``scale``
     and ``offset_cm``: the sensor calibration applied to every raw reading before the clamp.
+    ``approach_*``: k, v_ref and the cap on v in n's approach term; ``discharge``: what s
+    is multiplied by on the frame an avoidance fires (1: kept, the ``refire`` reading).
     """
 
     a: float
@@ -56,11 +64,17 @@ class Params:
     avoidance_motion: str
     scale: float = 1.0
     offset_cm: float = 0.0
+    approach_gain: float = 0.0
+    approach_ref_cm_s: float = 100.0
+    approach_max_cm_s: float = 300.0
+    discharge: float = 1.0
 
 
 @dataclass(frozen=True, slots=True)
 class State:
-    """Everything carried from one frame to the next."""
+    """Everything carried from one frame to the next. ``held_cm`` is also the distance of
+    the last frame with a reading and ``missing_run`` the frames without one since: what
+    the next reading's approach speed is measured from."""
 
     frame: int = 0
     s: float = 0.0
@@ -84,6 +98,7 @@ class Frame:
     motion: str
     intensity: float
     event: str
+    approach_cm_s: float = 0.0
 
 
 def clamp(measured_cm: np.ndarray, p: Params) -> np.ndarray:
@@ -118,6 +133,7 @@ class Frames:
     fired: np.ndarray  # bool: an avoidance fires at this frame
     endurance_motion: str
     avoidance_motion: str
+    approach_cm_s: np.ndarray  # v_t, the approach speed n was computed with
 
     @classmethod
     def of(cls, frames: Sequence[Frame]) -> Frames:
@@ -134,6 +150,7 @@ class Frames:
             np.array([f.event == AVOID_EVENT for f in frames], dtype=bool),
             motions.get(Phase.endurance, ""),
             motions.get(Phase.avoidance, ""),
+            np.array([f.approach_cm_s for f in frames]),
         )
 
     def __len__(self) -> int:
@@ -161,6 +178,7 @@ class Frames:
             self.motion(code),
             float(self.intensity[i]),
             AVOID_EVENT if self.fired[i] else "",
+            float(self.approach_cm_s[i]),
         )
 
 
@@ -172,11 +190,11 @@ def advance(p: Params, state: State, readings: Sequence[float | None]) -> tuple[
     """Advance one frame per reading: the one implementation of the step, for a live
     frame (a block of one) and a whole log alike, so both compute the very same numbers.
 
-    Each stage is elementwise where the paper's equations are (calibration, clamp, n) and a
-    loop only where a frame depends on the one before (s, the avoidance windows); n comes
-    from ``math.exp`` for every distinct distance, so no vector library's rounding differs
-    between a block of one and a block of a million.
-    """
+    Each stage is elementwise where the paper's equations are (calibration, clamp, v, n)
+    and a loop only where a frame depends on the one before (s, the avoidance windows); n
+    comes from ``math.exp`` for every distinct distance (times the approach factor, an
+    elementwise product), so no vector library's rounding differs between a block of one
+    and a block of a million."""
     count = len(readings)
     raw = np.array(readings, dtype=float)  # None -> NaN; readings themselves are finite
     present = ~np.isnan(raw)
@@ -185,10 +203,12 @@ def advance(p: Params, state: State, readings: Sequence[float | None]) -> tuple[
     if p.median_window > 1:
         measured, recent = _medians(measured, recent, p.median_window)
     distance, held, missing_run = _with_missing(p, state, present, clamp(measured, p))
+    speed = approach_speeds(p, state, present, distance)
     n = _dislike(p, distance)
-    decay = p.decay
-    s = np.array(list(accumulate(n.tolist(), lambda s, x: x + decay * s, initial=state.s))[1:])
-    phase, intensity, fired, avoid_until, avoid_intensity = _phases(p, state, s)
+    if p.approach_gain:
+        n = n * (1.0 + p.approach_gain * speed / p.approach_ref_cm_s)
+    s, fires = _refired(p, state, n) if p.discharge == 1.0 else _discharged(p, state, n)
+    phase, intensity, fired, avoid_until, avoid_intensity = _phases(p, state, s, fires)
     if count and phase[-1] != AVOIDANCE:
         avoid_until, avoid_intensity = 0, 0.0
     next_state = State(
@@ -211,8 +231,34 @@ def advance(p: Params, state: State, readings: Sequence[float | None]) -> tuple[
         fired,
         p.endurance_motion,
         p.avoidance_motion,
+        speed,
     )
     return next_state, frames
+
+
+def approach_speeds(
+    p: Params, state: State, present: np.ndarray, distance: np.ndarray
+) -> np.ndarray:
+    """v_t in cm/s: how fast the (filtered) distance fell since the frame before with a
+    reading, FPS * max(d_before - d_t, 0) / (frames between them), at most
+    ``approach_max_cm_s``. Receding or still is 0; so is a frame without a reading
+    (nothing was measured: n uses the held distance) and the first reading of all (no
+    distance before it). A reading after missing ones is measured from the last reading
+    before them, over the time since it."""
+    every = bool(present.all())  # as a live frame is: no division but the first one's
+    at = np.flatnonzero(present)
+    now = distance if every else distance[at]
+    if not len(now):
+        return np.zeros(len(present))
+    before = np.empty(len(now))
+    before[0], before[1:] = now[0] if state.held_cm is None else state.held_cm, now[:-1]
+    fell = np.minimum(np.maximum(before - now, 0.0), 1e300) * FPS  # 1e300: never overflows
+    fell[0] /= state.missing_run + int(at[0]) + 1  # over the frames since the one before
+    if not every:
+        fell[1:] /= np.diff(at)
+    speed = np.zeros(len(present))
+    speed[at] = np.minimum(fell, p.approach_max_cm_s)
+    return speed
 
 
 def _medians(
@@ -278,15 +324,62 @@ def _dislike(p: Params, distance: np.ndarray) -> np.ndarray:
     return result
 
 
-def _phases(
-    p: Params, state: State, s: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float]:
-    """Every phase transition in one place.
+Fire = tuple[int, float, int]  # an avoidance: index in the block, intensity, end frame
 
-    An avoidance fires when s exceeds e_th and none is playing; it plays for its whole
-    length at the intensity it fired with. When it ends it fires again if s is still above
-    e_th; otherwise the robot is back in endurance (or idle) and the next crossing fires.
-    """
+
+def _refired(p: Params, state: State, n: np.ndarray) -> tuple[np.ndarray, list[Fire]]:
+    """s, and the avoidances: one fires when s exceeds e_th and none is playing; when it
+    ends another fires if s is still above e_th, else the next crossing fires."""
+    decay = p.decay
+    s = np.array(list(accumulate(n.tolist(), lambda s, x: x + decay * s, initial=state.s))[1:])
+    first = state.frame + 1  # frame number of s[0]
+    until = state.avoid_until
+    fires = []
+    for i in np.flatnonzero(s > p.tolerance).tolist():
+        if first + i < until:
+            continue
+        level = min(float(s[i]) / p.max_dislike, 1.0)
+        until = first + i + p.avoidance_frames(level)
+        fires.append((i, level, until))
+    return s, fires
+
+
+DISCHARGE_LOOKAHEAD = 64  # frames of s computed ahead at first, while none fires
+
+
+def _discharged(p: Params, state: State, n: np.ndarray) -> tuple[np.ndarray, list[Fire]]:
+    """s and the avoidances when s is multiplied by ``discharge`` on each frame one fires
+    (at the intensity of s before it): fires as ``_refired`` finds them, s after each
+    computed again from the discharged value, a stretch at a time (none can fire before
+    the playing one ends), so a block costs about one pass however many fire."""
+    values, decay, tolerance = n.tolist(), p.decay, p.tolerance
+    count, first = len(values), state.frame + 1
+    s = np.empty(count)
+    fires: list[Fire] = []
+    until, carry, at, ahead = state.avoid_until, state.s, 0, DISCHARGE_LOOKAHEAD
+    while at < count:
+        free = max(until - first, at)  # no fire before it
+        end = min(count, free + ahead)
+        part = list(accumulate(values[at:end], lambda s, x: x + decay * s, initial=carry))[1:]
+        s[at:end] = part
+        over = np.flatnonzero(s[free:end] > tolerance)
+        if not len(over):
+            at, carry, ahead = end, part[-1], ahead * 2
+            continue
+        i = free + int(over[0])
+        level = min(float(s[i]) / p.max_dislike, 1.0)
+        s[i] = s[i] * p.discharge
+        until = first + i + p.avoidance_frames(level)
+        fires.append((i, level, until))
+        at, carry, ahead = i + 1, float(s[i]), DISCHARGE_LOOKAHEAD
+    return s, fires
+
+
+def _phases(
+    p: Params, state: State, s: np.ndarray, fires: list[Fire]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, float]:
+    """Every frame's phase and intensity: each avoidance plays for its whole length at the
+    intensity it fired with; else endurance (s/e_th) above the idle floor, else idle."""
     count = len(s)
     enduring = s > p.idle_floor
     phase = np.where(enduring, ENDURANCE, IDLE).astype(np.int8)
@@ -297,11 +390,7 @@ def _phases(
     if until > first:  # an avoidance from before this block is still playing
         end = min(until - first, count)
         phase[:end], intensity[:end] = AVOIDANCE, level
-    for i in np.flatnonzero(s > p.tolerance).tolist():
-        if first + i < until:
-            continue
-        level = min(float(s[i]) / p.max_dislike, 1.0)
-        until = first + i + p.avoidance_frames(level)
+    for i, level, until in fires:
         end = min(until - first, count)
         phase[i:end], intensity[i:end] = AVOIDANCE, level
         fired[i] = True

@@ -1,0 +1,251 @@
+"""A sweep's grid: the values of each ``--param``, every combination of them checked as a
+profile before any frame is computed, and kept as columns of numbers, not as profiles.
+
+Each combination is built the ordinary way (overrides applied to the profile, validated,
+its Pipeline built), so its numbers are the very ones replay would use; only those numbers
+are kept (a few dozen bytes a combination), so a million combinations fit in memory. Each
+value is first tried on its own, so a value out of range is reported at once, before the
+slower pass over every combination that finds those invalid only together. The key
+``closeness`` is not a profile value but the relationship's place on the closeness scale
+(``avoidctl.config.closeness``): each combination's pipeline is built at it, as
+``replay -r VALUE`` builds its own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.model import Params
+from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
+
+CLOSENESS_KEY = "closeness"
+
+MAX_COMBINATIONS = 1_000_000
+
+
+@dataclass(frozen=True)
+class SweepParam:
+    key: str
+    texts: list[str]
+
+
+def _text(value: float) -> str:
+    return str(int(value)) if value.is_integer() else repr(value)
+
+
+def parse_param(spec: str) -> SweepParam:
+    """``KEY=START:STOP:STEP`` (STOP included when a step lands on it), ``KEY=A,B,C`` or
+    ``KEY=VALUE``."""
+    key, sep, values = spec.partition("=")
+    key = key.strip()
+    where = f"--param {spec}"
+    if not sep or not key or not values.strip():
+        raise InputError(Problem("expected KEY=START:STOP:STEP or KEY=A,B,C", field=where))
+    try:
+        if ":" in values:
+            parts = [float(x) for x in values.split(":")]
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step_ = parts
+        else:
+            numbers = [float(x) for x in values.split(",")]
+            if not all(math.isfinite(x) for x in numbers):
+                raise ValueError
+            return SweepParam(key, [_text(x) for x in numbers])
+    except ValueError:
+        raise InputError(
+            Problem("values must be finite numbers: START:STOP:STEP or A,B,C", field=where)
+        ) from None
+    if not all(math.isfinite(x) for x in (start, stop, step_)) or step_ <= 0:
+        raise InputError(Problem("STEP must be a positive finite number", field=where))
+    if stop < start:
+        raise InputError(Problem(f"STOP {stop:g} is below START {start:g}", field=where))
+    count = math.floor((stop - start) / step_ + 1e-9) + 1
+    if count > MAX_COMBINATIONS:
+        raise InputError(Problem(f"{count:,} values is too many", field=where))
+    return SweepParam(key, [_text(round(start + i * step_, 12)) for i in range(count)])
+
+
+def count_combinations(params: Sequence[SweepParam]) -> int:
+    """How many combinations the grid has; an error saying what each ``--param`` gives
+    when that is more than MAX_COMBINATIONS."""
+    total = math.prod(len(p.texts) for p in params)
+    if total > MAX_COMBINATIONS:
+        each = " x ".join(f"{len(p.texts):,} ({p.key})" for p in params)
+        raise InputError(
+            f"{total:,} combinations is more than {MAX_COMBINATIONS:,}: {each}; "
+            "sweep fewer values (a larger STEP) or fewer keys"
+        )
+    return total
+
+
+def combinations(params: Sequence[SweepParam]) -> Iterator[tuple[str, ...]]:
+    """The combinations in the order of the grid's columns: the last key varies fastest."""
+    return itertools.product(*(p.texts for p in params))
+
+
+def _group_key(p: Params) -> tuple[float | int, ...]:
+    """What the distances and approach speeds depend on: the calibration, clamp,
+    missing-reading and median settings and the speed cap (combinations sharing them see
+    the same distances and speeds)."""
+    return (
+        p.scale,
+        p.offset_cm,
+        p.min_cm,
+        p.below_min_cm,
+        p.max_cm,
+        p.above_max_cm,
+        p.hold_frames,
+        p.missing_cm,
+        p.median_window,
+        p.approach_max_cm_s,
+    )
+
+
+_COLUMNS = (
+    "decay",
+    "tolerance",
+    "max_dislike",
+    "idle_floor",
+    "speed_min",
+    "speed_max",
+    "speed_gain",
+    "speed_cap",
+    "total_s",
+)
+# Kept only when a combination needs them, else what the step does without them: n with
+# no approach factor (gain 0; its v_ref then is any), s kept when an avoidance fires.
+OPTIONAL_COLUMNS = {"approach_gain": 0.0, "approach_ref_cm_s": 1.0, "discharge": 1.0}
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Every combination's numbers, one array per column (of OPTIONAL_COLUMNS only those
+    some combination needs). ``group`` indexes ``groups`` (a representative Params for
+    the distances and approach speeds), ``curve`` indexes the distinct curves (``curves``:
+    a, b, personal space) of n."""
+
+    params: list[SweepParam]
+    count: int
+    columns: dict[str, np.ndarray]
+    group: np.ndarray
+    curve: np.ndarray
+    groups: list[Params]
+    curves: list[Params]
+
+    BYTES_PER_COMBINATION = 8 * (len(_COLUMNS) + 2)  # the columns, group and curve: at least
+
+    @property
+    def bytes_per_combination(self) -> int:
+        return 8 * (len(self.columns) + 2)
+
+
+Progress = Callable[[int], None]
+
+
+def build_grid(
+    setup: Setup,
+    params: Sequence[SweepParam],
+    relationship: RelationshipName | RelationshipChoice | None,
+    dominance: Dominance | None,
+    progress: Progress | None = None,
+) -> Grid:
+    """Check every combination and keep its numbers; ``progress(n)`` is told of every
+    n combinations checked. A ``closeness`` key, when swept, is the relationship."""
+    count = count_combinations(params)
+
+    def build(settings: list[str]) -> Pipeline:
+        overrides = [s for s in settings if s.partition("=")[0] != CLOSENESS_KEY]
+        rel = relationship
+        try:
+            for setting in settings:
+                key, _, text = setting.partition("=")
+                if key == CLOSENESS_KEY:
+                    rel = _closeness(text)
+            return Pipeline.build(with_overrides(setup, overrides), rel, dominance)
+        except InputError as exc:
+            what = "value" if len(settings) == 1 else "combination"
+            raise InputError(
+                [
+                    Problem(f"the {what} {' '.join(settings)} is not a valid profile:"),
+                    *exc.problems,
+                ]
+            ) from None
+
+    for param in params:  # each value alone first: one out of range is said at once
+        for text in param.texts:
+            build([f"{param.key}={text}"])
+    columns = {name: np.empty(count) for name in _COLUMNS}
+    group = np.empty(count, dtype=np.intp)
+    curve = np.empty(count, dtype=np.intp)
+    groups: dict[tuple[float | int, ...], int] = {}
+    curves: dict[tuple[float, float, float], int] = {}
+    group_params: list[Params] = []
+    curve_params: list[Params] = []
+    keys = [p.key for p in params]
+    for i, combo in enumerate(combinations(params)):
+        pipe = build([f"{k}={v}" for k, v in zip(keys, combo, strict=True)])
+        p, av = pipe.params, pipe.animator.avoidance
+        for name, value in (
+            ("decay", p.decay),
+            ("tolerance", p.tolerance),
+            ("max_dislike", p.max_dislike),
+            ("idle_floor", p.idle_floor),
+            ("speed_min", av.speed_min),
+            ("speed_max", av.speed_max),
+            ("speed_gain", av.speed_gain),
+            ("speed_cap", av.speed_cap),
+            ("total_s", av.curve.end_s + av.return_s),
+        ):
+            columns[name][i] = value
+        _set_optional(columns, i, p)
+        g = groups.setdefault(_group_key(p), len(groups))
+        if g == len(group_params):  # for distances and speeds: n and s are the sweep's own
+            group_params.append(dataclasses.replace(p, approach_gain=0.0, discharge=1.0))
+        c = curves.setdefault((p.a, p.b, p.personal_space_cm), len(curves))
+        if c == len(curve_params):  # sharing the first's motions, not holding each one's
+            curve_params.append(
+                dataclasses.replace(
+                    group_params[0], a=p.a, b=p.b, personal_space_cm=p.personal_space_cm
+                )
+            )
+        group[i], curve[i] = g, c
+        if progress is not None and (i + 1) % 1000 == 0:
+            progress(1000)
+    if progress is not None:
+        progress(count % 1000)
+    return Grid(list(params), count, columns, group, curve, group_params, curve_params)
+
+
+def _closeness(text: str) -> RelationshipChoice:
+    try:
+        return RelationshipChoice(closeness=float(text))
+    except ValueError:
+        raise InputError(
+            Problem("a closeness is a number in [0, 1]", field=f"--param {CLOSENESS_KEY}")
+        ) from None
+
+
+def _set_optional(columns: dict[str, np.ndarray], i: int, p: Params) -> None:
+    """Combination ``i``'s approach and discharge settings, in columns made the first time
+    a combination needs them (filled with OPTIONAL_COLUMNS's values for those before)."""
+    count = len(columns["decay"])
+    needed = {"approach_gain": p.approach_gain != 0.0, "discharge": p.discharge != 1.0}
+    needed["approach_ref_cm_s"] = needed["approach_gain"]
+    for name, value in (
+        ("approach_gain", p.approach_gain),
+        ("approach_ref_cm_s", p.approach_ref_cm_s),
+        ("discharge", p.discharge),
+    ):
+        if name not in columns and needed[name]:
+            columns[name] = np.full(count, OPTIONAL_COLUMNS[name])
+        if name in columns:
+            columns[name][i] = value

@@ -1,0 +1,79 @@
+"""Memory that does not grow with the input: a log's length does not change what replay
+holds. Each command runs as its own process under a fresh parent, whose children's peak
+resident memory (getrusage) is that command's alone."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+
+PEAK_OF = """
+import resource, subprocess, sys
+done = subprocess.run(sys.argv[1:], capture_output=True, text=True)
+sys.stderr.write(done.stderr)
+print(done.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+"""
+
+
+def peak_mb(*args: str) -> float:
+    """The peak resident memory of ``avoidctl ARGS`` (in MB), which must succeed."""
+    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(REPO / ".no-config")}
+    done = subprocess.run(
+        [sys.executable, "-c", PEAK_OF, sys.executable, "-m", "avoidctl", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    status, kilobytes = done.stdout.split()
+    assert status == "0", done.stderr
+    return int(kilobytes) / 1024
+
+
+def wandering_log(path: Path, rows: int) -> Path:
+    """A person wandering 2-400 cm with blank readings (dropouts) every so often."""
+    lines = (
+        f"{i / 10:.1f},{'' if i % 37 == 0 else f'{2 + (i * 7919) % 3980 / 10:.1f}'}"
+        for i in range(1, rows + 1)
+    )
+    path.write_text("time_s,distance_cm\n" + "\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("sink", ["--out", "--json"])
+def test_replay_memory_does_not_grow_with_the_log(tmp_path: Path, sink: str) -> None:
+    """Six times the rows, the same memory within a little: before the log streamed, the
+    million more rows here held ~280 MB more."""
+    short = wandering_log(tmp_path / "short.csv", 100_000)
+    long = wandering_log(tmp_path / "long.csv", 1_100_000)
+    peaks = []
+    for log in (short, long):
+        args = ["replay", str(log), "-r", "friend"]
+        args += ["--out", str(log.with_suffix(".frames.csv"))] if sink == "--out" else ["--json"]
+        peaks.append(peak_mb(*args))
+    assert peaks[1] - peaks[0] < 40, peaks
+
+
+def test_sweep_memory_grows_by_bytes_not_profiles_per_combination(tmp_path: Path) -> None:
+    """Six times the combinations (10,000 and 60,000): a few MB more, their numbers, as
+    the rows are written as they come; when each was kept as a profile, the 50,000 more
+    held ~1 GB more."""
+    log = str(wandering_log(tmp_path / "log.csv", 3000))
+    peaks = []
+    for last in ("0.599", "1.099"):  # friend.tolerance: 100 values, then 600
+        out = tmp_path / f"sweep{last}.csv"
+        peaks.append(
+            peak_mb(
+                "sweep", log, "-r", "friend", "--out", str(out),
+                "--param", "decay=0.5:0.599:0.001",
+                "--param", f"friend.tolerance=0.5:{last}:0.001",
+            )
+        )  # fmt: skip
+        assert out.read_text().count("\n") == 1 + 100 * round((float(last) - 0.499) * 1000)
+    assert peaks[1] - peaks[0] < 40, peaks
