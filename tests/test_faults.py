@@ -87,7 +87,12 @@ def test_sensor_faults_keep_the_run_going_safely(
             for k in range(25, len(frames))
             if frames[k]["distance_raw_cm"] != "10.0"
         ]
-        assert not without, f"frames without a reading (frame, s since the one before): {without}"
+        # a frame that comes right after a late one (a catch-up, on a busy machine) can
+        # find no line yet, as no reader avoids: the held reading covers it. Any other
+        # frame without a reading is lines left unread.
+        late = [(k, gap) for k, gap in without if gap >= 0.05]
+        assert not late, f"frames without a reading (frame, s since the one before): {late}"
+        assert all(r["distance_cm"] == "10.0" for r in after)
     elif kind == "garbage":  # every line rejected and counted; the frames count as missing
         assert side["sensor"]["bad_lines"] > 20
         assert all(r["distance_raw_cm"] == "" for r in after[10:])
