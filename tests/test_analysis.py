@@ -14,8 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.grid import Grid, build_grid, parse_param
+from avoidctl.analysis.distance_log import DistanceLog, read_distance_log
+from avoidctl.analysis.grid import Grid, SweepParam, build_grid, parse_param
 from avoidctl.analysis.replay import replay, trace
 from avoidctl.analysis.sweep import CHUNK_BYTES, STATE_BYTES, avoidance_frames, run_sweep
 from avoidctl.config.pipeline import Pipeline, load
@@ -51,6 +51,26 @@ SWEEP_PARAMS = [
 ]
 
 
+def assert_sampled_rows_are_replays(
+    rows: list[dict[str, Any]],
+    params: list[SweepParam],
+    logs: list[DistanceLog],
+    profile: Path,
+    samples: int,
+    seed: int,
+) -> None:
+    """``samples`` rows, drawn with ``seed``, hold exactly the figures replay gives with
+    their values set on ``profile`` (friend, high Dominance)."""
+    by_log = {str(log.path): log for log in logs}
+    for row in random.Random(seed).sample(rows, samples):
+        overrides = [f"{p.key}={row[p.key]}" for p in params]
+        pipe = Pipeline.build(
+            load(str(profile), overrides), RelationshipName.friend, Dominance.high
+        )
+        stats = replay(pipe, by_log[row["log"]]).stats()
+        assert {k: row[k] for k in STATS} == {k: stats[k] for k in STATS}, overrides
+
+
 def test_sweep_agrees_exactly_with_replay_on_random_samples(tmp_path: Path) -> None:
     logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
     setup = load(str(DEFAULT_PROFILE))
@@ -59,15 +79,7 @@ def test_sweep_agrees_exactly_with_replay_on_random_samples(tmp_path: Path) -> N
     rows = list(run_sweep(grid, logs))
     assert len(rows) == 2 * 5 * 3 * 2 * 3 * 2 * 2 * 2
     assert any(r["avoid_count"] > 3 for r in rows) and any(r["avoid_count"] == 0 for r in rows)
-    rng = random.Random(3)
-    by_log = {str(log.path): log for log in logs}
-    for row in rng.sample(rows, 40):
-        overrides = [f"{p.key}={row[p.key]}" for p in params]
-        pipe = Pipeline.build(
-            load(str(DEFAULT_PROFILE), overrides), RelationshipName.friend, Dominance.high
-        )
-        stats = replay(pipe, by_log[row["log"]]).stats()
-        assert {k: row[k] for k in STATS} == {k: stats[k] for k in STATS}, overrides
+    assert_sampled_rows_are_replays(rows, params, logs, DEFAULT_PROFILE, 40, seed=3)
 
 
 def test_sweep_cli_row_equals_replay_cli_json(tmp_path: Path) -> None:
@@ -403,15 +415,7 @@ def test_sweep_with_the_approach_term_and_a_discharge_agrees_exactly_with_replay
         key = tuple(row[p.key] for p in params if p.key != "friend.approach_gain")
         counts.setdefault(key, {})[row["friend.approach_gain"], row["log"]] = row["avoid_count"]
     assert any(c["1", log] > c["0", log] for c in counts.values() for (_, log) in c)
-    rng = random.Random(5)
-    by_log = {str(log.path): log for log in logs}
-    for row in rng.sample(rows, 30):
-        overrides = [f"{p.key}={row[p.key]}" for p in params]
-        pipe = Pipeline.build(
-            load(str(profile), overrides), RelationshipName.friend, Dominance.high
-        )
-        stats = replay(pipe, by_log[row["log"]]).stats()
-        assert {k: row[k] for k in STATS} == {k: stats[k] for k in STATS}, overrides
+    assert_sampled_rows_are_replays(rows, params, logs, profile, 30, seed=5)
     monkeypatch.setattr(distance_log, "BLOCK_ROWS", 64)
     held = grid.count * (grid.bytes_per_combination + STATE_BYTES)
     tight = (held + 8 * CHUNK_BYTES) / 2**20

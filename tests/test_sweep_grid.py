@@ -168,3 +168,18 @@ def test_set_and_param_together_are_both_applied() -> None:
         run_cli("sweep", LOG, "-r", "friend", "--param", "decay=0.7", "--json").stdout
     )
     assert rows[1]["avoid_count"] != plain[0]["avoid_count"]  # the --set does change it
+
+
+def test_out_to_a_path_that_is_not_a_file_writes_through_it(tmp_path: Path) -> None:
+    """--out /dev/stdout (or a pipe) is written as it is: a NAME.partial beside it would be
+    renamed onto it, replacing the device's link with a file."""
+    fifo = tmp_path / "rows"
+    os.mkfifo(fifo)
+    got: list[str] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()), daemon=True)
+    reader.start()
+    result = run_cli("sweep", LOG, "-r", "friend", "--param", "decay=0.6,0.7", "--out", str(fifo))
+    reader.join(timeout=60)  # a sweep that never opened the pipe leaves the reader waiting
+    assert result.returncode == 0, result.stderr
+    assert got and got[0].startswith("decay,log,") and got[0].count("\n") == 3
+    assert fifo.is_fifo() and sorted(p.name for p in tmp_path.iterdir()) == ["rows"]

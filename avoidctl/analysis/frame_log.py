@@ -140,6 +140,12 @@ def partial_path(path: Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
+def writing_path(path: Path) -> Path:
+    """Where output for ``path`` is written until it is whole: NAME.partial, or the path
+    itself when it is not a file (/dev/stdout, a pipe), which cannot be renamed onto."""
+    return path if path.exists() and not path.is_file() else partial_path(path)
+
+
 class FrameWriter:
     """Writes replay's frame CSV as NAME.partial, which takes its name at ``close``: an
     interrupted or failed replay leaves no file that passes for a whole one, and no
@@ -148,8 +154,7 @@ class FrameWriter:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        direct = path.exists() and not path.is_file()
-        self._writing = path if direct else partial_path(path)
+        self._writing = writing_path(path)
         with self._reporting():
             self._handle = self._writing.open("wb")
             self._handle.write(",".join(FRAME_COLUMNS).encode() + b"\n")

@@ -143,8 +143,9 @@ def sweep(
             setup, params, relationship, dominance, lambda n: bar.advance(checking, n)
         )
         bar.remove_task(checking)
-        frames = sum(estimated_frames(path) for path in logs)
-        sweeping = bar.add_task(f"sweeping {count:,} combinations", total=frames * count)
+        # a pass over each log's bytes, for the bar's total only: not when there is no bar
+        total = count * sum(estimated_frames(path) for path in logs) if shown else None
+        sweeping = bar.add_task(f"sweeping {count:,} combinations", total=total)
         rows = run_sweep(grid, distance_logs, memory_budget, lambda n: bar.advance(sweeping, n))
         if plot is not None:
             from avoidctl.analysis.plots import save_heatmap
@@ -175,10 +176,12 @@ def _write_rows(rows: Iterator[dict[str, Any]], out: Path | None) -> None:
     sweep that fails leaves no file that passes for a whole one) or to stdout."""
     import csv
 
+    from avoidctl.analysis.frame_log import writing_path
+
     first = next(rows, None)
     if first is None:
         return
-    writing = out.with_name(out.name + ".partial") if out is not None else None
+    writing = writing_path(out) if out is not None else None
     handle = writing.open("w", newline="", encoding="utf-8") if writing is not None else sys.stdout
     try:
         writer = csv.DictWriter(handle, fieldnames=list(first), lineterminator="\n")
@@ -195,9 +198,11 @@ def _write_rows(rows: Iterator[dict[str, Any]], out: Path | None) -> None:
     except BaseException:
         if writing is not None:
             handle.close()
-            writing.unlink(missing_ok=True)
+            if writing != out:
+                writing.unlink(missing_ok=True)
         raise
     if out is not None and writing is not None:
         handle.close()
-        writing.replace(out)
+        if writing != out:
+            writing.replace(out)
         print(f"wrote {count} rows to {out}", file=sys.stderr)
