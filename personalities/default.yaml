@@ -139,3 +139,47 @@ motions:                     # the paper's Table I, files in motions/
   low: {endurance: slumping, avoidance: escape}
   medium: {endurance: deep_breathing, avoidance: push_away}
   high: {endurance: jitter, avoidance: strike}
+
+# Honne and tatemae (the paper's Future Work): revealing real feelings bluntly distresses
+# people "when the relationship does not yet feel close to the user or when others are
+# present and watching", so before an audience the robot shows less than it feels. What
+# it feels (s, the felt avoidances) never changes; what it shows does, by the audience's
+# weight w = min(1, (A / audience_full) ** audience_exponent) for A people watching:
+# the endurance shows 1 - (1 - shown) * w of its intensity, and an avoidance shows only
+# above e_th * (1 + threshold_raise * w); one felt but held back plays masked_motion.
+# Off here, so this profile is the paper's model: turn it on with
+#   --set expression.enabled=true      (and give the audience: run --audience N, or digits)
+expression:
+  enabled: false            # the paper's model: what is shown is what is felt
+  audience_full: 3          # three watchers are a full audience: more change nothing
+  audience_exponent: 0.5    # each further watcher adds less (social impact theory,
+                            # Latane 1981: impact grows as N^t, t < 1): w = 0.58 for one
+  stranger:                 # the strongest mask: no closeness to excuse bluntness, and
+    shown: 0.3              # a stranger's s peaks at 2.56 (at 0 cm), under the public
+    threshold_raise: 0.5    # threshold 2.4 * 1.29 = 3.1 for one watcher: it only glances away
+    masked_motion: glance_away
+  acquaintance:
+    shown: 0.4              # strong too: "harder to show feelings" (the paper)
+    threshold_raise: 0.4    # e_th 2.0 -> 2.46 for one watcher: s passes it only at a touch
+    masked_motion: glance_away
+  friend:
+    shown: 0.7              # a friend is shown most of it
+    threshold_raise: 0.2    # a little later in public
+    masked_motion: glance_away
+  partner:
+    shown: 0.9              # little mask before a partner: the honne a partner can be shown
+    threshold_raise: 0.05   # almost as soon as felt
+    masked_motion: glance_away
+
+# Long-term endurance (the paper's Future Work: "near-threshold dislike is repeatedly
+# induced without crossing the limit"). Strain counts the seconds s spends above
+# near_fraction * e_th, halving every half_life_s, and lowers the tolerance to
+# e_th * max(floor, 1 - gain_per_s * strain): a hand kept just short of the limit, again
+# and again, sets the avoidance off in the end; rest restores it. `run --person ID`
+# carries a person's strain from one run to the next. Off here (the paper's model).
+long_term:
+  enabled: false            # the paper's model: e_th stays as it is
+  near_fraction: 0.8        # "near the threshold": above 80 % of e_th
+  gain_per_s: 0.01          # 10 s near the limit lower e_th by 10 %...
+  half_life_s: 300          # ...and five minutes' rest halve that
+  floor: 0.6                # e_th never falls below 60 % of itself

@@ -81,8 +81,9 @@ def arm() -> Iterator[VirtualMyCobot]:
 def _isolated_config(
     tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """No test reads or writes the real user's config directory."""
+    """No test reads or writes the real user's config or data directory."""
     monkeypatch.setenv("AVOIDCTL_CONFIG_DIR", str(tmp_path_factory.mktemp("config")))
+    monkeypatch.setenv("AVOIDCTL_DATA_DIR", str(tmp_path_factory.mktemp("data")))
 
 
 HORIZON = 300  # a still hand's s is at its fixed point long before (0.7**300 ~ 1e-47)

@@ -156,7 +156,7 @@ OR_CLOSENESS = f"{RELATIONSHIPS}|0..1"  # a name, or a closeness on the profile'
     [
         (("replay",), f"-r, --relationship {OR_CLOSENESS}"),
         (("replay",), "-d, --dominance low|medium|high"),
-        (("replay",), "--compare relationship|dominance"),
+        (("replay",), "--compare relationship|dominance|audience"),
         (("run",), f"-r, --relationship {OR_CLOSENESS}"),
         (("sweep",), f"-r, --relationship {OR_CLOSENESS}"),
         (("motions", "preview"), f"-r, --relationship {OR_CLOSENESS}"),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+import json
 import math
 import shutil
 import subprocess
@@ -15,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from avoidctl.analysis.frame_log import ADDED_COLUMNS
 from avoidctl.step.model import Frames, Params, State, advance
 from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, params, run_cli
 
@@ -56,9 +58,10 @@ def test_without_the_new_keys_the_frames_are_those_of_the_commit_before_them(
 ) -> None:
     """Both examples under every relationship and Dominance, with the profile and motions
     of that commit, replayed by its code and by this one: every cell of the model's
-    columns and every figure of the summary the same, byte for byte; the frame log has one
-    column more, approach_cm_s, at the end. (The arm targets are the animator's, which
-    may change on its own; the model's frames are what it is given.)"""
+    columns and every figure of the summary the same, byte for byte; the frame log has the
+    columns added since at the end, and the summary the felt and masked figures. (The arm
+    targets are the animator's, which may change on its own; the model's frames are what
+    it is given.)"""
     if shutil.which("git") is None or not (REPO / ".git").exists():
         pytest.skip("needs the git checkout")
     base = tmp_path / "base"
@@ -88,16 +91,28 @@ def test_without_the_new_keys_the_frames_are_those_of_the_commit_before_them(
     for name in names:
         before, now = (outs[k] / name for k in ("before", "now"))
         if name.endswith(".json"):
-            assert before.read_text() == now.read_text(), name
+            old_json, new_json = json.loads(before.read_text()), json.loads(now.read_text())
+            assert new_json["phase_share"].pop("masked") == 0.0, name  # added since
+            added = {k: new_json.pop(k) for k in set(new_json) - set(old_json)}
+            assert new_json == old_json, name  # every figure there was, the very same
+            assert added == {  # nobody watching: what was felt is what was shown
+                "felt_avoid_count": old_json["avoid_count"],
+                "felt_first_avoid_frame": old_json["first_avoid_frame"],
+                "felt_first_avoid_time_s": old_json["first_avoid_time_s"],
+                "felt_avoidances": old_json["avoidances"],
+                "masked_count": 0,
+                "masked_avoidances": [],
+                "end_strain": 0.0,
+            }, name
             continue
         with before.open(newline="") as a, now.open(newline="") as b:
             old, new = list(csv.reader(a)), list(csv.reader(b))
-        assert new[0] == [*old[0], "approach_cm_s"]
+        assert new[0] == [*old[0], *ADDED_COLUMNS]
         assert len(new) == len(old) > 80
         columns = [old[0].index(c) for c in MODEL_COLUMNS]
         for row_old, row_new in zip(old[1:], new[1:], strict=True):
             assert [row_new[i] for i in columns] == [row_old[i] for i in columns], name
-            assert len(row_new) == len(row_old) + 1
+            assert len(row_new) == len(row_old) + len(ADDED_COLUMNS)
 
 
 def test_the_new_keys_at_their_defaults_change_nothing() -> None:

@@ -175,6 +175,7 @@ def test_the_envelope_on_many_targets_is_the_envelope_on_each(
 @given(
     motions("endurance"),
     motions("avoidance"),
+    motions("avoidance"),
     safeties(),
     frames_strategy,
     st.floats(0.1, 3),
@@ -184,15 +185,17 @@ def test_the_envelope_on_many_targets_is_the_envelope_on_each(
 def test_no_target_ever_leaves_the_envelope(
     endurance: Motion,
     avoidance: Motion,
+    masked: Motion,
     safety: Safety,
     frames: list,
     amp_gain: float,
     speed_gain: float,
     sizes: list[int],
 ) -> None:
-    """Whatever the motions, limits and frames, and however the frames are split into
-    blocks (the live loop plays blocks of one, replay whole logs), every target is inside
-    the envelope and the commands are the same."""
+    """Whatever the motions (the masked one shown for an avoidance held back among
+    them), limits and frames, and however the frames are split into blocks (the live
+    loop plays blocks of one, replay whole logs), every target is inside the envelope
+    and the commands are the same."""
     envelope = envelope_of(safety)
     neutral = tuple((lo + hi) / 2 for lo, hi in safety.joint_limits_deg)
     animator = Animator(
@@ -201,6 +204,7 @@ def test_no_target_ever_leaves_the_envelope(
         endurance_of(endurance, neutral, amp_gain),  # type: ignore[arg-type]
         avoidance_of(avoidance, neutral, envelope, amp_gain, speed_gain),  # type: ignore[arg-type]
         20,
+        avoidance_of(masked, neutral, envelope, amp_gain, speed_gain),  # type: ignore[arg-type]
     )
     made = [
         Frame(
@@ -212,7 +216,7 @@ def test_no_target_ever_leaves_the_envelope(
             phase,
             "",
             intensity,
-            "avoid" if phase is Phase.avoidance and fire else "",
+            {Phase.avoidance: "avoid", Phase.masked: "masked"}.get(phase, "") if fire else "",
         )
         for i, (phase, intensity, fire) in enumerate(frames, 1)
     ]
@@ -222,11 +226,10 @@ def test_no_target_ever_leaves_the_envelope(
     targets = []
     for (phase, _intensity, _fire), command in zip(frames, commands, strict=True):
         targets.append(command.target)
-        cap = (
-            envelope.approach_max_speed
-            if phase is Phase.avoidance and avoidance.approaches_person
-            else envelope.max_speed
+        approaches = (phase is Phase.avoidance and avoidance.approaches_person) or (
+            phase is Phase.masked and masked.approaches_person
         )
+        cap = envelope.approach_max_speed if approaches else envelope.max_speed
         assert 1 <= command.speed <= cap
         assert all(math.isfinite(x) for x in command.target)
     assert_in_envelope(envelope, neutral, targets)

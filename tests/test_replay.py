@@ -19,7 +19,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.frame_log import FRAME_COLUMNS, FrameWriter, partial_path, read_frames
+from avoidctl.analysis.frame_log import (
+    ADDED_COLUMNS,
+    FRAME_COLUMNS,
+    FrameWriter,
+    partial_path,
+    read_frames,
+)
 from avoidctl.analysis.replay import BLOCK_FRAMES
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.errors import InputError
@@ -335,12 +341,19 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
         distance_cm=np.array([r[1] for r in rows]),
         n=np.array([r[2] for r in rows]),
         s=np.array([r[1] for r in rows]),
-        phase=np.array([i % 3 for i in range(count)], dtype=np.int8),
+        phase=np.array([i % 4 for i in range(count)], dtype=np.int8),
         intensity=np.array([r[2] for r in rows]),
-        fired=np.array([i % 3 == 2 for i in range(count)]),
+        fired=np.array([i % 4 >= 2 for i in range(count)]),
         endurance_motion="breathe",
         avoidance_motion=motion,
         approach_cm_s=np.array([r[1] for r in rows]),
+        audience=np.arange(count) % 5,
+        felt_phase=np.array([(i + 1) % 3 for i in range(count)], dtype=np.int8),
+        felt_intensity=np.array([r[1] for r in rows]),
+        felt_fired=np.array([i % 3 == 1 for i in range(count)]),
+        strain=np.array([r[2] for r in rows]),
+        tolerance_eff=np.array([r[1] for r in rows]),
+        masked_motion="glance",
     )
     commands = Commands(np.array([r[3] for r in rows]), np.arange(1, count + 1, dtype=np.int64) % 3)
     times = np.array([r[2] for r in rows])
@@ -357,12 +370,14 @@ def test_every_number_in_the_frame_log_reads_back_bit_for_bit(
         assert len(row) == len(FRAME_COLUMNS) and int(row[0]) == 7 + i
         assert same(row[1], n) and same(row[3], d) and same(row[4], n) and same(row[5], d)
         assert row[2] == "" if raw is None else same(row[2], raw)
-        assert row[6] == ("idle", "endurance", "avoidance")[i % 3]
-        assert row[7] == ("", "breathe", motion)[i % 3]
-        assert same(row[8], n) and row[9] == ("avoid" if i % 3 == 2 else "")
+        assert row[6] == ("idle", "endurance", "avoidance", "masked")[i % 4]
+        assert row[7] == ("", "breathe", motion, "glance")[i % 4]
+        assert same(row[8], n) and row[9] == ("", "", "avoid", "masked")[i % 4]
         assert all(same(c, t) for c, t in zip(row[10:16], targets, strict=True))
         assert int(row[16]) == (i + 1) % 3
         assert same(row[17], d)
+        assert int(row[18]) == i % 5 and row[19] == ("endurance", "avoidance", "idle")[i % 3]
+        assert same(row[20], d) and same(row[21], n) and same(row[22], d)
 
 
 def test_resting_frames_share_cells_only_when_equal_bit_for_bit(tmp_path: Path) -> None:
@@ -382,6 +397,12 @@ def test_resting_frames_share_cells_only_when_equal_bit_for_bit(tmp_path: Path) 
         endurance_motion="breathe",
         avoidance_motion="push",
         approach_cm_s=np.zeros(count),
+        audience=np.zeros(count, dtype=np.int64),
+        felt_phase=np.zeros(count, dtype=np.int8),
+        felt_intensity=np.zeros(count),
+        felt_fired=np.zeros(count, dtype=bool),
+        strain=np.zeros(count),
+        tolerance_eff=np.full(count, 0.75),
     )
     path = tmp_path / "rest.csv"
     with FrameWriter(path) as writer:
@@ -497,20 +518,22 @@ def test_a_one_column_log_reads_as_the_csv_module_reads_it(
     assert read_distance_log(path).readings == expected
 
 
-def test_a_frame_log_from_before_the_approach_column_still_reads_and_replays(
+def test_a_frame_log_from_before_the_added_columns_still_reads_and_replays(
     tmp_path: Path,
 ) -> None:
-    """A frame log without approach_cm_s (as written before it existed) is still a frame
-    log: it replays to the same frames, and a torn row in it is still found as one."""
+    """A frame log without the columns added since the first ones (approach_cm_s, then
+    the audience, felt and strain columns), as written before they existed, is still a
+    frame log: it replays to the same frames, and a torn row in it is still found as one."""
     log = str(EXAMPLES / "approach_retreat_glitches.csv")
     new = tmp_path / "new.csv"
     assert run_cli("replay", log, "--out", str(new), "-r", "friend").returncode == 0
     with new.open(newline="") as handle:
         rows = list(csv.reader(handle))
-    assert rows[0][-1] == "approach_cm_s" and rows[0][:-1] == list(FRAME_COLUMNS[:-1])
+    first = len(FRAME_COLUMNS) - len(ADDED_COLUMNS)
+    assert rows[0][first:] == list(ADDED_COLUMNS) and rows[0] == list(FRAME_COLUMNS)
     old = tmp_path / "old.csv"
     with old.open("w", newline="") as handle:
-        csv.writer(handle, lineterminator="\n").writerows(row[:-1] for row in rows)
+        csv.writer(handle, lineterminator="\n").writerows(row[:first] for row in rows)
     again = tmp_path / "again.csv"
     assert run_cli("replay", str(old), "--out", str(again), "-r", "friend").returncode == 0
     assert again.read_bytes() == new.read_bytes()

@@ -101,7 +101,8 @@ def test_the_sidecar_stores_the_files_as_run(recorded: Path) -> None:
     source = side["source"]
     assert source["profile"]["path"] == str(recorded.parent / "mine.yaml")
     assert source["profile"]["text"] == DEFAULT_PROFILE.read_text()
-    assert set(source["motions"]) == {p.stem for p in (REPO / "motions").glob("*.yaml")}
+    table_i = {name for pair in side["profile"]["motions"].values() for name in pair.values()}
+    assert set(source["motions"]) == table_i  # the six of Table I (no masked one: it is off)
     strike = source["motions"]["strike"]
     assert strike["path"] == str(recorded.parent / "motions" / "strike.yaml")
     assert strike["text"] == (REPO / "motions" / "strike.yaml").read_text()

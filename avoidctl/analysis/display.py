@@ -28,11 +28,22 @@ def print_summary(
         soft_wrap=True,
     )
     share = summary.phase_share()
+    if not share["masked"]:
+        del share["masked"]  # a phase only an audience brings about
     console.print(
         f"{summary.frames} frames, {summary.duration_s:.1f} s; max s {summary.max_s:.4g}; "
         + ", ".join(f"{phase} {100 * value:.1f}%" for phase, value in share.items()),
         soft_wrap=True,
     )
+    if _masking(summary):
+        console.print(
+            f"felt {len(summary.felt)} avoidance{'s' * (len(summary.felt) != 1)}, shown "
+            f"{len(summary.avoidances)}; {len(summary.masked)} held back behind the "
+            f"masked motion (audience); long-term strain at the end {summary.end_strain:.1f} s",
+            soft_wrap=True,
+        )
+    elif summary.end_strain:
+        console.print(f"long-term strain at the end {summary.end_strain:.1f} s", soft_wrap=True)
     if summary.avoidances:
         table = Table("frame", "time s", "motion", "intensity", "s", title="avoidances")
         for a in summary.avoidances[:AVOIDANCES_SHOWN]:
@@ -124,12 +135,19 @@ def print_motion(console: Console, motion: Motion, path: Path) -> None:
     console.print(table)
 
 
+def _masking(summary: Summary) -> bool:
+    """An audience changed what was shown: felt and shown avoidances differ."""
+    return bool(summary.masked) or len(summary.felt) != len(summary.avoidances)
+
+
 def print_comparison(console: Console, rows: list[dict[str, Any]]) -> None:
+    masked = any(r["felt_avoid_count"] != r["avoid_count"] or r["masked_count"] for r in rows)
     table = Table(
         "setting",
         "first avoidance (frame)",
         "at (s)",
         "avoidances",
+        *(("felt", "masked") if masked else ()),
         "mean intensity",
         "endurance share",
         title="the same log under each setting",
@@ -143,6 +161,7 @@ def print_comparison(console: Console, rows: list[dict[str, Any]]) -> None:
             first,
             at,
             str(r["avoid_count"]),
+            *((str(r["felt_avoid_count"]), str(r["masked_count"])) if masked else ()),
             mean,
             f"{100 * r['endurance_share']:.1f}%",
         )

@@ -2,8 +2,10 @@
 
 The column name is matched in any case; raw wins when both are there, so a run's own
 frame log replays from what the sensor said. ``time_s`` is optional. A blank cell, or
-``none`` (the sketch's no-echo line), is a missing reading; a row too short to hold the
-columns read (a torn line) or longer than the header is an error, not a missing reading.
+``none`` (the sketch's no-echo line), is a missing reading. ``audience`` is optional
+too: how many people watch at each frame, a whole number (honne and tatemae). A row
+too short to hold the columns read (a torn line) or longer than the header is an error,
+not a missing reading.
 A UTF-8 byte order mark, as spreadsheets write one, is no part of the first column's name.
 Every problem names the file and line, so a study's log that cannot be read says where.
 """
@@ -34,10 +36,15 @@ BLOCK_ROWS = 1 << 16  # rows read at a time: memory bounded however long the log
 
 @dataclass(frozen=True, slots=True)
 class Block:
-    """Consecutive readings of a log (None where missing) and their times when it has them."""
+    """Consecutive readings of a log (None where missing), and their times and audience
+    when it has them."""
 
     readings: list[float | None]
     times_s: list[float] | None
+    audience: np.ndarray | None = None
+
+
+MAX_AUDIENCE = 1000  # people watching: more is a typo, not a crowd
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +53,7 @@ class _Layout:
     d_index: int
     t_index: int | None
     whole: bool  # a frame log: avoidctl wrote every row whole
+    a_index: int | None = None
 
 
 @dataclass(frozen=True)
@@ -71,18 +79,18 @@ class DistanceLog:
             parsed = (
                 map(lambda cells: _numbers(cells, None), _cells(handle, size))
                 if layout.width == 1
-                else map(lambda rows: _columns(rows, layout), _rows(handle, size))
+                else _parsed_rows(handle, size, layout)
             )
             for quick in parsed:
                 if quick is None:
                     self._raise_first_problem()
-                readings, times = quick
+                readings, times, audience = quick
                 if times and last_time is not None and times[0] <= last_time:
                     self._raise_first_problem()
                 if readings:
                     empty = False
                     last_time = times[-1] if times else None
-                    yield Block(readings, times)
+                    yield Block(readings, times, audience)
         if empty:
             raise InputError(Problem("no readings after the header", source=str(self.path), line=2))
 
@@ -90,9 +98,12 @@ class DistanceLog:
     def _whole(self) -> Block:
         blocks = list(self.blocks())
         readings = [r for b in blocks for r in b.readings]
+        audience = None
+        if self._layout.a_index is not None:
+            audience = np.concatenate([b.audience for b in blocks if b.audience is not None])
         if self._layout.t_index is None:
-            return Block(readings, None)
-        return Block(readings, [t for b in blocks for t in b.times_s or ()])
+            return Block(readings, None, audience)
+        return Block(readings, [t for b in blocks for t in b.times_s or ()], audience)
 
     @property
     def readings(self) -> list[float | None]:
@@ -135,7 +146,7 @@ def _header(handle: TextIO, path: Path) -> DistanceLog:
                 line=1,
             )
         )
-    for name in (column, "time_s"):
+    for name in (column, "time_s", "audience"):
         if names.count(name) > 1:
             raise InputError(
                 Problem(f"the header names {name} twice: which one to read?", source=source, line=1)
@@ -145,6 +156,7 @@ def _header(handle: TextIO, path: Path) -> DistanceLog:
         d_index=names.index(column),
         t_index=names.index("time_s") if "time_s" in names else None,
         whole=is_frame_log(names),
+        a_index=names.index("audience") if "audience" in names else None,
     )
     return DistanceLog(path, column, layout)
 
@@ -157,6 +169,8 @@ def _row_by_row(handle: TextIO, path: Path, column: str, layout: _Layout) -> Non
     read = [(column, layout.d_index)]
     if layout.t_index is not None:
         read.append(("time_s", layout.t_index))
+    if layout.a_index is not None:
+        read.append(("audience", layout.a_index))
     last: float | None = None
     for row in rows:
         line = rows.line_num
@@ -164,6 +178,16 @@ def _row_by_row(handle: TextIO, path: Path, column: str, layout: _Layout) -> Non
             continue
         check_width(row, layout.width, read, source, line, whole=layout.whole)
         _number(row, layout.d_index, column, source, line, blank_ok=True)
+        if layout.a_index is not None and _audience([row[layout.a_index]]) is None:
+            raise InputError(
+                Problem(
+                    f"expected how many people watch, a whole number 0-{MAX_AUDIENCE}, "
+                    f"got {row[layout.a_index].strip()[:40]!r}",
+                    source=source,
+                    line=line,
+                    field="audience",
+                )
+            )
         if layout.t_index is not None:
             t = _number(row, layout.t_index, "time_s", source, line, blank_ok=False)
             assert t is not None
@@ -207,20 +231,45 @@ def _held_back(blanks: list[str], lines: list[str]) -> tuple[list[str], list[str
     return lines[end:], blanks + lines[:end]
 
 
-def _rows(handle: TextIO, size: int) -> Iterator[list[list[str]]]:
-    rows = csv.reader(handle)
-    while chunk := list(itertools.islice(rows, size)):
-        yield chunk
+Parsed = tuple[list[float | None], list[float] | None, np.ndarray | None] | None
 
 
-def _columns(
-    rows: list[list[str]], layout: _Layout
-) -> tuple[list[float | None], list[float] | None] | None:
-    """The readings (and times) of rows of a log with more columns when every row has them
-    and no row has more fields than the header's width (for a frame log, exactly that
-    many); None when any row does not."""
-    d_index, t_index, width = layout.d_index, layout.t_index, layout.width
-    get = itemgetter(d_index) if t_index is None else itemgetter(d_index, t_index)
+def _parsed_rows(handle: TextIO, size: int, layout: _Layout) -> Iterator[Parsed]:
+    """The readings (and times) of a log with more columns, ``size`` lines at a time:
+    plain lines split at their commas while nothing is quoted (as ``_cells`` does for one
+    column), the csv module's rows from a quote on (a quoted cell may hold a line break)."""
+    while lines := list(itertools.islice(handle, size)):
+        if '"' in "".join(lines):
+            rows = csv.reader(itertools.chain(lines, handle))
+            while chunk := list(itertools.islice(rows, size)):
+                yield _columns(chunk, layout)
+            return
+        yield _split(lines, layout)
+
+
+def _split(lines: list[str], layout: _Layout) -> Parsed:
+    """Unquoted lines into their cells at C speed when every line has the header's width
+    and no cell could pass the csv module's field limit; else (an empty line, a short
+    or long row) the csv module's rows, which ``_columns`` checks as it always did. The
+    line end stays on each row's last cell, which float() and the missing-cell test
+    ignore as the csv module's parse would have removed it."""
+    width = layout.width
+    commas = list(map(str.count, lines, itertools.repeat(",")))
+    if commas.count(width - 1) != len(lines) or max(map(len, lines)) >= _MAX_FIELD:
+        return _columns(list(csv.reader(lines)), layout)
+    cells = ",".join(lines).split(",")
+    times = None if layout.t_index is None else cells[layout.t_index :: width]
+    audience = None if layout.a_index is None else cells[layout.a_index :: width]
+    return _numbers(cells[layout.d_index :: width], times, audience)
+
+
+def _columns(rows: list[list[str]], layout: _Layout) -> Parsed:
+    """The readings (and times, and audience) of rows of a log with more columns when
+    every row has them and no row has more fields than the header's width (for a frame
+    log, exactly that many); None when any row does not."""
+    width = layout.width
+    optional = [i for i in (layout.t_index, layout.a_index) if i is not None]
+    get = itemgetter(layout.d_index, *optional)
     least = width if layout.whole else 0
 
     def cells_of(row: list[str]) -> Any:
@@ -230,36 +279,39 @@ def _columns(
 
     picked = map(cells_of, filter(None, rows))  # not the empty lines
     try:
-        if t_index is None:
+        if not optional:
             return _numbers(list(picked), None)
-        pairs = list(picked)
-        if not pairs:
-            return [], []
-        cells, time_cells = zip(*pairs, strict=True)
+        columns = list(zip(*picked, strict=True))
     except (IndexError, ValueError):
         return None
-    return _numbers(cells, time_cells)
+    if not columns:
+        return [], None if layout.t_index is None else [], None
+    rest = iter(columns[1:])
+    times = next(rest) if layout.t_index is not None else None
+    audience = next(rest) if layout.a_index is not None else None
+    return _numbers(columns[0], times, audience)
 
 
 def _numbers(
-    cells: Sequence[str], time_cells: Sequence[str] | None
-) -> tuple[list[float | None], list[float] | None] | None:
-    """The readings and times when every cell holds what it should, at C speed (a
-    million rows in a fraction of a second); None when any does not, so that the
+    cells: Sequence[str],
+    time_cells: Sequence[str] | None,
+    audience_cells: Sequence[str] | None = None,
+) -> Parsed:
+    """The readings, times and audience when every cell holds what it should, at C speed
+    (a million rows in a fraction of a second); None when any does not, so that the
     row-by-row reading says which line it is."""
     try:
         times = None if time_cells is None else list(map(float, time_cells))
     except ValueError:
         return None
-    try:
-        readings: list[float | None] = list(map(float, cells))
-    except ValueError:
-        try:
-            readings = [None if c.strip().lower() in MISSING else float(c) for c in cells]
-        except ValueError:
-            return None
+    audience = None if audience_cells is None else _audience(audience_cells)
+    if audience_cells is not None and audience is None:
+        return None
+    readings = _readings(cells)
+    if readings is None:
+        return None
     if not readings:
-        return readings, times
+        return readings, times, audience
     missing = readings.count(None)
     if (~np.isfinite(np.array(readings, dtype=float))).sum() != missing:
         return None
@@ -267,10 +319,41 @@ def _numbers(
         stamps = np.array(times)
         if not np.isfinite(stamps).all() or (np.diff(stamps) <= 0).any():
             return None
-    return readings, times
+    return readings, times, audience
+
+
+def _audience(cells: Sequence[str]) -> np.ndarray | None:
+    """Each cell as a whole number of people from 0 to MAX_AUDIENCE, or None when one is
+    not (a blank, a fraction, a negative count)."""
+    try:
+        counts = np.array(list(map(int, cells)), dtype=np.int64)
+    except (ValueError, OverflowError):
+        return None
+    if len(counts) and (counts.min() < 0 or counts.max() > MAX_AUDIENCE):
+        return None
+    return counts
 
 
 MISSING = ("", "none")
+
+
+def _readings(cells: Sequence[str]) -> list[float | None] | None:
+    """float() of every cell at C speed, None for a missing one; None when a cell is
+    neither. ``extend`` keeps the numbers it had parsed when a cell fails, so each
+    missing cell costs one exception and the cells between missing ones stay on the
+    fast path: a blank cell does not put the whole column on a per-cell loop."""
+    readings: list[float | None] = []
+    rest = iter(cells)
+    while True:
+        try:
+            readings.extend(map(float, rest))
+        except ValueError:
+            at = len(readings)  # the cell float() refused
+            if at >= len(cells) or cells[at].strip().lower() not in MISSING:
+                return None
+            readings.append(None)
+            continue
+        return readings if len(readings) == len(cells) else None
 
 
 def _number(

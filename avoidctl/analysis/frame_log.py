@@ -24,8 +24,20 @@ import orjson
 
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.envelope import Commands
-from avoidctl.step.model import AVOID_EVENT, PHASES, Frames
+from avoidctl.step.model import PHASES, Frames
+from avoidctl.step.phases import event_of
 
+# Columns added since the first frame logs, last in each row: a log without them is
+# still a frame log (it reads, and replays, as it always did). ``phase``, ``motion``,
+# ``intensity`` and ``event`` are what the robot showed, ``felt_*`` what it felt.
+ADDED_COLUMNS = (
+    "approach_cm_s",
+    "audience",
+    "felt_phase",
+    "felt_intensity",
+    "strain",
+    "tolerance_eff",
+)
 FRAME_COLUMNS = (
     "frame",
     "time_s",
@@ -39,11 +51,8 @@ FRAME_COLUMNS = (
     "event",
     *(f"target_j{j}" for j in range(1, 7)),
     "speed",
-    "approach_cm_s",
+    *ADDED_COLUMNS,
 )
-# Columns added since the first frame logs, last in each row: a log without them is
-# still a frame log (it reads, and replays, as it always did).
-ADDED_COLUMNS = ("approach_cm_s",)
 
 
 def is_frame_log(names: list[str]) -> bool:
@@ -101,20 +110,28 @@ def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> byte
         f"{phase.value},".encode() + _csv_cell(frames.motion(code))
         for code, phase in enumerate(PHASES)
     ]
-    events = (b"", AVOID_EVENT.encode())
+    events = {
+        (fired, code): event_of(fired, code).encode()
+        for fired in (False, True)
+        for code in range(len(PHASES))
+    }
     tails = list(
         map(
             b",".join,
             zip(
                 [labels[code] for code in phase[new].tolist()],
                 _cells(frames.intensity[new]),
-                [events[fired] for fired in frames.fired[new].tolist()],
+                [
+                    events[k]
+                    for k in zip(frames.fired[new].tolist(), phase[new].tolist(), strict=True)
+                ],
                 _rows(targets[new]),
                 _cells(speeds[new]),
                 strict=True,
             ),
         )
     )
+    felt_labels = [phase.value.encode() for phase in PHASES]
     # the time, reading (missing: NaN -> null -> blank), distance, n and s: numbers only
     numbers = np.column_stack(
         [
@@ -130,6 +147,9 @@ def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> byte
         _rows(numbers, blank_null=bool(np.isnan(frames.distance_raw_cm).any())),
         itemgetter(*(np.cumsum(new) - 1).tolist())(tails) if count > 1 else tails,
         _cells(frames.approach_cm_s),
+        _cells(frames.audience),
+        [felt_labels[code] for code in frames.felt_phase.tolist()],
+        _rows(np.column_stack([frames.felt_intensity, frames.strain, frames.tolerance_eff])),
         strict=True,
     )
     return b"\n".join(map(b",".join, lines)) + b"\n"

@@ -170,7 +170,7 @@ def build_grid(
                 key, _, text = setting.partition("=")
                 if key == CLOSENESS_KEY:
                     rel = _closeness(text)
-            return Pipeline.build(with_overrides(setup, overrides), rel, dominance)
+            pipe = Pipeline.build(with_overrides(setup, overrides), rel, dominance)
         except InputError as exc:
             what = "value" if len(settings) == 1 else "combination"
             raise InputError(
@@ -179,6 +179,13 @@ def build_grid(
                     *exc.problems,
                 ]
             ) from None
+        if pipe.params.long_term is not None or pipe.params.expression is not None:
+            raise InputError(  # the vectorized sweep computes the model without them
+                f"with {' '.join(settings)} the profile has long_term or expression on; "
+                "sweep computes the paper's model (and the approach and after_avoidance "
+                "keys), not these: replay each setting instead (replay --compare audience)"
+            )
+        return pipe
 
     for param in params:  # each value alone first: one out of range is said at once
         for text in param.texts:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +18,7 @@ from avoidctl.step.rate import FRAME_S
 FORMATS = (".png", ".svg", ".gif", ".pdf")
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
     try:
         import matplotlib
     except ImportError:
@@ -55,7 +55,7 @@ def motion_figure(
     title: str, commands: list[Command], keyframe_times_s: list[float], neutral: tuple[float, ...]
 ) -> Any:
     """Joint angles over time, and side and top views of the arm at the keyframes."""
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(13, 4.6), layout="constrained")
     grid = fig.add_gridspec(1, 3, width_ratios=[1.4, 1, 1])
     angles, side, top = (fig.add_subplot(grid[0, i]) for i in range(3))
@@ -107,7 +107,7 @@ def save_motion_preview(
         _save_gif(fig, out, commands)
     else:
         fig.savefig(out, dpi=120)
-    _pyplot().close(fig)
+    pyplot().close(fig)
 
 
 def _save_gif(fig: Any, out: Path, commands: list[Command]) -> None:
@@ -159,14 +159,20 @@ class Trace:
     max_dislike: float
     personal_space_cm: float
     avoidances: list[tuple[float, float, str, float]]  # time, s, motion, intensity
+    felt_phases: list[str] = field(default_factory=list)  # as felt (phases: as shown)
+    strain: list[float] = field(default_factory=list)
+    tolerance_eff: list[float] = field(default_factory=list)
 
 
 def dislike_figure(trace: Trace, title: str) -> Any:
     """The paper's Fig. 2 from a log: distance, n_t and s_t over time, e_th and e_max,
     endurance shaded by its intensity, each avoidance marked with motion and intensity."""
-    plt = _pyplot()
-    fig, (ax_d, ax_n, ax_s) = plt.subplots(
-        3, 1, sharex=True, figsize=(11, 7.5), layout="constrained"
+    from avoidctl.analysis.plots_layers import draw_masking, draw_strain, strained
+
+    plt = pyplot()
+    rows = 4 if strained(trace) else 3
+    fig, (ax_d, ax_n, ax_s, *ax_strain) = plt.subplots(
+        rows, 1, sharex=True, figsize=(11, 2.5 * rows), layout="constrained"
     )
     t = trace.times_s
     ax_d.plot(t, trace.distance_cm, color="tab:blue", label="distance $d_t$")
@@ -209,6 +215,7 @@ def dislike_figure(trace: Trace, title: str) -> Any:
                 fontsize="small",
             )
         )
+    draw_masking(ax_s, trace, top)
     ax_s.plot(t, trace.s, color="black", label="accumulated dislike $s_t$")
     ax_s.axhline(trace.tolerance, color="tab:orange", linestyle="--", label="$e_{th}$ (tolerance)")
     ax_s.axhline(trace.max_dislike, color="tab:red", linestyle="--", label="$e_{max}$")
@@ -229,6 +236,8 @@ def dislike_figure(trace: Trace, title: str) -> Any:
                 color="tab:red",
             )
     ax_s.set(ylabel="$s_t$", xlabel="time (s)", ylim=(0, top))
+    if ax_strain:
+        draw_strain(ax_strain[0], ax_s, trace)
     ax_s.legend(loc="upper left", fontsize="small")
     fig.suptitle(title)
     return fig
@@ -236,7 +245,7 @@ def dislike_figure(trace: Trace, title: str) -> Any:
 
 def compare_figure(traces: list[Trace], title: str) -> Any:
     """s_t of the same log under several settings, overlaid, each with its e_th."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(11, 4.5), layout="constrained")
     colours = plt.get_cmap("tab10")
     for k, trace in enumerate(traces):
@@ -271,7 +280,7 @@ def curves_figure(
     coloured by closeness."""
     import math
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(10, 5), layout="constrained")
     far = 500.0
     shades = ("#f4d6d6", "#f7e7cf", "#e3efd9", "#dbe6f3")
@@ -333,7 +342,7 @@ def heatmap_figure(rows: list[dict[str, Any]], x_key: str, y_key: str, metric: s
     """A sweep's metric over two parameters (averaged over logs; blank where undefined)."""
     import numpy as np
 
-    plt = _pyplot()
+    plt = pyplot()
     xs = sorted({float(r[x_key]) for r in rows})
     ys = sorted({float(r[y_key]) for r in rows})
     grid = np.full((len(ys), len(xs)), np.nan)
@@ -344,9 +353,7 @@ def heatmap_figure(rows: list[dict[str, Any]], x_key: str, y_key: str, metric: s
     for (x, y), values in cells.items():
         grid[ys.index(y), xs.index(x)] = sum(values) / len(values)
     fig, ax = plt.subplots(figsize=(8, 6), layout="constrained")
-    mesh = ax.pcolormesh(
-        _cell_edges(xs), _cell_edges(ys), np.ma.masked_invalid(grid), cmap="viridis"
-    )
+    mesh = ax.pcolormesh(cell_edges(xs), cell_edges(ys), np.ma.masked_invalid(grid), cmap="viridis")
     fig.colorbar(mesh, ax=ax, label=metric.replace("_", " ") + " (blank: none)")
     ax.set(xlabel=x_key, ylabel=y_key, title=f"{metric.replace('_', ' ')} by {x_key} and {y_key}")
     if len(xs) <= MAX_TICKS:
@@ -359,7 +366,7 @@ def heatmap_figure(rows: list[dict[str, Any]], x_key: str, y_key: str, metric: s
 MAX_TICKS = 12  # more swept values than this, and matplotlib picks the ticks
 
 
-def _cell_edges(values: list[float]) -> list[float]:
+def cell_edges(values: list[float]) -> list[float]:
     """Cell edges halfway between neighbouring swept values (as far again beyond the
     ends): each cell holds what is nearest its value, and evenly spaced values sit at
     the centres of their cells, under their ticks."""
@@ -375,7 +382,7 @@ def save(fig: Any, out: Path) -> None:
     if out.suffix.lower() == ".gif":
         raise InputError(Problem("this figure is a still: use .png, .svg or .pdf", source=str(out)))
     fig.savefig(out, dpi=130)
-    _pyplot().close(fig)
+    pyplot().close(fig)
 
 
 def save_heatmap(

@@ -30,6 +30,8 @@ def replay(
     on_frames: Callable[[np.ndarray, Frames], None] | None = None,
     switches: Switches = (),
     check_length: Callable[[int], None] | None = None,
+    audience: int | None = None,
+    start_strain: float = 0.0,
 ) -> Summary:
     """Run every reading through the pipeline; write the frame CSV to ``out`` when given.
 
@@ -41,14 +43,23 @@ def replay(
     block ends and the next pipeline goes on from that state, as the live loop swaps a
     reloaded pipeline in after a frame. ``check_length(frames)``, once the log is read to
     its end, may refuse it (a run's sidecar that says another length): then, as on any
-    error, ``out`` is not written.
+    error, ``out`` is not written. ``audience``: the people watching for the whole log
+    (else its ``audience`` column, else nobody); ``start_strain``: the long-term strain
+    the run started from (its sidecar's ``person``). Joint targets (the motion generator
+    and the envelope) are computed only for ``out``, the one consumer of them here; the
+    frames and the summary are the same either way.
     """
     summary = Summary()
-    state = pipeline.start()
+    state = pipeline.start(start_strain)
     writer: FrameWriter | BackgroundFrameWriter | None = None
     try:
-        for pipe, readings, times_s in _pieces(pipeline, switches, log):
-            state, frames, commands = pipe.advance(state, readings)
+        for pipe, readings, times_s, watching in _pieces(pipeline, switches, log):
+            if audience is not None:
+                watching = np.full(len(readings), audience)
+            if out is None:  # nothing consumes joint targets: the model's stages alone
+                state, frames = pipe.step.feel(state, readings, watching)
+            else:
+                state, frames, commands = pipe.advance(state, readings, watching)
             times = (
                 np.array(times_s)
                 if times_s is not None
@@ -75,9 +86,9 @@ def replay(
 
 def _pieces(
     pipeline: Pipeline, switches: Switches, log: DistanceLog
-) -> Iterator[tuple[Pipeline, list[float | None], list[float] | None]]:
-    """(pipeline, readings, times) of each piece of the log in turn: its blocks of at most
-    BLOCK_FRAMES, each cut again at every switch."""
+) -> Iterator[tuple[Pipeline, list[float | None], list[float] | None, np.ndarray | None]]:
+    """(pipeline, readings, times, audience) of each piece of the log in turn: its blocks
+    of at most BLOCK_FRAMES, each cut again at every switch."""
     pipe = pipeline
     waiting = list(switches)
     done = 0
@@ -88,7 +99,8 @@ def _pieces(
                 pipe = waiting.pop(0)[1]
             stop = size if not waiting else min(size, at + waiting[0][0] - done)
             times = None if block.times_s is None else block.times_s[at:stop]
-            yield pipe, block.readings[at:stop], times
+            watching = None if block.audience is None else block.audience[at:stop]
+            yield pipe, block.readings[at:stop], times, watching
             done += stop - at
             at = stop
 
@@ -99,6 +111,8 @@ def trace(
     label: str,
     switches: Switches = (),
     check_length: Callable[[int], None] | None = None,
+    audience: int | None = None,
+    start_strain: float = 0.0,
 ) -> tuple[Summary, Trace]:
     """Replay a log and keep its columns for a figure (the thresholds drawn are the first
     pipeline's)."""
@@ -109,6 +123,8 @@ def trace(
         on_frames=lambda times, frames: blocks.append((times, frames)),
         switches=switches,
         check_length=check_length,
+        audience=audience,
+        start_strain=start_strain,
     )
     p = pipeline.params
     return summary, Trace(
@@ -123,4 +139,7 @@ def trace(
         max_dislike=p.max_dislike,
         personal_space_cm=p.personal_space_cm,
         avoidances=[(a.time_s, a.s, a.motion, a.intensity) for a in summary.avoidances],
+        felt_phases=[PHASES[code].value for _, f in blocks for code in f.felt_phase.tolist()],
+        strain=[x for _, f in blocks for x in f.strain.tolist()],
+        tolerance_eff=[x for _, f in blocks for x in f.tolerance_eff.tolist()],
     )

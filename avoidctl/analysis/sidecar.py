@@ -38,6 +38,13 @@ class _Reload(_Fields):
     source: Sources
 
 
+class _Person(_Fields):
+    """``run --person``: whose strain the run started from."""
+
+    id: str
+    start_strain: Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+
 class _Sidecar(_Fields):
     """The fields replay needs, as ``avoidctl run`` writes them; the rest is for people."""
 
@@ -49,6 +56,7 @@ class _Sidecar(_Fields):
     source: Sources
     frames: Annotated[int, Field(ge=0)] | None = None  # absent when the run was killed
     reloads: list[_Reload] = []
+    person: _Person | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,6 +73,7 @@ class RunSettings:
     log_name: str  # the log beside it
     recorded_log: str  # the log's name when the run wrote it
     frames: int | None  # as many as the run logged, when it wrote its end
+    start_strain: float  # the long-term strain the run started from (run --person)
 
     @property
     def finished(self) -> bool:
@@ -174,6 +183,7 @@ def read_sidecar(log: Path) -> RunSettings | None:
         log_name=log.name,
         recorded_log=Path(side.log).name,
         frames=side.frames,
+        start_strain=0.0 if side.person is None else side.person.start_strain,
     )
 
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.step.model import AVOIDANCE, PHASES, Frames, Phase
+from avoidctl.step.model import AVOIDANCE, MASKED, PHASES, Frames, Phase
 from avoidctl.step.rate import FRAME_S
 
 
@@ -19,6 +19,15 @@ class Avoidance:
     intensity: float
     s: float
 
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "frame": self.frame,
+            "time_s": self.time_s,
+            "motion": self.motion,
+            "intensity": self.intensity,
+            "s": self.s,
+        }
+
 
 @dataclass(slots=True)
 class Summary:
@@ -28,7 +37,10 @@ class Summary:
     first_time_s: float | None = None
     last_time_s: float = 0.0
     max_s: float = 0.0
-    avoidances: list[Avoidance] = field(default_factory=list)
+    avoidances: list[Avoidance] = field(default_factory=list)  # shown
+    felt: list[Avoidance] = field(default_factory=list)  # felt, shown or not
+    masked: list[Avoidance] = field(default_factory=list)  # felt, held back, masked
+    end_strain: float = 0.0  # the long-term strain after the last frame
     phase_frames: dict[Phase, int] = field(default_factory=lambda: dict.fromkeys(Phase, 0))
 
     def add(self, times_s: np.ndarray, frames: Frames) -> None:
@@ -40,20 +52,20 @@ class Summary:
             self.first_time_s = float(times_s[0])
         self.last_time_s = float(times_s[-1])
         self.max_s = max(self.max_s, float(frames.s.max()))
+        self.end_strain = float(frames.strain[-1])
         counts = np.bincount(frames.phase, minlength=len(PHASES)).tolist()
         for phase, count in zip(PHASES, counts, strict=True):
             self.phase_frames[phase] += count
-        motion = frames.motion(AVOIDANCE)
-        for i in np.flatnonzero(frames.fired).tolist():
-            self.avoidances.append(
-                Avoidance(
-                    frames.first + i,
-                    float(times_s[i]),
-                    motion,
-                    float(frames.intensity[i]),
-                    float(frames.s[i]),
-                )
-            )
+        shown = frames.fired & (frames.phase == AVOIDANCE)
+        new = _avoidances(times_s, frames, shown, AVOIDANCE, frames.intensity)
+        self.avoidances += new
+        if frames.felt_fired is frames.fired:  # nothing masked: felt as shown
+            self.felt += new
+            return
+        held = frames.fired & (frames.phase == MASKED)
+        self.masked += _avoidances(times_s, frames, held, MASKED, frames.intensity)
+        felt = frames.felt_fired
+        self.felt += _avoidances(times_s, frames, felt, AVOIDANCE, frames.felt_intensity)
 
     @property
     def duration_s(self) -> float:
@@ -83,20 +95,33 @@ class Summary:
         }
 
     def as_json(self) -> dict[str, Any]:
+        """The figures, the avoidances shown, then what was felt and what masked (the
+        same as the shown ones when no audience changed anything)."""
+        first_felt = self.felt[0] if self.felt else None
         return {
             "frames": self.frames,
             "duration_s": self.duration_s,
             "max_s": self.max_s,
             "phase_share": self.phase_share(),
             **self.stats(),
-            "avoidances": [
-                {
-                    "frame": a.frame,
-                    "time_s": a.time_s,
-                    "motion": a.motion,
-                    "intensity": a.intensity,
-                    "s": a.s,
-                }
-                for a in self.avoidances
-            ],
+            "avoidances": [a.as_json() for a in self.avoidances],
+            "felt_avoid_count": len(self.felt),
+            "felt_first_avoid_frame": first_felt.frame if first_felt else None,
+            "felt_first_avoid_time_s": first_felt.time_s if first_felt else None,
+            "masked_count": len(self.masked),
+            "end_strain": self.end_strain,
+            "felt_avoidances": [a.as_json() for a in self.felt],
+            "masked_avoidances": [a.as_json() for a in self.masked],
         }
+
+
+def _avoidances(
+    times_s: np.ndarray, frames: Frames, where: np.ndarray, code: int, intensity: np.ndarray
+) -> list[Avoidance]:
+    motion = frames.motion(code)
+    return [
+        Avoidance(
+            frames.first + i, float(times_s[i]), motion, float(intensity[i]), float(frames.s[i])
+        )
+        for i in np.flatnonzero(where).tolist()
+    ]

@@ -8,12 +8,16 @@ from typing import Annotated
 import typer
 
 from avoidctl.cli.calibrate import calibrate_app
+from avoidctl.cli.export import export
+from avoidctl.cli.fit import fit
 from avoidctl.cli.motions import motions_app
 from avoidctl.cli.options import PlainHelpGroup
+from avoidctl.cli.people import people_app
 from avoidctl.cli.profiles import profiles_app
 from avoidctl.cli.replay import replay
 from avoidctl.cli.run import run
 from avoidctl.cli.sim import sim_app
+from avoidctl.cli.study import study_app
 from avoidctl.cli.sweep import sweep
 
 app = typer.Typer(
@@ -49,12 +53,16 @@ def _root(
 app.command(short_help="Replay a recorded distance log, no hardware.")(replay)
 app.command(short_help="Run the robot live at 10 fps.")(run)
 app.command(short_help="Replay logs over a grid of profile values.")(sweep)
+app.command(short_help="Export a frame log as MCAP (ROS 2) or CSV.")(export)
+app.command(short_help="Fit profile values to people's trials.")(fit)
 app.add_typer(profiles_app, name="profiles", short_help="List, show, check and create profiles.")
 app.add_typer(motions_app, name="motions")
 app.add_typer(sim_app, name="sim", short_help="Virtual devices that speak the real protocols.")
 app.add_typer(
     calibrate_app, name="calibrate", short_help="Calibrate the sensor and pose, fit curves."
 )
+app.add_typer(study_app, name="study", short_help="Run a user study end to end.")
+app.add_typer(people_app, name="people", short_help="The long-term strain kept per person.")
 
 
 OUTPUT_ERRORS = (errno.ENOSPC, errno.EFBIG, errno.EIO)

@@ -215,7 +215,7 @@ def calibrate_pose(
     from avoidctl.config.profile_edit import edit_profile
 
     setup = load_setup(profile, None)
-    path = _writable_profile(setup)
+    path = writable_profile(setup)
     limits = setup.loaded.profile.safety.joint_limits_deg
     with released_arm(arm, arm_baud, yes, "set the neutral pose") as cobot:
         print("Put the arm in its neutral waiting pose, then press Enter.", flush=True)
@@ -354,7 +354,7 @@ def calibrate_curve(
         print(f"written to {setup.loaded.path}")
 
 
-def _writable_profile(setup: "Setup") -> Path:
+def writable_profile(setup: "Setup") -> Path:
     """The profile file to write into: never one shipped with avoidctl."""
     from avoidctl.config import library
 
@@ -372,7 +372,7 @@ def _write_curve(setup: "Setup", name: str, a: float, b: float, anchors: list[An
     its anchors (the same curve), so that no line of the file, nor its comment, is lost."""
     from avoidctl.config.profile_edit import edit_profile
 
-    path = _writable_profile(setup)
+    path = writable_profile(setup)
     given = setup.loaded.doc.data["relationships"][name]
     where: tuple[str | int, ...] = ("relationships", name)
     changes: list[tuple[tuple[str | int, ...], Any]]

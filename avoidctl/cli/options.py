@@ -166,6 +166,18 @@ SetOpt = Annotated[
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs instead of tables.")]
+MAX_AUDIENCE = 99
+AudienceOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--audience",
+        metavar="N",
+        min=0,
+        max=MAX_AUDIENCE,
+        help="How many other people are present and watching (honne and tatemae: with the "
+        "profile's expression on, an audience masks what is shown, never what is felt).",
+    ),
+]
 SensorOpt = Annotated[
     str | None,
     typer.Option(

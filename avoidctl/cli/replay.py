@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from avoidctl.cli.options import (
+    AudienceOpt,
     DomOpt,
     JsonOpt,
     RelOpt,
@@ -39,6 +40,10 @@ SIDECAR_HINT = (
 class CompareOpt(StrEnum):
     relationship = "relationship"
     dominance = "dominance"
+    audience = "audience"
+
+
+COMPARED_AUDIENCES = (0, 1, 3)  # nobody, one watcher, a full audience (by default)
 
 
 def replay(
@@ -73,7 +78,8 @@ def replay(
         choice_option(
             CompareOpt,
             "--compare",
-            help="Replay under every relationship, or every Dominance, and compare.",
+            help="Replay under every relationship, every Dominance, or audiences of 0, 1 "
+            "and 3 people watching (honne and tatemae), and compare.",
         ),
     ] = None,
     compare_profiles: Annotated[
@@ -98,6 +104,7 @@ def replay(
             "distance log).",
         ),
     ] = False,
+    audience: AudienceOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Run the live loop's per-frame step over a recorded distance log, with no hardware.
@@ -105,7 +112,9 @@ def replay(
     A run's log replays as it ran: the profile and motion files as the run read them (and
     each hot reload, at its frame), its --set values, relationship, Dominance and sensor
     calibration, all from its sidecar .json, for any of them not given here. A sidecar
-    that is corrupt or belongs to another log is an error (exit 2).
+    that is corrupt or belongs to another log is an error (exit 2). The people watching
+    come from the log's `audience` column (a run logs it every frame), unless --audience
+    gives one number for the whole log.
     """
     from avoidctl.analysis.distance_log import read_distance_log
     from avoidctl.errors import check_output_path
@@ -132,6 +141,7 @@ def replay(
             compare_profiles,
             plot,
             as_json,
+            audience,
         )
         return
     from avoidctl.analysis.replay import replay as run_replay
@@ -154,19 +164,20 @@ def replay(
         (frame, build_pipeline(s, pipeline.relationship, pipeline.dominance, scale_offset))
         for frame, s in reloads
     ]
+    start = 0.0 if run is None else run.start_strain  # a run with --person began there
     if plot is not None:
         from avoidctl.analysis.plots import dislike_figure, save
 
-        summary, frames = trace(pipeline, distance_log, log.name, switches, fits)
+        summary, frames = trace(pipeline, distance_log, log.name, switches, fits, audience, start)
         if out is not None:
-            run_replay(pipeline, distance_log, out, switches=switches, check_length=fits)
+            run_replay(pipeline, distance_log, out, None, switches, fits, audience, start)
         title = (
             f"{log.name}: profile {pipeline.setup.loaded.profile.name}, "
             f"{pipeline.relationship}, Dominance {pipeline.dominance.value}"
         )
         save(dislike_figure(frames, title), plot)
     else:
-        summary = run_replay(pipeline, distance_log, out, switches=switches, check_length=fits)
+        summary = run_replay(pipeline, distance_log, out, None, switches, fits, audience, start)
     if as_json:
         head = {
             "profile": pipeline.setup.loaded.profile.name,
@@ -266,23 +277,39 @@ def _compare(
     compare_profiles: str | None,
     plot: Path | None,
     as_json: bool,
+    audience: int | None,
 ) -> None:
     """The same log through each setting: a table (and JSON, and overlaid s traces)."""
     from avoidctl.analysis.replay import trace
 
     settings: list[tuple[str, Pipeline]] = []
+    audiences: list[int | None] = []
     if compare_profiles is not None:
         for name in [n.strip() for n in compare_profiles.split(",") if n.strip()]:
             settings.append((name, build_pipeline(load_setup(name, sets), relationship, dominance)))
     elif compare is CompareOpt.relationship:
         setup = load_setup(profile, sets)
         settings = [(r.value, build_pipeline(setup, r, dominance)) for r in RelationshipName]
+    elif compare is CompareOpt.audience:
+        if audience is not None:
+            raise usage_error(
+                "--compare audience replays 0, 1 and 3 watching: leave out --audience"
+            )
+        pipe = build_pipeline(load_setup(profile, sets), relationship, dominance)
+        if not pipe.setup.loaded.profile.expression.enabled:
+            _warn(
+                f"profile {pipe.setup.loaded.profile.name} has expression off, so every "
+                "audience is shown what is felt: add --set expression.enabled=true"
+            )
+        settings = [(f"audience {n}", pipe) for n in COMPARED_AUDIENCES]
+        audiences = list(COMPARED_AUDIENCES)
     else:
         setup = load_setup(profile, sets)
         settings = [(d.value, build_pipeline(setup, relationship, d)) for d in Dominance]
     rows, traces = [], []
-    for label, pipe in settings:
-        summary, frames = trace(pipe, distance_log, label)
+    for k, (label, pipe) in enumerate(settings):
+        watching = audiences[k] if audiences else audience
+        summary, frames = trace(pipe, distance_log, label, audience=watching)
         rows.append(
             {
                 "setting": label,
@@ -290,6 +317,8 @@ def _compare(
                 "relationship": pipe.relationship.value,
                 "dominance": pipe.dominance.value,
                 **summary.stats(),
+                "felt_avoid_count": len(summary.felt),
+                "masked_count": len(summary.masked),
             }
         )
         traces.append(frames)

@@ -7,10 +7,10 @@ from typing import Annotated
 import typer
 
 from avoidctl.cli.options import (
+    AudienceOpt,
     DomOpt,
     ProfileOpt,
     RelOpt,
-    SensorOpt,
     SetOpt,
     build_pipeline,
     load_setup,
@@ -24,7 +24,15 @@ def run(
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    sensor: SensorOpt = None,
+    sensor: Annotated[
+        str | None,
+        typer.Option(
+            "--sensor",
+            metavar="PORT",
+            help="Arduino port (device path or pyserial URL), or ros2:/TOPIC for distances "
+            "from a ROS 2 sensor_msgs/Range topic; default: the Arduino found by USB.",
+        ),
+    ] = None,
     sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
     arm: Annotated[
         str | None,
@@ -76,6 +84,35 @@ def run(
             "stderr. The sidecar records what the run obtained.",
         ),
     ] = False,
+    audience: AudienceOpt = None,
+    person: Annotated[
+        str | None,
+        typer.Option(
+            metavar="ID",
+            help="Start from the long-term strain this person (a participant code, never a "
+            "name) left at the end of their last run, decayed for the time since, and keep "
+            "theirs for the next (needs the profile's long_term on). See `avoidctl people`.",
+        ),
+    ] = None,
+    ros2: Annotated[
+        bool,
+        typer.Option(
+            "--ros2",
+            help="Publish each frame on ROS 2: /avoidctl/range, /avoidctl/dislike, "
+            "/avoidctl/momentary, /avoidctl/phase, /avoidctl/joint_targets (needs "
+            "pip install 'avoidctl[ros2]').",
+        ),
+    ] = False,
+    ros2_domain: Annotated[
+        int | None,
+        typer.Option(
+            "--ros2-domain",
+            metavar="N",
+            min=0,
+            max=232,
+            help="ROS 2 domain id of --ros2 and --sensor ros2:...; default ROS_DOMAIN_ID, or 0.",
+        ),
+    ] = None,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -107,5 +144,9 @@ def run(
         overrides=set_ or [],
         calibration=calibration,
         realtime=realtime,
+        ros2=ros2,
+        ros2_domain=ros2_domain,
+        audience=audience or 0,
+        person=person,
     )
     raise typer.Exit(run_loop(pipeline, options))

@@ -19,6 +19,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict
 
 from avoidctl.config.closeness import relationship_at
+from avoidctl.config.expression import expression_of, long_term_of, masking_at
 from avoidctl.config.motion import (
     Kind,
     LoadedMotion,
@@ -41,7 +42,7 @@ from avoidctl.errors import InputError, Problem
 from avoidctl.step.animate import Animator, Avoidance, Endurance
 from avoidctl.step.curve import Joints
 from avoidctl.step.envelope import Commands, Envelope
-from avoidctl.step.model import Frames, Params
+from avoidctl.step.model import Audience, Frames, Params
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
 from avoidctl.step.stages import Step, StepState
@@ -147,38 +148,49 @@ def with_overrides(setup: Setup, overrides: list[str], *, read_files: bool = Tru
     p, doc = loaded.profile, loaded.doc
     motions = dict(setup.motions)
     problems = []
-    for dominance in Dominance:
-        pair = p.motions.get(dominance)
-        for kind in Kind:
-            name = getattr(pair, kind.value)
-            where = ("motions", dominance.value, kind.value)
-            try:
-                if name not in motions and not read_files:
-                    problems.append(doc.problem(where, f"{name} is not among the stored motions"))
-                    continue
-                if name not in motions:
-                    try:
-                        resolve_motion_path(name)
-                    except InputError:
-                        problems.append(
-                            doc.problem(where, f"no motion file {name}.yaml in motions/")
-                        )
-                        continue
-                    motions[name] = load_motion(name)
-                _checked_envelope(motions[name], p)
-            except InputError as exc:
-                problems.extend(exc.problems)
+    for name, kind, where in _named_motions(p):
+        try:
+            if name not in motions and not read_files:
+                problems.append(doc.problem(where, f"{name} is not among the stored motions"))
                 continue
-            if motions[name].motion.kind is not kind:
-                problems.append(
-                    doc.problem(
-                        where,
-                        f"{name} is an {motions[name].motion.kind.value} motion, not {kind.value}",
-                    )
+            if name not in motions:
+                try:
+                    resolve_motion_path(name)
+                except InputError:
+                    problems.append(doc.problem(where, f"no motion file {name}.yaml in motions/"))
+                    continue
+                motions[name] = load_motion(name)
+            _checked_envelope(motions[name], p)
+        except InputError as exc:
+            problems.extend(exc.problems)
+            continue
+        if motions[name].motion.kind is not kind:
+            problems.append(
+                doc.problem(
+                    where,
+                    f"{name} is an {motions[name].motion.kind.value} motion, not {kind.value}",
                 )
+            )
     if problems:
         raise InputError(problems)
     return Setup(loaded, motions)
+
+
+def _named_motions(p: Profile) -> list[tuple[str, Kind, tuple[str, ...]]]:
+    """Every motion the profile names, its kind and where: Table I's six, and, with
+    ``expression`` on, each masked motion (once, where first named)."""
+    named: list[tuple[str, Kind, tuple[str, ...]]] = [
+        (getattr(p.motions.get(dom), kind.value), kind, ("motions", dom.value, kind.value))
+        for dom in Dominance
+        for kind in Kind
+    ]
+    if p.expression.enabled:
+        masked = {}
+        for rel in reversed(RelationshipName):
+            where = ("expression", rel.value, "masked_motion")
+            masked[p.expression.get(rel).masked_motion] = where
+        named += [(name, Kind.avoidance, where) for name, where in masked.items()]
+    return named
 
 
 def _checked_envelope(motion: LoadedMotion, p: Profile) -> None:
@@ -197,11 +209,14 @@ def params_of(
     dominance: Dominance,
     avoidance_frames: Callable[[float], int],
     calibration: tuple[float, float] = (1.0, 0.0),
+    masked_frames: Callable[[float], int] | None = None,
 ) -> Params:
     """The model's parameters for one relationship (a name, or a closeness: see
     ``closeness.relationship_at``) and Dominance; ``calibration`` is the sensor's
-    (scale, offset_cm)."""
+    (scale, offset_cm); ``masked_frames`` the masked motion's length (with
+    ``expression`` on)."""
     rel = relationship_at(p, relationship)
+    choice = RelationshipChoice.of(relationship)
     a, b = rel.curve()
     motions = p.motions.get(dominance)
     return Params(
@@ -228,6 +243,8 @@ def params_of(
         approach_ref_cm_s=rel.approach_ref_cm_s,
         approach_max_cm_s=p.approach_max_cm_s,
         discharge=1.0 if p.after_avoidance.factor is None else p.after_avoidance.factor,
+        long_term=long_term_of(p),
+        expression=None if masked_frames is None else expression_of(p, choice, masked_frames),
     )
 
 
@@ -279,11 +296,13 @@ def make_animator(
     relationship: RelationshipName | RelationshipChoice,
     endurance: Motion,
     avoidance: Motion,
+    masked: Motion | None = None,
 ) -> Animator:
     """The motion generator for two motions under a profile's pose, gains and envelope.
     The relationship's ``amplitude_gain`` scales both motions' offsets from neutral (the
     paper: "motion gains" per relationship; the load-time envelope check applies the
-    largest one to every motion), its ``speed_gain`` the avoidance's speed only."""
+    largest one to every motion), its ``speed_gain`` the avoidance's speed only (and
+    the masked one's, shown for an avoidance held back)."""
     gains = relationship_at(p, relationship)
     neutral = p.robot.neutral_deg
     envelope = envelope_of(p.safety)
@@ -293,6 +312,9 @@ def make_animator(
         endurance_of(endurance, neutral, gains.amplitude_gain),
         avoidance_of(avoidance, neutral, envelope, gains.amplitude_gain, gains.speed_gain),
         p.robot.neutral_speed_pct,
+        None
+        if masked is None
+        else avoidance_of(masked, neutral, envelope, gains.amplitude_gain, gains.speed_gain),
     )
 
 
@@ -333,10 +355,14 @@ class Pipeline:
         rel = RelationshipChoice.of(relationship or p.relationship)
         dom = dominance or p.dominance
         pair = p.motions.get(dom)
-        animator = make_animator(
-            p, rel, setup.motions[pair.endurance].motion, setup.motions[pair.avoidance].motion
-        )
-        params = params_of(p, rel, dom, animator.avoidance.frames, calibration)
+        masked = None
+        if p.expression.enabled:
+            masked = setup.motions[masking_at(p, rel).masked_motion].motion
+        motions = setup.motions
+        endurance, avoidance = motions[pair.endurance].motion, motions[pair.avoidance].motion
+        animator = make_animator(p, rel, endurance, avoidance, masked)
+        masked_frames = None if animator.masked is None else animator.masked.frames
+        params = params_of(p, rel, dom, animator.avoidance.frames, calibration, masked_frames)
         return cls(setup, rel, dom, Step(params, animator))
 
     @property
@@ -347,10 +373,11 @@ class Pipeline:
     def animator(self) -> Animator:
         return self.step.animator
 
-    def start(self) -> StepState:
-        return self.step.start()
+    def start(self, strain: float = 0.0) -> StepState:
+        return self.step.start(strain)
 
     def advance(
-        self, state: StepState, readings: Sequence[float | None]
+        self, state: StepState, readings: Sequence[float | None], audience: Audience = None
     ) -> tuple[StepState, Frames, Commands]:
-        return self.step.advance(state, readings)
+        """A frame per reading (and per audience count; None: nobody watching)."""
+        return self.step.advance(state, readings, audience)

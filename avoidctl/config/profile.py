@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from avoidctl.config import library
+from avoidctl.config.expression import ExpressionSection, LongTermSection
 from avoidctl.config.profile_new import new_profile as new_profile
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 from avoidctl.step.curve import Joints
@@ -289,6 +290,12 @@ class Profile(StrictModel):
     after_avoidance: AfterAvoidance = Field(
         AfterAvoidance(), description="what firing an avoidance does to s (default: refire)"
     )
+    expression: ExpressionSection = Field(
+        ExpressionSection(), description="honne and tatemae: what an audience hides (off)"
+    )
+    long_term: LongTermSection = Field(
+        LongTermSection(), description="strain that lowers e_th near the limit (off)"
+    )
     zone_n: ZoneConvention = Field(
         ZoneConvention(),
         description="n at a Hall zone's near and far bound (calibrate curve --zone)",
@@ -383,6 +390,8 @@ def resolved(loaded: LoadedProfile) -> dict[str, Any]:
         "median_window": p.median_window,
         "approach_max_cm_s": p.approach_max_cm_s,
         "after_avoidance": p.after_avoidance.model_dump(exclude_none=True),
+        "expression": p.expression.model_dump(),
+        "long_term": p.long_term.model_dump(),
         "robot": p.robot.model_dump(),
         "safety": p.safety.model_dump(),
         "relationships": rels,

@@ -25,6 +25,8 @@ class Snapshot:
     sensor: LineStats
     status: str
     calibration: Mapping[str, Any] | None = None  # the run's, as its sidecar records it
+    audience: int = 0  # how many people watch (keys 0-9 set it)
+    typing: str = ""  # the experimenter's note being typed (avoidctl.live.keys)
 
 
 class View(Protocol):
@@ -94,7 +96,8 @@ class LiveView:
         table.add_row(
             "sensor", f"{st.readings} readings, {st.no_echo} no echo, {st.bad} bad lines{bad}"
         )
-        for text in self._messages:
+        table.add_row("audience", str(snap.audience))
+        for text in filter(None, [*self._messages, snap.typing]):
             table.add_row("", text)
         title = f"avoidctl  t={snap.time_s:.1f} s  frame {f.frame}"
         self._live.update(

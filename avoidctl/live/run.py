@@ -22,14 +22,17 @@ import numpy as np
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
-from avoidctl.devices.sensor import Sensor, SensorLost
+from avoidctl.devices.ros2.sink import Ros2FrameSink
+from avoidctl.devices.sensor import SensorLost
 from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
+from avoidctl.live.keys import Keys
 from avoidctl.live.liveview import Snapshot, View, make_view
+from avoidctl.live.person import Memory, recall
 from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
-from avoidctl.live.setup import RunOptions, calibrated, ports, say
+from avoidctl.live.setup import RunOptions, Source, calibrated, open_sensor, open_sink, ports, say
 from avoidctl.live.timing import Ticker, Timing
 from avoidctl.step.animate import Animator, Pose, hold_neutral
 from avoidctl.step.envelope import Commands
@@ -65,11 +68,12 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     same ``--log`` stops at once; everything else the user could have got wrong (ports)
     is checked before the arm is powered, and a run that ends before its first frame
     leaves no log behind."""
+    memory = recall(options.person, pipeline)  # before anything is created
     record = RunRecord.create(
         options.log, lambda: default_stem(pipeline.relationship.value, pipeline.dominance.value)
     )
     sims: list[Any] = []
-    sensor: Sensor | None = None
+    sensor: Source | None = None
     arm: Arm = NoArm()
     stop = _Stop()
     previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS if _not_ignored(sig)}
@@ -84,10 +88,9 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     reloads: list[dict[str, Any]] = []
     try:
         sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
-        sensor = Sensor(sensor_port, options.sensor_baud)
-        sensor.serial_number = sensor_serial
-        sensor.open()
+        sensor = open_sensor(options, sensor_port, sensor_serial)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
+        sink = open_sink(options, pipeline)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
@@ -114,6 +117,9 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             dominance=pipeline.dominance.value,
             briefing=lines,
             realtime=realtime,
+            audience=options.audience,
+            person=None if memory is None else memory.as_record(),
+            **options.sidecar,
         )
         now = arm.connect()
         sent = _Sent(Pose(sent=now), pipeline.animator)
@@ -141,6 +147,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             stop,
             reloads,
             sent,
+            sink,
+            memory,
         )
     except ArmLost as exc:
         arm_ok = False
@@ -178,11 +186,14 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                     frames=record.rows,
                     avoidances=len(summary.avoidances),
                     timing={**timing.summary(), "skipped_deadlines": ticker.skipped},
+                    first_frame_unix_s=ticker.t0 + time.time() - time.monotonic(),
                     sensor=sensor.reader.stats.as_json() if sensor is not None else None,
                     reloads=reloads,
+                    end_strain=summary.end_strain,
                 )
             except LogFailed as exc:
                 say(str(exc))
+
         record.close()
         if sensor is not None:
             sensor.close()
@@ -191,6 +202,11 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             sim.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        if memory is not None and record.rows:
+            try:
+                memory.keep(summary.end_strain)
+            except OSError as exc:
+                say(f"could not keep {memory.person_id}'s strain for the next run: {exc}")
     if record.rows:
         try:
             _print_end(summary, timing, reason, record.log)
@@ -234,7 +250,7 @@ def _glide_to_neutral(sent: _Sent, arm: Arm) -> None:
 def _loop(
     pipeline: Pipeline,
     options: RunOptions,
-    sensor: Sensor,
+    sensor: Source,
     arm: Arm,
     record: RunRecord,
     view: View,
@@ -244,17 +260,21 @@ def _loop(
     stop: _Stop,
     reloads: list[dict[str, Any]],
     sent: _Sent,
+    sink: Ros2FrameSink | None,
+    memory: Memory | None,
 ) -> tuple[int, str]:
     """The frames, until a stop; the exit status and why."""
     watcher = ProfileWatcher(pipeline, options.overrides)
-    state = pipeline.start()
+    state = pipeline.start(0.0 if memory is None else memory.start_strain)
     lost_since: float | None = None
     pending: Pipeline | None = None  # a reload waiting for the avoidance to end
     status = ""
     collector = FrameGc()
     collector.start()
+    keys = Keys(options.audience)  # the experimenter's: marks, notes, audience, end
     ticker.start()
     try:
+        keys.open(view)
         while True:
             deadline, start = ticker.wait()
             cpu = time.process_time()
@@ -263,6 +283,8 @@ def _loop(
                 return stop.code, stop.reason
             if options.duration_s is not None and time_s >= options.duration_s:
                 return EXIT_OK, "duration"
+            if options.ends and (why := options.ends(time_s, summary, keys.end_pressed)):
+                return EXIT_OK, why
             raw: float | None = None
             if lost_since is None:
                 try:
@@ -283,7 +305,7 @@ def _loop(
                 return EXIT_SENSOR_LOST, "sensor lost"
             read_at = time.monotonic()
             sent_pose = state.pose
-            state, frames, commands = pipeline.advance(state, [raw])
+            state, frames, commands = pipeline.advance(state, [raw], [options.audience])
             frame, command = frames.frame(0), commands.command(0)
             if lost_since is not None:  # from what was really sent, not the step's new target
                 pose, command = hold_neutral(pipeline.animator, sent_pose)
@@ -295,7 +317,12 @@ def _loop(
             sent_at = time.monotonic()
             times = np.array([time_s])
             record.write_frames(times, frames, commands)
+            if sink is not None:
+                sink.publish(start, frame, command)
             summary.add(times, frames)
+            if keys.poll(frame.frame, time_s, view):
+                record.write_sidecar(**keys.record())
+            options.audience = keys.audience
             if frame.frame % RELOAD_EVERY_FRAMES == 0:
                 watcher.poll()
             outcome = watcher.take()
@@ -333,6 +360,8 @@ def _loop(
                     sensor.reader.stats,
                     status,
                     record.data.get("calibration"),
+                    options.audience,
+                    keys.typing(),
                 )
             )
             timing.add(
@@ -340,6 +369,7 @@ def _loop(
             )
             collector.between_frames(ticker.slack_s())
     finally:
+        keys.close()
         collector.stop()
         watcher.close()  # a reload still being read has no run to go to
 

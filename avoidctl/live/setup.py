@@ -6,13 +6,20 @@ from __future__ import annotations
 
 import contextlib
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
-from avoidctl.devices.sensor import detect_port
+from avoidctl.devices.ros2.dds import domain_id
+from avoidctl.devices.ros2.sink import Ros2FrameSink
+from avoidctl.devices.ros2.source import Ros2Range, is_ros2
+from avoidctl.devices.sensor import Sensor, detect_port
 from avoidctl.step.names import PI_ARM_PORT
+
+Source = Sensor | Ros2Range  # where a run's distances come from
 
 
 @dataclass
@@ -31,6 +38,14 @@ class RunOptions:
     arm_reply_timeout_s: float = 1.0
     realtime: bool = False  # SCHED_FIFO, else a higher nice priority (avoidctl.live.realtime)
     command_line: list[str] = field(default_factory=lambda: list(sys.argv))
+    audience: int = 0  # how many people watch: the start value; keys 0-9 change it live
+    person: str | None = None  # whose long-term strain to start from and keep (--person)
+    # checked at each frame: (time_s, the frames so far, end key pressed) -> why the run
+    # ends now, or None (a study's trial ends: after the first avoidance, on a key)
+    ends: Callable[[float, Summary, bool], str | None] | None = None
+    sidecar: dict[str, Any] = field(default_factory=dict)  # more fields for it (a study's)
+    ros2: bool = False  # publish each frame on ROS 2 topics (avoidctl.devices.ros2.sink)
+    ros2_domain: int | None = None  # None: ROS_DOMAIN_ID, else 0
 
 
 def calibrated(
@@ -42,6 +57,8 @@ def calibrated(
 
     if options.calibration == "none" or (options.sim and options.calibration is None):
         return pipeline, None  # a virtual sensor has no saved calibration of its own
+    if is_ros2(port) and options.calibration is None:
+        return pipeline, None  # a ROS 2 node publishes its readings calibrated
     given = options.calibration
     path = Path(given) if given else cal.find_for(serial_number, port, notify=say)
     if path is None:
@@ -62,10 +79,32 @@ def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str
         cobot = VirtualMyCobot(angles=list(pipeline.setup.loaded.profile.robot.neutral_deg)).start()
         sims.extend([arduino, cobot])
         return arduino.path, None, cobot.path
+    if is_ros2(options.sensor):
+        return str(options.sensor), None, options.arm
     from avoidctl.config.calibration import serial_number_of
 
     port, serial_number = (options.sensor, None) if options.sensor else detect_port()
     return port, serial_number or serial_number_of(port), options.arm
+
+
+def open_sensor(options: RunOptions, port: str, serial_number: str | None) -> Source:
+    """The run's distance source, opened: the Arduino on its port, or a ROS 2 topic."""
+    sensor: Source
+    if is_ros2(port):
+        sensor = Ros2Range(port, domain_id(options.ros2_domain))
+    else:
+        sensor = Sensor(port, options.sensor_baud)
+        sensor.serial_number = serial_number
+    sensor.open()
+    return sensor
+
+
+def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:
+    """With --ros2, the publishers of each frame; the Range's limits are the clamp's."""
+    if not options.ros2:
+        return None
+    params = pipeline.params
+    return Ros2FrameSink(domain_id(options.ros2_domain), (params.min_cm, params.max_cm))
 
 
 def say(message: str) -> None:

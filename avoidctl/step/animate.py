@@ -25,7 +25,7 @@ import numpy as np
 
 from avoidctl.step.curve import ZERO, Curve, Joints, frames_for, min_jerk
 from avoidctl.step.envelope import Command, Commands, Envelope
-from avoidctl.step.model import AVOIDANCE, ENDURANCE, IDLE, PHASES, Frame, Frames, Phase
+from avoidctl.step.model import AVOIDANCE, ENDURANCE, IDLE, MASKED, PHASES, Frame, Frames, Phase
 from avoidctl.step.rate import FRAME_S
 
 BLEND_S = 0.5
@@ -138,6 +138,14 @@ class Animator:
     endurance: Endurance
     avoidance: Avoidance
     neutral_speed: int
+    masked: Avoidance | None = None  # the one-shot shown for an avoidance held back
+
+    def action(self, code: int) -> Avoidance:
+        """The one-shot a phase code plays: the avoidance, or the masked one."""
+        if code == MASKED:
+            assert self.masked is not None, "a masked phase needs a masked motion"
+            return self.masked
+        return self.avoidance
 
     def start(self) -> Pose:
         return Pose(sent=self.neutral)
@@ -158,26 +166,31 @@ class Animator:
         moving = phase != IDLE
         endurance = self.endurance.offsets(clocks.tau[moving], clocks.amplitude[moving])
         enduring = phase[moving] == ENDURANCE
-        avoiding = ~enduring
         rows = np.where(enduring[:, None], endurance, 0.0)
-        if avoiding.any():
-            rows[avoiding] = self.avoidance.offsets(
-                clocks.avoid_t[moving][avoiding], endurance[avoiding]
-            )
+        for code in (AVOIDANCE, MASKED):
+            acting = phase[moving] == code
+            if acting.any():
+                rows[acting] = self.action(code).offsets(
+                    clocks.avoid_t[moving][acting], endurance[acting]
+                )
         wanted[moving] = rows
         blend_from = self._cross_fade(pose, clocks, wanted)
-        av = phase == AVOIDANCE
+        av = phase >= AVOIDANCE  # an avoidance or a masked one: a one-shot plays
         speeds = np.where(
             av,
             clocks.avoid_speed,
             np.where(phase == ENDURANCE, self.endurance.speed_pct, self.neutral_speed),
         ).astype(float)
+        approaching = np.where(
+            phase == MASKED,
+            self.masked is not None and self.masked.approaches_person,
+            np.where(av, self.avoidance.approaches_person, self.endurance.approaches_person),
+        )
         commands = self.envelope.enforce_all(
             np.array(self.neutral) + wanted,
             pose.sent if pose.sent is not None else self.neutral,
             speeds,
-            np.where(av, self.avoidance.approaches_person, self.endurance.approaches_person)
-            & moving,
+            approaching & moving,
         )
         next_pose = replace(
             clocks.pose,
@@ -205,11 +218,7 @@ class Animator:
         # starting now starts where its loop does, and is shown at once, without a fade
         at_rest = source == IDLE and not blend_left and pose.offset == ZERO
         fade_frames = frames_for(BLEND_S)
-        tempo, time_scale, speed = (
-            self.endurance.tempo,
-            self.avoidance.time_scale,
-            self.avoidance.speed,
-        )
+        tempo = self.endurance.tempo
         phases, fired, levels = (
             frames.phase.tolist(),
             frames.fired.tolist(),
@@ -225,7 +234,7 @@ class Animator:
                 i = int(moving[later]) if later < len(moving) else count
                 at_rest = True  # the frames skipped want neutral, as the arm does
                 continue
-            if phase != AVOIDANCE:  # the amplitude is held while an avoidance plays
+            if phase < AVOIDANCE:  # the amplitude is held while a one-shot plays
                 amplitude = levels[i] if phase == ENDURANCE else 0.0
             if phase == IDLE == source:
                 tau = 0.0
@@ -234,9 +243,10 @@ class Animator:
             if fired[i]:
                 # the clock advances before it is read, as the endurance clock does, so the
                 # last frame of the window is at the end of the motion, its return done
-                scale = time_scale(levels[i])
-                avoid_t, avoid_speed = FRAME_S * scale, speed(levels[i])
-            elif phase == AVOIDANCE:
+                action = self.action(phase)
+                scale = action.time_scale(levels[i])
+                avoid_t, avoid_speed = FRAME_S * scale, action.speed(levels[i])
+            elif phase >= AVOIDANCE:
                 avoid_t += FRAME_S * scale
             if (fired[i] or phase != source) and not (phase == ENDURANCE and at_rest):
                 fades.append(i)  # cross-fade whenever the source changes, from the arm

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 from avoidctl.step.animate import Animator, Pose
 from avoidctl.step.envelope import Commands
-from avoidctl.step.model import Frames, Params, State, advance
+from avoidctl.step.model import Audience, Frames, Params, State, advance
 
 
 @dataclass(frozen=True, slots=True)
@@ -23,13 +23,27 @@ class Step:
     params: Params
     animator: Animator
 
-    def start(self) -> StepState:
-        return StepState(State(), self.animator.start())
+    def start(self, strain: float = 0.0) -> StepState:
+        """The state before the first frame; ``strain``: the long-term strain a person
+        brings from earlier runs (avoidctl.config.people)."""
+        return StepState(State(strain=strain), self.animator.start())
 
     def advance(
-        self, state: StepState, readings: Sequence[float | None]
+        self, state: StepState, readings: Sequence[float | None], audience: Audience = None
     ) -> tuple[StepState, Frames, Commands]:
-        """A frame per reading: the model, then the motion generator and the envelope."""
-        dislike, frames = advance(self.params, state.dislike, readings)
+        """A frame per reading (and audience count): the model, then the motion generator
+        and the envelope."""
+        felt, frames = self.feel(state, readings, audience)
         pose, commands = self.animator.play(state.pose, frames)
-        return StepState(dislike, pose), frames, commands
+        return StepState(felt.dislike, pose), frames, commands
+
+    def feel(
+        self, state: StepState, readings: Sequence[float | None], audience: Audience = None
+    ) -> tuple[StepState, Frames]:
+        """The model's stages alone, for what needs only the frames (a summary, a sweep, a
+        figure of s): the phases, intensities and avoidance windows are the very ones
+        ``advance`` gives, since a window's length comes from the motion's duration at its
+        intensity, not from its targets. No target is computed, so the pose is left as it
+        was: a state stepped so goes on with ``feel`` only, never to an arm."""
+        dislike, frames = advance(self.params, state.dislike, readings, audience)
+        return StepState(dislike, state.pose), frames

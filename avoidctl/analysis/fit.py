@@ -1,0 +1,197 @@
+"""Fitting profile values to people: the values under which the model's first avoidance
+comes when each trial's person wanted it, with a bootstrap interval for each.
+
+The model fires on the first frame whose s passes e_th, so its first-avoidance time moves
+in whole frames: the loss is piecewise constant in the parameters, flat almost everywhere,
+with no gradient to follow and with local minima. So the search is global first and
+local after: a coarse grid over the bounds, computed by the vectorized sweep (thousands
+of combinations at once), then a derivative-free local search (Nelder-Mead, in the unit
+cube of the bounds) from the best few cells that are not neighbours, each step of which
+replays the trials at one point; then a finer grid around the best point (and a search
+from its best cell, if that is better). A minimum that is a flat region is estimated by
+its centre.
+
+The interval: a bootstrap over trials (resampled with replacement, seeded), each sample
+re-picking the best point of the coarse and fine grids and the refined point, from the
+per-trial loss table the sweeps computed, with no replay per sample (a flat minimum: a
+point of it drawn by the volume it covers, so that a key the data cannot pin down gets an
+interval as wide as the region). The 2.5th and 97.5th percentiles of those picks are the
+95 % interval; their resolution is the fine grid's step near the best point, the coarse
+grid's away from it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from avoidctl.analysis.fit_table import (
+    FitTask,
+    LossTable,
+    Progress,
+    Replayer,
+    grid_table,
+    losses,
+    misses,
+    resampled,
+    rmse_s,
+)
+
+STARTS = 4  # local searches, from the best distinct cells of the coarse grid
+EVALUATIONS_PER_KEY = 60  # each local search's budget of replays, per fitted key
+MAX_PER_AXIS = 64
+
+
+@dataclass(frozen=True)
+class Estimate:
+    value: float
+    ci: tuple[float, float]
+
+    def as_json(self) -> dict[str, Any]:
+        return {"value": self.value, "ci": list(self.ci)}
+
+
+@dataclass(frozen=True)
+class Fit:
+    """The group's fit: the point, the values with their intervals, the trials' predicted
+    times there; ``coarse`` is the coarse grid (for the loss figure), ``table`` every
+    point whose losses are known (for the bootstrap and the participants' fits)."""
+
+    task: FitTask
+    point: np.ndarray
+    params: dict[str, Estimate]
+    predicted: np.ndarray
+    coarse: LossTable
+    table: LossTable
+    step: float  # the coarse grid's spacing in unit coordinates
+
+    @property
+    def rmse_s(self) -> float | None:
+        return rmse_s(self.predicted, self.task.observed)
+
+    @property
+    def misses(self) -> int:
+        return misses(self.predicted, self.task.observed)
+
+    @property
+    def mean_loss(self) -> float:
+        return float(losses(self.predicted, self.task.observed, self.task.miss_penalty_s).mean())
+
+
+def per_axis(keys: int, grid_size: int) -> int:
+    """Values per axis of a product grid of about ``grid_size`` points (3 to 64)."""
+    return max(3, min(MAX_PER_AXIS, math.floor(float(grid_size ** (1 / keys)) + 1e-9)))
+
+
+def fit_group(task: FitTask, grid_size: int, draws: int, seed: int, progress: Progress) -> Fit:
+    """The global search, the local refinement, the fine grid and the bootstrap."""
+    keys = len(task.axes)
+    m = per_axis(keys, grid_size)
+    step = 1.0 / (m - 1)
+    coarse_points, predicted = grid_table(task, [np.linspace(0, 1, m)] * keys, progress)
+    observed, penalty = task.observed, task.miss_penalty_s
+    coarse = LossTable.of_grid(coarse_points, losses(predicted, observed, penalty), step)
+    replayer = Replayer(task)
+    starts = distinct_best(coarse.points, coarse.losses.sum(axis=1), step)
+    budget = EVALUATIONS_PER_KEY * keys
+    tick = progress("refining from the best cells", float(len(starts) * budget))
+    refined = [refine(replayer.loss, coarse.points[i], step, budget, tick) for i in starts]
+    point, loss = min(refined, key=lambda r: r[1])
+    odd = m | 1  # the fine grid's values per axis: the point itself among them
+    fine_step = 2 * step / (odd - 1)
+    fine_axes = [np.unique(np.clip(np.linspace(u - step, u + step, odd), 0, 1)) for u in point]
+    fine_points, fine_predicted = grid_table(task, fine_axes, progress)
+    fine = LossTable.of_grid(fine_points, losses(fine_predicted, observed, penalty), fine_step)
+    lowest = int(np.argmin(fine.losses.sum(axis=1)))
+    if fine.losses[lowest].sum() < loss:  # a finer cell beats the search: search from it
+        tick = progress("refining from the finer cell", float(budget))
+        again = refine(replayer.loss, fine.points[lowest], fine_step, budget, tick)
+        point, loss = min([(point, loss), again], key=lambda r: r[1])
+    grids = coarse + fine
+    # a flat minimum: its centre, the estimate, when it is as good as the search's point
+    centre = grids.best(grids.losses.sum(axis=1, keepdims=True))[0]
+    if replayer.loss(centre) <= loss:
+        point = centre
+    at_point = replayer.predicted(point)
+    table = grids + LossTable.of_grid(
+        point[None, :], losses(at_point, observed, penalty)[None, :], fine_step
+    )
+    rng = np.random.default_rng(seed)
+    picks = table.best(table.losses @ resampled(len(task.trials), draws, rng).T, rng)
+    params = {
+        axis.key: Estimate(axis.value(float(u)), interval(axis.value, picks[:, k]))
+        for k, (axis, u) in enumerate(zip(task.axes, point, strict=True))
+    }
+    return Fit(task, point, params, at_point, coarse, table, step)
+
+
+def distinct_best(points: np.ndarray, totals: np.ndarray, step: float) -> list[int]:
+    """The STARTS best cells no two of which are neighbours: a valley's runner-up cells
+    would only lead the local search back to the same minimum."""
+    chosen: list[int] = []
+    for i in np.argsort(totals, kind="stable").tolist():
+        if all(np.abs(points[i] - points[j]).max() > 1.5 * step for j in chosen):
+            chosen.append(i)
+            if len(chosen) == STARTS:
+                break
+    return chosen
+
+
+def interval(value: Callable[[float], float], picks: np.ndarray) -> tuple[float, float]:
+    """The 95 % interval of bootstrap picks (unit coordinates), as values."""
+    lo, hi = np.percentile(picks, [2.5, 97.5])
+    return value(float(lo)), value(float(hi))
+
+
+def refine(
+    objective: Callable[[np.ndarray], float],
+    start: np.ndarray,
+    step: float,
+    budget: int,
+    tick: Callable[[float], None],
+) -> tuple[np.ndarray, float]:
+    """Nelder-Mead from a grid cell, inside the unit cube, its first simplex one grid step
+    along each axis (toward the inside), so that it first looks at the cell's
+    neighbourhood; (point, loss)."""
+    from scipy.optimize import minimize  # type: ignore[import-untyped]
+
+    simplex = [start.copy()]
+    for k in range(len(start)):
+        vertex = start.copy()
+        vertex[k] += step if start[k] + step <= 1 else -step
+        simplex.append(vertex)
+
+    def counted(u: np.ndarray) -> float:
+        tick(1)
+        return objective(u)
+
+    result = minimize(
+        counted,
+        start,
+        method="Nelder-Mead",
+        bounds=[(0.0, 1.0)] * len(start),
+        options={
+            "initial_simplex": np.array(simplex),
+            "xatol": 1e-3,
+            "fatol": 1e-9,
+            "maxfev": budget,
+        },
+    )
+    return np.clip(np.asarray(result.x, dtype=float), 0, 1), float(result.fun)
+
+
+def as_json(fit: Fit, participants: list[dict[str, Any]]) -> dict[str, Any]:
+    """``--json``: the relationship, each key's value and interval, the fit's RMSE and
+    misses, and the participants' fits (empty without --per-participant)."""
+    return {
+        "relationship": fit.task.relationship.value,
+        "params": {key: estimate.as_json() for key, estimate in fit.params.items()},
+        "rmse_s": fit.rmse_s,
+        "trials": len(fit.task.trials),
+        "misses": fit.misses,
+        "per_participant": participants,
+    }

@@ -1,0 +1,151 @@
+"""Per-participant fits with partial pooling toward the group.
+
+Participant p's values minimise, in the unit cube of the bounds,
+
+    J_p(u) = (sum of p's trial losses at u) / sigma^2 + sum_k (u_k - g_k)^2 / tau_k^2
+
+a normal prior centred on the group's point g. sigma^2 is one trial's noise: the mean
+loss per trial when each participant is fitted to their own trials alone (at least
+(0.05 s)^2), so the first term counts p's trials in units of that noise. tau_k is how
+much participants really differ along key k: the spread of their own estimates beyond
+what their sampling noise (each one's bootstrap variance) explains, DerSimonian and
+Laird's random-effects estimate, at least TAU_MIN. So a participant with few trials, or
+trials that say little, has little evidence against the prior and stays near the group;
+one with many informative trials is fitted by them; and when participants differ no more
+than noise would make them, all stay near the group. Each participant's interval is the
+bootstrap of their own trials under the same prior, from the loss table, as for the group.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from avoidctl.analysis.fit import EVALUATIONS_PER_KEY, Estimate, Fit, interval, refine
+from avoidctl.analysis.fit_table import (
+    LossTable,
+    Progress,
+    Replayer,
+    losses,
+    misses,
+    resampled,
+    rmse_s,
+)
+from avoidctl.analysis.fit_trials import Trial
+from avoidctl.errors import InputError, Problem
+
+TAU_MIN = 0.02  # in unit coordinates: 2 % of a key's bounds
+SIGMA_MIN_S = 0.05
+
+
+@dataclass(frozen=True)
+class ParticipantFit:
+    name: str
+    trials: np.ndarray  # indices into the task's trials
+    params: dict[str, Estimate]
+    unpooled: dict[str, float]
+    predicted: np.ndarray
+    observed: np.ndarray
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "participant": self.name,
+            "trials": len(self.trials),
+            "params": {
+                key: {**estimate.as_json(), "unpooled": self.unpooled[key]}
+                for key, estimate in self.params.items()
+            },
+            "rmse_s": rmse_s(self.predicted, self.observed),
+            "misses": misses(self.predicted, self.observed),
+        }
+
+
+def participants_of(trials: list[Trial]) -> dict[str, np.ndarray]:
+    """Each participant's trial indices, in the order they first appear; every trial must
+    name its participant."""
+    unnamed = [t.where for t in trials if not t.participant]
+    if len(unnamed) == len(trials):
+        raise InputError(Problem("--per-participant: no trial names its participant"))
+    if unnamed:
+        raise InputError(
+            [Problem("--per-participant: empty", where, field="participant") for where in unnamed]
+        )
+    names = list(dict.fromkeys(t.participant for t in trials))
+    return {
+        name: np.array([i for i, t in enumerate(trials) if t.participant == name]) for name in names
+    }
+
+
+def fit_participants(fit: Fit, draws: int, seed: int, progress: Progress) -> list[ParticipantFit]:
+    task, table = fit.task, fit.table
+    groups = participants_of(task.trials)
+    rng = np.random.default_rng(seed)
+    samples = {name: resampled(len(idx), draws, rng) for name, idx in groups.items()}
+    own = {name: _best(table, table.losses[:, idx]) for name, idx in groups.items()}
+    alone = sum(float(table.losses[:, idx].sum(axis=1).min()) for idx in groups.values())
+    sigma2 = max(alone / len(task.trials), SIGMA_MIN_S**2)
+    noise = np.array(
+        [
+            table.best(table.losses[:, idx] @ samples[name].T, rng).var(axis=0)
+            for name, idx in groups.items()
+        ]
+    )
+    tau2 = _between(np.array(list(own.values())), noise)
+    prior = _spread(table.points, fit.point, tau2)
+    replayer = Replayer(task)
+    budget = EVALUATIONS_PER_KEY * len(task.axes)
+    tick = progress("fitting each participant", float(len(groups) * budget))
+    out = []
+    for name, idx in groups.items():
+
+        def objective(u: np.ndarray, idx: np.ndarray = idx) -> float:
+            spread = _spread(u[None, :], fit.point, tau2)
+            return replayer.loss(u, idx) / sigma2 + float(spread[0])
+
+        start = _best(table, table.losses[:, idx] / sigma2 + prior[:, None] / len(idx))
+        point, _ = refine(objective, start, fit.step, budget, tick)
+        predicted, observed = replayer.predicted(point, idx), task.observed[idx]
+        # the bootstrap re-picks among the grid and the refined point, under the prior
+        mine = LossTable(table.points, table.losses[:, idx], table.volumes) + LossTable(
+            point[None, :],
+            losses(predicted, observed, task.miss_penalty_s)[None, :],
+            table.volumes[-1:],
+        )
+        penalty = _spread(mine.points, fit.point, tau2)
+        picks = mine.best(mine.losses @ samples[name].T / sigma2 + penalty[:, None], rng)
+        params = {
+            axis.key: Estimate(axis.value(float(point[k])), interval(axis.value, picks[:, k]))
+            for k, axis in enumerate(task.axes)
+        }
+        unpooled = {axis.key: axis.value(float(own[name][k])) for k, axis in enumerate(task.axes)}
+        out.append(ParticipantFit(name, idx, params, unpooled, predicted, observed))
+    return out
+
+
+def _spread(points: np.ndarray, centre: np.ndarray, tau2: np.ndarray) -> np.ndarray:
+    """The prior's term: sum_k (u_k - g_k)^2 / tau_k^2 for each row of ``points``."""
+    spread: np.ndarray = ((points - centre) ** 2 / tau2).sum(axis=1)
+    return spread
+
+
+def _between(estimates: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    """tau^2 per axis, DerSimonian and Laird's way: the participants' own estimates
+    weighted by their precision (1 / bootstrap variance, at most 1 / TAU_MIN^2), their
+    spread beyond what that noise explains; infinite (no pooling) for one participant."""
+    count = len(estimates)
+    if count < 2:
+        return np.full(estimates.shape[1], np.inf)
+    w = 1.0 / np.maximum(noise, TAU_MIN**2)
+    mean = (w * estimates).sum(axis=0) / w.sum(axis=0)
+    q = (w * (estimates - mean) ** 2).sum(axis=0)
+    scale = w.sum(axis=0) - (w**2).sum(axis=0) / w.sum(axis=0)
+    tau2: np.ndarray = np.maximum((q - (count - 1)) / scale, TAU_MIN**2)
+    return tau2
+
+
+def _best(table: LossTable, per_trial: np.ndarray) -> np.ndarray:
+    """The centre of the table's points with the least summed loss over the trials given."""
+    best: np.ndarray = table.best(per_trial.sum(axis=1, keepdims=True))[0]
+    return best

@@ -1,0 +1,209 @@
+"""``avoidctl study export``: one row per trial attempt, ready for pandas or R.
+
+The per-trial figures are replay's own: each trial's log is replayed under its sidecar
+exactly as ``avoidctl replay LOG --json`` replays it (the stored profile and motion
+files, the run's --set values, relationship, Dominance, calibration and reloads), and
+the row takes ``duration_s`` and ``Summary.stats()`` from that replay. An interrupted
+attempt is a row too, with ``complete`` false, so that nothing the participant saw is
+silently left out.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+from avoidctl.analysis.distance_log import read_distance_log
+from avoidctl.analysis.replay import replay
+from avoidctl.analysis.sidecar import read_sidecar
+from avoidctl.analysis.study_trials import Attempt, Trial, end_answers, participants, trials
+from avoidctl.analysis.summary import Summary
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.study import LoadedStudy
+from avoidctl.errors import InputError, Problem
+
+
+def replayed(log: Path) -> Summary:
+    """The trial's log replayed as ``avoidctl replay LOG`` replays it, from its sidecar."""
+    run = read_sidecar(log)
+    if run is None:
+        raise InputError(Problem("has no sidecar .json: not a trial avoidctl ran", str(log)))
+    setup, reloads = run.setups()
+    pipeline = Pipeline.build(setup, run.relationship, run.dominance, run.calibration)
+    switches = [
+        (frame, Pipeline.build(s, pipeline.relationship, pipeline.dominance, run.calibration))
+        for frame, s in reloads
+    ]
+    return replay(
+        pipeline,
+        read_distance_log(log),
+        switches=switches,
+        check_length=run.check_length,
+        start_strain=run.start_strain,  # a run with --person began there
+    )
+
+
+def setting_columns(loaded: LoadedStudy) -> list[str]:
+    """One column per setting any condition varies, in the order they first appear."""
+    seen: dict[str, None] = {}
+    for condition in loaded.study.conditions:
+        seen.update(dict.fromkeys(condition.settings()))
+    return list(seen)
+
+
+def item_columns(loaded: LoadedStudy) -> list[str]:
+    q = loaded.study.questionnaire
+    return [item.id for item in [*q.after_trial, *q.at_end]]
+
+
+def columns(loaded: LoadedStudy) -> list[str]:
+    head = ["participant", "position", "condition", "attempt"]
+    figures = ["profile_sha256", "started_at", "duration_s", "complete", "end_reason"]
+    figures += ["first_avoid_time_s", "avoid_count", "mean_intensity", "endurance_share"]
+    tail = ["marks", "mark_times_s", "notes"]
+    return [*head, *setting_columns(loaded), *figures, *tail, *item_columns(loaded), "log"]
+
+
+def rows(loaded: LoadedStudy) -> tuple[list[dict[str, Any]], list[Path]]:
+    """Every attempt of every participant's trials, in participant and position order; and
+    the logs left out, whose run never wrote its sidecar (it is running now, or was
+    killed before its first frame)."""
+    by_name = {c.name: c for c in loaded.study.conditions}
+    out, left_out = [], []
+    for participant in participants(loaded):
+        at_end = end_answers(loaded, participant) or {}
+        for trial in trials(loaded, participant):
+            settings = by_name[trial.condition].settings()
+            for attempt in trial.attempts:
+                if not attempt.recorded:
+                    left_out.append(attempt.log)
+                    continue
+                out.append(_row(loaded, trial, attempt, settings, at_end))
+    return out, left_out
+
+
+def _row(
+    loaded: LoadedStudy,
+    trial: Trial,
+    attempt: Attempt,
+    settings: dict[str, Any],
+    at_end: dict[str, Any],
+) -> dict[str, Any]:
+    summary = replayed(attempt.log)
+    side = attempt.sidecar
+    profile_text = side.get("source", {}).get("profile", {}).get("text", "")
+    marks = [m.get("time_s") for m in side.get("marks", []) if isinstance(m, dict)]
+    notes = [n.get("text", "") for n in side.get("notes", []) if isinstance(n, dict)]
+    answers = attempt.study.get("answers") or {}
+    stats = summary.stats()
+    return {
+        "participant": trial.participant,
+        "position": trial.position,
+        "condition": trial.condition,
+        "attempt": attempt.attempt,
+        **{key: settings.get(key) for key in setting_columns(loaded)},
+        "profile_sha256": hashlib.sha256(profile_text.encode()).hexdigest(),
+        "started_at": side.get("started_at"),
+        "duration_s": summary.duration_s,
+        "complete": attempt.complete,
+        "end_reason": side.get("end_reason"),
+        "first_avoid_time_s": stats["first_avoid_time_s"],
+        "avoid_count": stats["avoid_count"],
+        "mean_intensity": stats["mean_intensity"],
+        "endurance_share": stats["endurance_share"],
+        "marks": len(marks),
+        "mark_times_s": ";".join(repr(t) for t in marks),
+        "notes": " | ".join(notes),
+        **{item: answers.get(item, at_end.get(item)) for item in item_columns(loaded)},
+        "log": attempt.log.relative_to(loaded.folder).as_posix(),
+    }
+
+
+def _cell(value: Any) -> str:
+    """Empty for none; floats as Python's shortest round-trip text (as replay --json)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def write_csv(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
+    """The CSV written whole to ``OUT.partial`` and renamed: no half export passes for one."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    names = columns(loaded)
+    writer.writerow(names)
+    for row in table:
+        writer.writerow([_cell(row[name]) for name in names])
+    partial = out.with_name(out.name + ".partial")
+    partial.write_text(buffer.getvalue(), encoding="utf-8")
+    partial.replace(out)
+
+
+def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
+    """Every logged frame of every attempt in one long parquet table, keyed by participant,
+    position, condition and attempt (pyarrow, from the ``study`` extra)."""
+    try:
+        import pyarrow as pa
+        import pyarrow.csv as pacsv
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise InputError(
+            "pyarrow is needed for --frames: pip install 'avoidctl[study]' (or pip install pyarrow)"
+        ) from None
+    tables = []
+    for row in table:
+        frames = pacsv.read_csv(
+            loaded.folder / row["log"],
+            convert_options=pacsv.ConvertOptions(strings_can_be_null=True),
+        )
+        keys = {k: row[k] for k in ("participant", "position", "condition", "attempt")}
+        for i, (name, value) in enumerate(keys.items()):
+            frames = frames.add_column(i, name, pa.array([value] * frames.num_rows))
+        tables.append(frames)
+    if not tables:
+        raise InputError(Problem("no trial has been run yet", source=str(loaded.data_dir)))
+    partial = out.with_name(out.name + ".partial")
+    pq.write_table(pa.concat_tables(tables, promote_options="default"), partial)
+    partial.replace(out)
+
+
+def figure(loaded: LoadedStudy, table: list[dict[str, Any]]) -> Any:
+    """First-avoidance time and each rated item by condition, one panel each: every
+    complete trial a dot, the condition's mean a bar."""
+    from avoidctl.analysis.plots import pyplot
+
+    plt = pyplot()
+    q = loaded.study.questionnaire
+    rated = [i for i in [*q.after_trial] if i.kind != "text"]
+    panels = [
+        ("first_avoid_time_s", "first avoidance (s)", None),
+        *((i.id, i.id, i) for i in rated),
+    ]
+    names = [c.name for c in loaded.study.conditions]
+    fig, axes = plt.subplots(
+        len(panels), 1, figsize=(7, 2.2 * len(panels)), sharex=True, squeeze=False
+    )
+    done = [r for r in table if r["complete"]]
+    for ax, (key, label, item) in zip(axes[:, 0], panels, strict=True):
+        means = []
+        for x, name in enumerate(names):
+            values = [r[key] for r in done if r["condition"] == name and r[key] is not None]
+            ax.plot([x] * len(values), values, "o", color="tab:blue", alpha=0.6)
+            means.append(sum(values) / len(values) if values else float("nan"))
+        ax.bar(range(len(names)), means, color="tab:gray", alpha=0.3)
+        ax.set_ylabel(label)
+        if item is not None and item.kind == "likert":  # the whole scale, its anchors at the ends
+            ticks = list(range(1, item.points + 1))
+            low, high = item.anchors or ("", "")
+            ax.set_ylim(0.5, item.points + 0.5)
+            ax.set_yticks(ticks, [f"{low} 1", *map(str, ticks[1:-1]), f"{high} {item.points}"])
+    axes[-1, 0].set_xticks(range(len(names)), names, rotation=20)
+    fig.suptitle(f"{loaded.study.title}: by condition ({len(done)} complete trials)")
+    fig.tight_layout()
+    return fig

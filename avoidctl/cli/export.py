@@ -1,0 +1,46 @@
+"""`avoidctl export`: a frame log (a run's or a replay's) in another format: MCAP, with
+the ROS 2 topics a run publishes with --ros2, for ros2 bag, Foxglove and PlotJuggler; or
+CSV, the frame log's own columns as read."""
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from avoidctl.cli.options import choice_option
+
+
+class Format(StrEnum):
+    mcap = "mcap"
+    csv = "csv"
+
+
+def export(
+    log: Annotated[Path, typer.Argument(metavar="LOG", help="A frame log (CSV) of run or replay.")],
+    out: Annotated[Path, typer.Option("--out", metavar="FILE", help="The file to write.")],
+    format_: Annotated[
+        Format,
+        choice_option(
+            Format,
+            "--format",
+            help="mcap: ROS 2 messages, CDR with ros2msg schemas, log time = the frame's "
+            "time; csv: the frame log's columns as read.",
+        ),
+    ] = Format.mcap,
+) -> None:
+    """Export a frame log: MCAP (ros2 bag play, Foxglove, PlotJuggler) or CSV.
+
+    The MCAP file has, per frame, /avoidctl/range (sensor_msgs/Range, the filtered
+    distance in m), /avoidctl/dislike and /avoidctl/momentary (std_msgs/Float64: s and
+    n), /avoidctl/phase (std_msgs/String) and /avoidctl/joint_targets
+    (sensor_msgs/JointState, radians), stamped with the frame's time: a run's wall-clock
+    time from its sidecar, else seconds from the log's start.
+    """
+    from avoidctl.analysis import mcap_export
+    from avoidctl.errors import check_output_path
+
+    check_output_path(out, "--out", not_same_as=log)
+    write = mcap_export.write_mcap if format_ is Format.mcap else mcap_export.write_csv
+    frames = write(log, out)
+    print(f"{out}: {frames} frames as {format_.value}")

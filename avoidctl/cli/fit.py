@@ -1,0 +1,272 @@
+"""`avoidctl fit`: the profile values that make the model avoid when people wanted it to,
+from a trials table, with bootstrap intervals, per participant if asked, as text or JSON,
+a figure, or written into a profile."""
+
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from avoidctl.cli.options import (
+    JsonOpt,
+    SetOpt,
+    choice_option,
+    load_setup,
+    profile_option,
+    usage_error,
+)
+from avoidctl.step.names import RelationshipName
+
+if TYPE_CHECKING:
+    from avoidctl.analysis.fit import Fit
+    from avoidctl.analysis.fit_pooling import ParticipantFit
+    from avoidctl.analysis.fit_trials import Trial
+    from avoidctl.config.pipeline import Setup
+
+
+def fit(
+    params: Annotated[
+        str,
+        typer.Option(
+            "--params",
+            metavar="KEY,KEY",
+            help="The profile keys to fit, comma-separated, as in --set: tolerance, decay, "
+            "a, b, personal_space_cm, approach_gain, ... (a relationship's key is the fitted "
+            "relationship's own).",
+        ),
+    ],
+    trials: Annotated[
+        Path | None,
+        typer.Argument(
+            metavar="TRIALS.csv",
+            help="The trials table: columns log, observed_avoid_s (empty: no avoidance "
+            "wanted), optional participant and relationship.",
+        ),
+    ] = None,
+    bounds: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--bounds",
+            metavar="KEY=LO:HI",
+            help="Limits of a fitted key (repeatable); default: a quarter to four times the "
+            "profile's value, within what the profile accepts.",
+        ),
+    ] = None,
+    relationship: Annotated[
+        RelationshipName | None,
+        choice_option(
+            RelationshipName,
+            "--relationship",
+            "-r",
+            help="The relationship fitted: the rows naming it or none (default: the one the "
+            "rows name, else the profile's own).",
+        ),
+    ] = None,
+    study: Annotated[
+        Path | None,
+        typer.Option(
+            "--study",
+            metavar="NAME",
+            help="Instead of a table: a study's complete trials, each observed at its mark.",
+        ),
+    ] = None,
+    mark_index: Annotated[
+        int,
+        typer.Option(
+            "--mark-index",
+            metavar="N",
+            min=1,
+            help="With --study: which mark of a trial (1: the first).",
+        ),
+    ] = 1,
+    profile: Annotated[
+        str | None,
+        profile_option(
+            "Profile name or YAML path (default: the study's, else default); the fitted keys "
+            "start from its values."
+        ),
+    ] = None,
+    set_: SetOpt = None,
+    miss_penalty: Annotated[
+        float,
+        typer.Option(
+            "--miss-penalty",
+            metavar="SECONDS",
+            min=0,
+            help="What an avoidance where none was wanted, or none where one was, costs: as "
+            "much as a time this far off.",
+        ),
+    ] = 3.0,
+    bootstrap: Annotated[
+        int,
+        typer.Option(
+            "--bootstrap", metavar="N", min=20, help="Bootstrap samples for the 95 % intervals."
+        ),
+    ] = 200,
+    seed: Annotated[int, typer.Option("--seed", metavar="N", help="Seed of the bootstrap.")] = 0,
+    grid: Annotated[
+        int,
+        typer.Option(
+            "--grid", metavar="N", min=27, max=250_000, help="Points of the coarse global grid."
+        ),
+    ] = 4096,
+    per_participant: Annotated[
+        bool,
+        typer.Option(
+            "--per-participant",
+            help="Also fit each participant, partially pooled toward the group.",
+        ),
+    ] = False,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            help="Observed against predicted times, and the loss over the two keys that "
+            "matter most (PNG, SVG or PDF)."
+        ),
+    ] = None,
+    write: Annotated[
+        str | None,
+        typer.Option(
+            "--write",
+            metavar="PROFILE",
+            help="Write the group's fitted values into this profile (not a shipped one), "
+            "comments kept.",
+        ),
+    ] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Fit profile values to people's trials: the model's first avoidance against the
+    observed time of each, a coarse vectorized grid then a local search, a bootstrap over
+    trials for 95 % intervals. A progress bar shows on a terminal (not with --json)."""
+    from avoidctl.analysis.fit import as_json as fit_json
+    from avoidctl.analysis.fit import fit_group
+    from avoidctl.analysis.fit_pooling import fit_participants, participants_of
+    from avoidctl.analysis.fit_space import axes_of, parse_bounds
+    from avoidctl.analysis.fit_table import FitTask
+    from avoidctl.analysis.fit_trials import select
+
+    if (trials is None) == (study is None):
+        raise usage_error("give a trials table, or --study NAME (one of the two)")
+    keys = [k.strip() for k in params.split(",") if k.strip()]
+    twice = sorted({k for k in keys if keys.count(k) > 1})
+    if not keys or twice:
+        raise usage_error(f"--params {params}: give each key once, comma-separated")
+    limits = parse_bounds(bounds or [])
+    if plot is not None:
+        from avoidctl.analysis.plots import check_output
+
+        check_output(plot, "--plot")
+    target = _writable(write) if write is not None else None
+    source, given, profile_ref = _trials(trials, study, mark_index)
+    setup = load_setup(profile or profile_ref, set_)
+    rel, kept = select(given, relationship, setup.loaded.profile.relationship, source)
+    if per_participant:
+        participants_of(kept)  # every trial names its participant, before any work
+    axes = axes_of(setup, keys, limits, rel)
+    task = FitTask(setup, rel, axes, kept, miss_penalty)
+    with _progress(shown=not as_json and sys.stderr.isatty()) as progress:
+        result = fit_group(task, grid, bootstrap, seed, progress)
+        people = fit_participants(result, bootstrap, seed, progress) if per_participant else []
+    if plot is not None:
+        from avoidctl.analysis.fit_plot import save_fit_figure
+
+        save_fit_figure(plot, result, people)
+        print(f"figure written to {plot}", file=sys.stderr)
+    if target is not None:
+        _write(target, result, source)
+    if as_json:
+        print(json.dumps(fit_json(result, [p.as_json() for p in people])))
+    else:
+        _print(result, people)
+
+
+def _trials(
+    table: Path | None, study: Path | None, mark_index: int
+) -> "tuple[str, list[Trial], str]":
+    """(where the trials come from, the trials, the profile they default to)."""
+    if study is None:
+        from avoidctl.analysis.fit_trials import read_trials
+
+        assert table is not None
+        return str(table), read_trials(table), "default"
+    from avoidctl.analysis.fit_study import study_trials
+
+    loaded, found, left_out = study_trials(study, mark_index)
+    for line in left_out:
+        print(f"left out: {line}", file=sys.stderr)
+    return str(study), found, loaded.profile_ref()
+
+
+def _writable(name: str) -> "Setup":
+    from avoidctl.cli.calibrate import writable_profile
+
+    setup = load_setup(name, None)
+    writable_profile(setup)
+    return setup
+
+
+def _write(target: "Setup", result: "Fit", trials: str) -> None:
+    import datetime
+
+    from avoidctl.analysis.fit_write import changes_for, write_fit
+
+    values = {axis.override: result.params[axis.key].value for axis in result.task.axes}
+    changes = changes_for(target.loaded.doc.data, values, result.task.relationship)
+    keys = ", ".join(axis.key for axis in result.task.axes)
+    when = datetime.date.today().isoformat()
+    note = f"on {when}: {keys} from {trials} ({len(result.task.trials)} trials)"
+    write_fit(target.loaded.path, changes, note)
+    print(f"written to {target.loaded.path}", file=sys.stderr)
+
+
+class _progress:
+    """A rich progress bar on stderr, one stage at a time (stdout may be the JSON)."""
+
+    def __init__(self, shown: bool) -> None:
+        from rich.console import Console
+        from rich.progress import Progress
+
+        self.bar = Progress(
+            console=Console(stderr=True), transient=True, disable=not shown, redirect_stdout=False
+        )
+        self.task: Any = None
+
+    def __enter__(self) -> Callable[[str, float | None], Callable[[float], None]]:
+        self.bar.__enter__()
+        return self.stage
+
+    def __exit__(self, *exc: object) -> None:
+        self.bar.__exit__(None, None, None)
+
+    def stage(self, description: str, total: float | None) -> Callable[[float], None]:
+        if self.task is not None:
+            self.bar.remove_task(self.task)
+        task = self.task = self.bar.add_task(description, total=total)
+        return lambda n: self.bar.advance(task, n)
+
+
+def _print(result: "Fit", people: "list[ParticipantFit]") -> None:
+    task = result.task
+    unwanted = sum(t.observed_s is None for t in task.trials)
+    print(
+        f"{task.relationship.value}: {len(task.trials)} trial(s) ({unwanted} with no avoidance "
+        f"wanted), miss penalty {task.miss_penalty_s:g} s"
+    )
+    width = max(len(a.key) for a in task.axes)
+    for axis in task.axes:
+        e = result.params[axis.key]
+        print(
+            f"  {axis.key:<{width}}  {e.value:.4g}  95% interval {e.ci[0]:.4g} to {e.ci[1]:.4g}"
+            f"  (profile {axis.start:.4g}, bounds {axis.lo:.4g} to {axis.hi:.4g})"
+        )
+    rmse = "none avoided on both sides" if result.rmse_s is None else f"{result.rmse_s:.3f} s"
+    print(f"  rmse {rmse}; misses {result.misses} (avoided when not wanted, or not when wanted)")
+    for person in people:
+        shown = ", ".join(
+            f"{k} {e.value:.4g} [{e.ci[0]:.4g}, {e.ci[1]:.4g}] (alone {person.unpooled[k]:.4g})"
+            for k, e in person.params.items()
+        )
+        print(f"  {person.name} ({len(person.trials)} trials): {shown}")

@@ -1,0 +1,211 @@
+"""`avoidctl study`: a user study end to end: the study file, the plan of who meets which
+condition when, the trials (through `avoidctl run`'s own loop), their status and one
+tidy export."""
+
+import inspect
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from avoidctl.cli.options import JsonOpt, ProfileOpt, usage_error, validate_each
+from avoidctl.cli.run import run as run_command
+
+study_app = typer.Typer(
+    help="Run a user study: conditions, counterbalancing, trials, questionnaires, export.",
+    no_args_is_help=True,
+)
+
+StudyArg = Annotated[
+    Path, typer.Argument(metavar="NAME", help="The study's folder (or its study.yaml).")
+]
+# `study run` takes every option of `avoidctl run` but these, which the study sets
+STUDY_SETS = ("profile", "relationship", "dominance", "set_", "duration", "log")
+
+
+def _with_run_options(func: Callable[..., None]) -> Callable[..., None]:
+    """Give ``func`` (which takes them as ``**devices``) the device options of `avoidctl
+    run`, as that command declares them: one definition, so the two never drift apart."""
+    own = inspect.signature(func, eval_str=True)
+    theirs = inspect.signature(run_command, eval_str=True).parameters.values()
+    params = [p for p in own.parameters.values() if p.kind is not p.VAR_KEYWORD]
+    params += [p for p in theirs if p.name not in STUDY_SETS]
+    func.__signature__ = own.replace(parameters=params)  # type: ignore[attr-defined]
+    return func
+
+
+@study_app.command("new", short_help="Write a study folder that runs as it is.")
+def study_new(name: StudyArg, profile: ProfileOpt = "default") -> None:
+    """Write NAME/study.yaml (commented: the paper's four worked examples as conditions, a
+    Latin square, Godspeed items), its JSON Schema, and a copy of the profile."""
+    from avoidctl.config.study import new_study
+
+    path = new_study(name, profile)
+    print(f"wrote {path}; next: avoidctl study plan {name} --participants 4")
+
+
+@study_app.command("validate", short_help="Check study files, each problem with its line.")
+def study_validate(
+    names: Annotated[list[Path], typer.Argument(metavar="NAME", help="Study folders or files.")],
+) -> None:
+    """Check study files and build every condition's pipeline (exit 2 if any fails)."""
+    from avoidctl.config.study import load_study
+
+    validate_each(names, load_study)
+
+
+@study_app.command("schema", short_help="Print the JSON Schema of study files.")
+def study_schema() -> None:
+    """Print the study JSON Schema (`study new` writes it beside study.yaml)."""
+    from avoidctl.config.study import study_schema as schema
+
+    print(json.dumps(schema(), indent=2))
+
+
+@study_app.command("plan", short_help="Print each participant's order of conditions.")
+def study_plan(
+    name: StudyArg,
+    participants: Annotated[
+        int, typer.Option("--participants", "-n", min=1, max=999, help="How many.")
+    ] = 4,
+    as_json: JsonOpt = False,
+) -> None:
+    """Print each participant's order of conditions (P01, P02, ...), as `study run` will
+    run them."""
+    from avoidctl.config.counterbalance import participant_ids
+    from avoidctl.config.study import load_study
+
+    loaded = load_study(name, check_conditions=False)
+    plan = {pid: [c.name for c in loaded.sequence(pid)] for pid in participant_ids(participants)}
+    if as_json:
+        rows = [{"id": pid, "order": order} for pid, order in plan.items()]
+        print(json.dumps({"participants": rows}))
+        return
+    # plain columns, as wide as their names: a terminal too narrow wraps rather than cuts
+    length = len(next(iter(plan.values())))
+    lines = [["participant", *(str(i) for i in range(1, length + 1))]]
+    lines += [[pid, *order] for pid, order in plan.items()]
+    widths = [max(len(line[i]) for line in lines) for i in range(length + 1)]
+    for line in lines:
+        print(
+            "  ".join(cell.ljust(width) for cell, width in zip(line, widths, strict=True)).rstrip()
+        )
+
+
+@study_app.command("run", short_help="Run one participant's trials.")
+@_with_run_options
+def study_run(
+    name: StudyArg,
+    participant: Annotated[
+        str, typer.Option("--participant", "-P", metavar="ID", help="e.g. P03.")
+    ],
+    yes: Annotated[
+        bool,
+        typer.Option("--yes", help="No waits, consent taken as confirmed, answers left empty."),
+    ] = False,
+    answers: Annotated[
+        Path | None,
+        typer.Option(metavar="FILE", help="Questionnaire answers from a YAML or JSON file."),
+    ] = None,
+    **devices: Any,
+) -> None:
+    """Run what is left of one participant's trials, each through `avoidctl run`'s loop
+    (the same device options), then its questionnaire; resumable.
+
+    Before each trial it shows the condition and waits for Enter. During a trial: space
+    marks a moment, n types a note, 0-9 set the audience, e ends the trial. Each trial
+    writes NAME/data/ID/<position>-<condition>.csv and its sidecar. Run it again to
+    continue: an interrupted trial is kept, marked incomplete, and redone as -2, -3.
+    Exit status: 0 when every trial is done; else that of the trial that stopped (as
+    `avoidctl run`'s), or 130 when stopped between trials.
+    """
+    import re
+
+    from avoidctl.config.study import NAME_PATTERN, load_answers, load_study
+    from avoidctl.live.setup import RunOptions
+    from avoidctl.live.study_run import Session, run_participant
+
+    if not re.fullmatch(NAME_PATTERN, participant):
+        raise usage_error(f"--participant {participant!r}: use letters, digits, '-', '_', '.'")
+    if devices["sim"] and (devices["sensor"] is not None or devices["arm"] is not None):
+        raise usage_error(
+            "--sim brings its own virtual sensor and arm: leave out --sensor and --arm"
+        )
+    loaded = load_study(name)
+    given = load_answers(answers, loaded.study) if answers is not None else None
+    # an option not given (None) is RunOptions' default, as `avoidctl run` has it
+    options = RunOptions(**{key: value for key, value in devices.items() if value is not None})
+    session = Session(loaded, participant, options, unattended=yes, answers=given)
+    raise typer.Exit(run_participant(session))
+
+
+@study_app.command("status", short_help="A table of participants x trials.")
+def study_status(name: StudyArg, as_json: JsonOpt = False) -> None:
+    """Each participant's trials: done, unanswered (ran; questions to ask), incomplete (to
+    redo), to do."""
+    from avoidctl.analysis.study_trials import participants, trials
+    from avoidctl.config.study import load_study
+
+    loaded = load_study(name, check_conditions=False)
+    table = {p: [t.state.value for t in trials(loaded, p)] for p in participants(loaded)}
+    if as_json:
+        print(json.dumps({"participants": [{"id": p, "trials": s} for p, s in table.items()]}))
+        return
+    if not table:
+        print(f"no participant yet: avoidctl study run {name} --participant P01")
+        return
+    from rich.table import Table
+
+    from avoidctl.cli.options import console
+
+    out = Table("participant", *(str(i) for i in range(1, len(next(iter(table.values()))) + 1)))
+    for participant, states in table.items():
+        out.add_row(participant, *states)
+    console().print(out)
+
+
+@study_app.command("export", short_help="One row per trial: settings, figures, answers.")
+def study_export(
+    name: StudyArg,
+    out: Annotated[Path, typer.Option("--out", "-o", help="The CSV to write.")] = Path(
+        "trials.csv"
+    ),
+    frames: Annotated[
+        Path | None,
+        typer.Option(help="Also every frame of every trial, as parquet (the study extra)."),
+    ] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(help="Draw first avoidance and ratings by condition (PNG/SVG/PDF)."),
+    ] = None,
+) -> None:
+    """Write one row per trial attempt: participant, position, condition, its settings,
+    the figures `replay --json` gives for its log, marks, answers, and the log's path."""
+    from avoidctl.analysis import study_export as export
+    from avoidctl.config.study import load_study
+    from avoidctl.errors import check_output_path
+
+    check_output_path(out, "--out")
+    if frames is not None:
+        check_output_path(frames, "--frames")
+    if plot is not None:
+        from avoidctl.analysis.plots import check_output
+
+        check_output(plot, "--plot")
+    loaded = load_study(name, check_conditions=False)
+    table, left_out = export.rows(loaded)
+    for log in left_out:
+        print(f"avoidctl: left out {log}: its run has not written its sidecar", file=sys.stderr)
+    export.write_csv(loaded, table, out)
+    print(f"wrote {out}: {len(table)} trials")
+    if frames is not None:
+        export.write_frames(loaded, table, frames)
+        print(f"wrote {frames}")
+    if plot is not None:
+        from avoidctl.analysis.plots import save
+
+        save(export.figure(loaded, table), plot)
+        print(f"wrote {plot}")

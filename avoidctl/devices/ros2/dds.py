@@ -1,0 +1,134 @@
+"""The DDS side of a ROS 2 peer: one participant per domain, ROS 2's topic names, and
+the subscriber and publisher every ROS 2 source and sink of avoidctl is made of.
+
+A source reads a topic once a frame: ``Subscription.take()`` hands over what arrived
+since the last frame, newest last, and never waits. Any ROS 2 input (the Range source,
+an audience count) is a ``Subscription`` of its message type plus what its values mean.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import re
+from typing import TYPE_CHECKING, Generic, TypeVar
+
+from avoidctl.errors import InputError, Problem
+
+if TYPE_CHECKING:
+    from cyclonedds.domain import DomainParticipant
+    from cyclonedds.idl import IdlStruct
+
+# CYCLONEDDS_URI for DDS on this machine alone: the loopback, no multicast, peers found
+# by unicast on 127.0.0.1 (the tests and bench/ros2_latency.py use it; so can a user).
+LOOPBACK_URI = (
+    "<CycloneDDS><Domain Id='any'><General><Interfaces><NetworkInterface name='lo'/>"
+    "</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery>"
+    "<ParticipantIndex>auto</ParticipantIndex><Peers><Peer address='127.0.0.1'/></Peers>"
+    "</Discovery></Domain></CycloneDDS>"
+)
+MAX_DOMAIN_ID = 232  # the highest domain id DDS's standard port mapping gives ports to
+_NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
+M = TypeVar("M", bound="IdlStruct")
+
+
+def domain_id(given: int | None) -> int:
+    """The domain a run joins: ``--ros2-domain``, else ``ROS_DOMAIN_ID``, else 0."""
+    if given is not None:
+        where, value = "--ros2-domain", str(given)
+    else:
+        where, value = "ROS_DOMAIN_ID", os.environ.get("ROS_DOMAIN_ID", "").strip() or "0"
+    if not value.isdigit() or int(value) > MAX_DOMAIN_ID:
+        raise InputError(
+            Problem(
+                f"a ROS 2 domain id is a whole number 0..{MAX_DOMAIN_ID}, not {value!r}",
+                field=where,
+            )
+        )
+    return int(value)
+
+
+def topic_name(name: str, where: str) -> str:
+    """A ROS 2 topic name made absolute (``hand_range`` is ``/hand_range``), checked."""
+    if not _NAME.match(name):
+        raise InputError(
+            Problem(
+                f"{name!r} is not a ROS 2 topic name (letters, digits and _ in parts "
+                "between /, none starting with a digit), e.g. /hand_range",
+                field=where,
+            )
+        )
+    return name if name.startswith("/") else "/" + name
+
+
+def dds_topic(name: str) -> str:
+    """ROS 2's DDS topic for a topic name: ``/hand_range`` is ``rt/hand_range``."""
+    return "rt" + name
+
+
+def require_cyclonedds() -> None:
+    """The user's error, saying what to install, when the ``ros2`` extra is not there."""
+    try:
+        import cyclonedds  # noqa: F401
+    except ImportError:
+        raise InputError(
+            Problem("ROS 2 needs the cyclonedds package: pip install 'avoidctl[ros2]'")
+        ) from None
+
+
+@functools.cache
+def participant(domain: int) -> DomainParticipant:
+    """The process's one participant on ``domain``, shared by its sources and sinks (one
+    discovery, one set of sockets)."""
+    require_cyclonedds()
+    from cyclonedds.core import DDSException
+    from cyclonedds.domain import DomainParticipant
+
+    try:
+        return DomainParticipant(domain)
+    except DDSException as exc:  # a CYCLONEDDS_URI that does not parse, say
+        raise InputError(
+            Problem(f"cannot join ROS 2 domain {domain}: {exc}", field="CYCLONEDDS_URI")
+        ) from None
+
+
+class Subscription(Generic[M]):
+    """A topic read once a frame, as ROS 2 sensor drivers are read: best effort (it
+    matches reliable and best-effort publishers alike), the last few messages kept."""
+
+    DEPTH = 10
+
+    def __init__(self, domain: int, name: str, kind: type[M]) -> None:
+        from cyclonedds.core import Policy, Qos
+        from cyclonedds.sub import DataReader
+        from cyclonedds.topic import Topic
+
+        self.name = name
+        self.kind = kind
+        qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(self.DEPTH))
+        dds = participant(domain)
+        self._reader: DataReader[M] = DataReader(dds, Topic(dds, dds_topic(name), kind), qos=qos)
+
+    def take(self) -> list[M]:
+        """The messages that arrived since the last call, oldest first; [] when none did
+        (a publisher leaving is a sample without data, not a message)."""
+        return [s for s in self._reader.take(N=self.DEPTH) if isinstance(s, self.kind)]
+
+
+class Publisher(Generic[M]):
+    """A topic written once a frame with ROS 2's default QoS (reliable, keep last 10):
+    ``ros2 topic echo`` and ``ros2 bag record`` take it as published, and a slow reader
+    never holds up the loop (keep-last drops the oldest)."""
+
+    def __init__(self, domain: int, name: str, kind: type[M]) -> None:
+        from cyclonedds.core import Policy, Qos
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.topic import Topic
+
+        self.name = name
+        qos = Qos(Policy.Reliability.Reliable(0), Policy.History.KeepLast(10))
+        dds = participant(domain)
+        self._writer: DataWriter[M] = DataWriter(dds, Topic(dds, dds_topic(name), kind), qos=qos)
+
+    def write(self, message: M) -> None:
+        self._writer.write(message)

@@ -1,0 +1,50 @@
+"""``avoidctl run --ros2``: each frame published on ROS 2 topics once it is in the log,
+the names, types and values an MCAP export of the log has (avoidctl.analysis.mcap_export
+maps a frame to its messages for both). Stamps are the frame's measured start on the
+wall clock."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from avoidctl.analysis.mcap_export import TOPICS, FrameValues, messages
+from avoidctl.devices.ros2.dds import Publisher, require_cyclonedds
+from avoidctl.step.envelope import Command
+from avoidctl.step.model import Frame
+
+
+def unix_offset_s() -> float:
+    """The wall clock minus the monotonic clock, now: a monotonic time plus this is the
+    same moment on the wall clock (what ROS 2 stamps are)."""
+    return time.time() - time.monotonic()
+
+
+class Ros2FrameSink:
+    """A publisher per topic, on one domain."""
+
+    def __init__(self, domain: int, clamp_cm: tuple[float, float]) -> None:
+        require_cyclonedds()
+        from avoidctl.devices.ros2.messages import BY_ROS_TYPE
+
+        self.clamp_cm = clamp_cm
+        self.offset_s = unix_offset_s()
+        self._publishers: dict[str, Publisher[Any]] = {
+            topic.name: Publisher(domain, topic.name, BY_ROS_TYPE[topic.type]) for topic in TOPICS
+        }
+
+    def publish(self, started_at: float, frame: Frame, command: Command) -> None:
+        """The frame that started at ``started_at`` (monotonic seconds), and the targets
+        sent to the arm for it."""
+        from avoidctl.devices.ros2.messages import BY_ROS_TYPE, from_dict
+
+        values = FrameValues(
+            round((started_at + self.offset_s) * 1e9),
+            frame.distance_cm,
+            frame.s,
+            frame.n,
+            frame.phase.value,
+            tuple(command.target),
+        )
+        for topic, fields in messages(values, self.clamp_cm).items():
+            self._publishers[topic.name].write(from_dict(BY_ROS_TYPE[topic.type], fields))

@@ -1,0 +1,90 @@
+"""``--sensor ros2:/TOPIC``: distances from a sensor_msgs/Range topic, read once a frame
+with the interface of the serial Sensor, so the live loop runs the same with either.
+
+Each frame takes the newest Range that arrived since the frame before, or none; a
+reading is handed to one frame only, as the serial sensor's are. A frame without one is
+a missing reading, which the profile's ``missing_reading`` policy holds for ``hold_s``
+and then reads as nobody there: a reading older than ``hold_s`` counts as missing, the
+frame log records the frames that really had one, and the run replays exactly.
+A ``range`` outside [min_range, max_range], NaN or infinite (REP 117's "nothing in
+range") is a missing reading too, counted like the serial sensor's no-echo.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from avoidctl.devices.ros2.dds import Subscription, require_cyclonedds, topic_name
+from avoidctl.devices.sensor import NO_ECHO, LineStats, NoEcho
+
+if TYPE_CHECKING:
+    from avoidctl.devices.ros2.messages import Range
+
+SCHEME = "ros2:"
+
+
+def is_ros2(sensor: str | None) -> bool:
+    """``--sensor`` names a ROS 2 topic rather than a serial port."""
+    return sensor is not None and sensor.startswith(SCHEME)
+
+
+def parse_range(message: Range) -> float | NoEcho:
+    """The distance in cm, or NO_ECHO when the message says nothing is in range."""
+    value = message.range
+    if not math.isfinite(value) or not message.min_range <= value <= message.max_range:
+        return NO_ECHO
+    return value * 100
+
+
+@dataclass
+class RangeReader:
+    """Range messages in, readings out, counted as the serial sensor's lines are (a
+    message is a line; the live view and the sidecar show the same counts)."""
+
+    stats: LineStats = field(default_factory=LineStats)
+
+    def feed(self, messages: list[Range]) -> float | NoEcho | None:
+        """The newest message's reading, or None when none came."""
+        value: float | NoEcho | None = None
+        for message in messages:
+            self.stats.lines += 1
+            value = parse_range(message)
+            if isinstance(value, NoEcho):
+                self.stats.no_echo += 1
+            else:
+                self.stats.readings += 1
+        return value
+
+
+class Ros2Range:
+    """A sensor_msgs/Range topic on a ROS 2 domain as the run's sensor."""
+
+    def __init__(self, sensor: str, domain: int) -> None:
+        self.topic = topic_name(sensor.removeprefix(SCHEME), "--sensor")
+        self.port = SCHEME + self.topic
+        self.domain = domain
+        self.serial_number: str | None = None
+        self.reader = RangeReader()
+        self._subscription: Subscription[Range] | None = None
+
+    def open(self) -> None:
+        require_cyclonedds()
+        from avoidctl.devices.ros2.messages import Range
+
+        self._subscription = Subscription(self.domain, self.topic, Range)
+
+    def read(self) -> float | None:
+        """The newest reading since the last call, in cm, or None (none came, or it was
+        out of range)."""
+        assert self._subscription is not None, "open() first"
+        value = self.reader.feed(self._subscription.take())
+        return value if isinstance(value, float) else None
+
+    def try_reopen(self) -> bool:
+        """A topic is never lost (a publisher that stops is missing readings)."""
+        return True
+
+    def close(self) -> None:
+        self._subscription = None

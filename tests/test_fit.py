@@ -1,0 +1,249 @@
+"""`avoidctl fit`: trials made from known constants (random approaches written as real
+distance logs, observed = the model's first avoidance plus noise) are fitted by the command
+as a user runs it, and the constants come back within their intervals."""
+
+from __future__ import annotations
+
+import datetime
+import functools
+import importlib.util
+import json
+import math
+import random
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from avoidctl.analysis.fit_trials import read_trials
+from avoidctl.config.pipeline import Pipeline, load
+from avoidctl.errors import InputError
+from conftest import DEFAULT_PROFILE, pipeline, run_cli
+
+NOISE_S = 0.15
+TRUE = {"tolerance": 1.1, "decay": 0.75}
+
+
+def approach(rng: random.Random) -> list[float]:
+    """A hand coming in slowly from 1-1.3 m to 5-35 cm, staying 1-5 s, leaving."""
+    far, near = rng.uniform(100, 130), rng.uniform(5, 35)
+    speed, hold = rng.uniform(15, 60), int(rng.uniform(1, 5) * 10)
+    way = [round(far - speed * 0.1 * i, 1) for i in range(int((far - near) / speed * 10))]
+    return [400.0] * 3 + way + [round(near, 1)] * hold + way[::-1][-10:] + [400.0] * 3
+
+
+@functools.cache
+def _pipeline(overrides: tuple[str, ...]) -> Pipeline:
+    return pipeline("friend", "medium", list(overrides))
+
+
+def first_avoidance_s(distances: list[float], overrides: list[str]) -> float | None:
+    """The first avoidance as replay reports it (frame x 0.1 s), through Step.advance."""
+    pipe = _pipeline(tuple(overrides))
+    _, frames, _ = pipe.advance(pipe.start(), list(distances))
+    fired = np.flatnonzero(frames.fired)
+    return (frames.first + int(fired[0])) / 10 if len(fired) else None
+
+
+def make_trials(
+    folder: Path, count: int, overrides: list[str], seed: int, participant: str = ""
+) -> list[tuple[str, list[float], float | None, str]]:
+    """(log name, distances, observed time or None, participant), each log written."""
+    rng = random.Random(seed)
+    out = []
+    for i in range(count):
+        distances = approach(rng)
+        name = f"{participant or 'trial'}-{seed}-{i:03d}.csv"
+        (folder / name).write_text("distance_cm\n" + "\n".join(map(repr, distances)) + "\n")
+        t = first_avoidance_s(distances, overrides)
+        observed = None if t is None else round(max(t + rng.gauss(0, NOISE_S), 0.0), 3)
+        out.append((name, distances, observed, participant))
+    return out
+
+
+def write_table(path: Path, trials: list[tuple[str, list[float], float | None, str]]) -> None:
+    rows = [f"{name},{'' if obs is None else obs},{who}" for name, _, obs, who in trials]
+    path.write_text("log,observed_avoid_s,participant\n" + "\n".join(rows) + "\n")
+
+
+def overrides_of(values: dict[str, float]) -> list[str]:
+    return [f"friend.{key}={value!r}" for key, value in values.items()]
+
+
+def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
+    tmp_path: Path,
+) -> None:
+    truth = overrides_of(TRUE)
+    fitted_on = make_trials(tmp_path, 40, truth, seed=11)
+    held_out = make_trials(tmp_path, 15, truth, seed=2)
+    assert 5 <= sum(obs is None for *_, obs, _ in fitted_on) <= 30, "both kinds of trial"
+    write_table(tmp_path / "trials.csv", fitted_on)
+    mine = tmp_path / "personalities" / "mine.yaml"
+    mine.parent.mkdir()
+    shutil.copy(DEFAULT_PROFILE, mine)
+    before = mine.read_text()
+    plot = ("--plot", "fit.png") if importlib.util.find_spec("matplotlib") else ()
+    result = run_cli(
+        "fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--grid", "400",
+        "--bootstrap", "100", "--write", "mine", *plot, "--json", cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    assert list(out) == ["relationship", "params", "rmse_s", "trials", "misses", "per_participant"]
+    assert (out["relationship"], out["trials"], out["per_participant"]) == ("friend", 40, [])
+    for key, true in TRUE.items():
+        value, (lo, hi) = out["params"][key]["value"], out["params"][key]["ci"]
+        assert lo <= true <= hi, (key, true, lo, hi)
+        assert lo <= value <= hi and hi - lo < 0.25 * true, (key, value, lo, hi)
+    assert out["rmse_s"] < 2 * NOISE_S and out["misses"] <= 2
+    fitted = {k: out["params"][k]["value"] for k in TRUE}
+    errors, missed = [], 0
+    for _, distances, observed, _ in held_out:
+        predicted = first_avoidance_s(distances, overrides_of(fitted))
+        if (predicted is None) != (observed is None):
+            missed += 1
+        elif predicted is not None and observed is not None:
+            errors.append(predicted - observed)
+    assert missed <= 1 and len(errors) >= 5
+    assert math.sqrt(sum(e * e for e in errors) / len(errors)) < 2 * NOISE_S
+    # --write: the values in the user's profile, every comment kept, the data named
+    after = mine.read_text()
+    comments = [line.strip() for line in before.splitlines() if line.strip().startswith("#")]
+    assert all(c in after for c in comments), "every comment kept"
+    note = f"# fitted by avoidctl fit on {datetime.date.today().isoformat()}: tolerance, decay"
+    assert note + " from trials.csv (40 trials)" in after
+    friend = load(str(mine)).loaded.profile.relationships.friend
+    assert (friend.tolerance, friend.decay) == pytest.approx(tuple(fitted.values()))
+    assert not plot or (tmp_path / "fit.png").stat().st_size > 10_000
+
+
+def test_write_refuses_a_shipped_profile(tmp_path: Path) -> None:
+    write_table(tmp_path / "trials.csv", make_trials(tmp_path, 3, [], seed=5))
+    refused = run_cli("fit", "trials.csv", "--params", "decay", "--write", "default", cwd=tmp_path)
+    assert refused.returncode == 2 and "shipped with avoidctl" in refused.stderr
+    assert "Traceback" not in refused.stderr
+
+
+def test_per_participant_recovers_two_groups_with_different_tolerances(tmp_path: Path) -> None:
+    low = make_trials(tmp_path, 15, ["friend.tolerance=0.6"], seed=13, participant="P1")
+    high = make_trials(tmp_path, 15, ["friend.tolerance=1.1"], seed=4, participant="P2")
+    write_table(tmp_path / "trials.csv", low + high)
+    result = run_cli(
+        "fit", "trials.csv", "--params", "tolerance", "--per-participant",
+        "--bootstrap", "100", "--grid", "256", "--json", cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    group = out["params"]["tolerance"]["value"]
+    people = {p["participant"]: p for p in out["per_participant"]}
+    assert list(people) == ["P1", "P2"] and [p["trials"] for p in people.values()] == [15, 15]
+    for name, true in (("P1", 0.6), ("P2", 1.1)):
+        estimate = people[name]["params"]["tolerance"]
+        lo, hi = estimate["ci"]
+        assert abs(estimate["value"] - true) < 0.1 * true and lo <= estimate["value"] <= hi
+        assert abs(estimate["unpooled"] - true) < 0.1 * true, (name, estimate)
+    p1, p2 = (people[name]["params"]["tolerance"]["ci"] for name in ("P1", "P2"))
+    assert p1[1] < group < p2[0], "the group lies between the two, each told apart from it"
+
+
+def test_a_bad_table_names_file_line_and_column_and_exits_2(tmp_path: Path) -> None:
+    (tmp_path / "walk.csv").write_text("distance_cm\n" + "30\n" * 50)
+    (tmp_path / "trials.csv").write_text(
+        "log,observed_avoid_s,relationship\n"
+        "walk.csv,0.7,friend\n"
+        "walk.csv,soon,friend\n"
+        "gone.csv,1.0,friend\n"
+        "walk.csv,1.0,frend\n"
+        "walk.csv,9.5,friend\n"
+    )
+    result = run_cli("fit", "trials.csv", "--params", "tolerance", cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    err = result.stderr
+    assert "trials.csv:3: observed_avoid_s: 'soon' is not a time" in err
+    assert "trials.csv:4: log: " in err and "gone.csv" in err and "file not found" in err
+    assert "trials.csv:5: relationship: 'frend' is not a relationship" in err
+    assert "trials.csv:6: observed_avoid_s: 9.5 s is after the end of its log (5 s)" in err
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("log,observed_avoid_s,participnt\n", "1: column 3 'participnt': unknown column (did you"),
+        ("log,participant\n", "1: no observed_avoid_s column"),
+        ("log,observed_avoid_s\nwalk.csv,1,extra\n", "2: 3 fields, but the header names 2"),
+        ("log,observed_avoid_s\n", "2: no trials after the header"),
+    ],
+)  # fmt: skip
+def test_a_bad_header_or_row_is_named(tmp_path: Path, text: str, expected: str) -> None:
+    (tmp_path / "walk.csv").write_text("distance_cm\n30\n")
+    table = tmp_path / "trials.csv"
+    table.write_text(text)
+    with pytest.raises(InputError) as caught:
+        read_trials(table)
+    assert f"{table}:{expected}" in str(caught.value)
+
+
+def test_study_trials_are_observed_at_their_marks_under_their_runs_calibration(
+    tmp_path: Path,
+) -> None:
+    """A study's complete trials, as `study run` leaves them (a log and its sidecar with
+    the run's settings, calibration and marks): the fit replays each under its own
+    sensor calibration and recovers the tolerance the marks were made with."""
+    from avoidctl.config.study import load_study, new_study
+
+    folder = tmp_path / "st"
+    new_study(folder)
+    text = (folder / "study.yaml").read_text()
+    (folder / "study.yaml").write_text(
+        text.replace("trials_per_condition: 1", "trials_per_condition: 6")
+    )
+    loaded = load_study(folder)
+    calibration, truth = (0.75, 2.0), ["friend.tolerance=1.1"]
+    setup = load(loaded.profile_ref(), truth)
+    rng = random.Random(6)
+    for participant in ("P01", "P02"):
+        data = folder / "data" / participant
+        data.mkdir(parents=True)
+        for position, condition in enumerate(loaded.sequence(participant), start=1):
+            if condition.name != "friend-medium":
+                continue
+            raw = [round((d - calibration[1]) / calibration[0], 1) for d in approach(rng)]
+            pipe = Pipeline.build(setup, condition.relationship_choice(), None, calibration)
+            fired = np.flatnonzero(pipe.advance(pipe.start(), list(raw))[1].fired)
+            marks = (
+                [
+                    {
+                        "frame": int(fired[0]) + 1,
+                        "time_s": (int(fired[0]) + 1) / 10 + rng.gauss(0, NOISE_S),
+                    }
+                ]
+                if len(fired)
+                else []
+            )
+            log = data / f"{position:02d}-{condition.name}.csv"
+            log.write_text("distance_raw_cm\n" + "\n".join(map(repr, raw)) + "\n")
+            sidecar = {
+                "log": log.name,
+                "relationship": "friend",
+                "dominance": "medium",
+                "overrides": [],
+                "calibration": {"scale": calibration[0], "offset_cm": calibration[1]},
+                "source": setup.sources(),
+                "frames": len(raw),
+                "marks": marks,
+                "study": {"complete": position != 2, "answers": {}},
+            }
+            log.with_suffix(".json").write_text(json.dumps(sidecar))
+    result = run_cli(
+        "fit", "--study", "st", "--params", "tolerance", "--grid", "128", "--json", cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    lo, hi = out["params"]["tolerance"]["ci"]
+    value = out["params"]["tolerance"]["value"]
+    assert out["relationship"] == "friend" and lo <= 1.1 <= hi and abs(value - 1.1) < 0.05
+    assert out["trials"] == 11 and out["misses"] == 0, out
+    assert "left out: " in result.stderr and "02-friend-medium.csv: did not run to its end" in (
+        result.stderr
+    )

@@ -1,0 +1,179 @@
+"""`avoidctl export LOG --format mcap`: the frame log as ROS 2 messages in an MCAP file,
+read back with the MCAP reader and decoded with mcap-ros2-support's decoder, message by
+message against the log; and `--format csv`, the log as read."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mcap_ros2")
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from avoidctl.analysis.mcap_export import TOPICS, FrameValues, messages
+from conftest import EXAMPLES, run_cli
+from harness import rows
+
+JOINTS = [
+    "joint2_to_joint1",
+    "joint3_to_joint2",
+    "joint4_to_joint3",
+    "joint5_to_joint4",
+    "joint6_to_joint5",
+    "joint6output_to_joint6",
+]
+TYPES = {
+    "/avoidctl/range": "sensor_msgs/msg/Range",
+    "/avoidctl/dislike": "std_msgs/msg/Float64",
+    "/avoidctl/momentary": "std_msgs/msg/Float64",
+    "/avoidctl/phase": "std_msgs/msg/String",
+    "/avoidctl/joint_targets": "sensor_msgs/msg/JointState",
+}
+
+
+@pytest.fixture(scope="module")
+def frame_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A replay's frame log of the glitchy approach: idle, endurance and avoidance, held
+    and missing readings."""
+    log = tmp_path_factory.mktemp("mcap") / "frames.csv"
+    source = EXAMPLES / "approach_retreat_glitches.csv"
+    done = run_cli("replay", str(source), "-r", "acquaintance", "--out", str(log))
+    assert done.returncode == 0, done.stderr
+    return log
+
+
+def _decoded(path: Path) -> dict[str, list[tuple[Any, Any, Any, Any]]]:
+    by_topic: dict[str, list[tuple[Any, Any, Any, Any]]] = defaultdict(list)
+    with path.open("rb") as handle:
+        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            by_topic[channel.topic].append((schema, channel, message, decoded))
+    return by_topic
+
+
+def _check(frames: list[dict[str, str]], by_topic: dict[str, Any], start_ns: int) -> None:
+    """Every frame once on every topic, with the log's values, at the frame's time."""
+    assert set(by_topic) == set(TYPES)
+    for topic, entries in by_topic.items():
+        assert len(entries) == len(frames), topic
+        for (schema, channel, message, decoded), r in zip(entries, frames, strict=True):
+            assert (schema.name, schema.encoding) == (TYPES[topic], "ros2msg")
+            assert channel.message_encoding == "cdr"
+            t_ns = start_ns + round(float(r["time_s"]) * 1e9)
+            assert message.log_time == message.publish_time == t_ns
+            if topic == "/avoidctl/range":
+                assert decoded.range == np.float32(float(r["distance_cm"]) / 100)
+                assert decoded.header.stamp.sec * 10**9 + decoded.header.stamp.nanosec == t_ns
+            elif topic == "/avoidctl/dislike":
+                assert decoded.data == float(r["s"])
+            elif topic == "/avoidctl/momentary":
+                assert decoded.data == float(r["n"])
+            elif topic == "/avoidctl/phase":
+                assert decoded.data == r["phase"]
+            else:
+                assert decoded.name == JOINTS
+                degrees = [float(r[f"target_j{j}"]) for j in range(1, 7)]
+                assert list(decoded.position) == [math.radians(x) for x in degrees]
+
+
+def test_mcap_holds_every_frame_of_a_replay(tmp_path: Path, frame_log: Path) -> None:
+    out = tmp_path / "run.mcap"
+    done = run_cli("export", str(frame_log), "--format", "mcap", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    frames = rows(frame_log)
+    assert f"{len(frames)} frames" in done.stdout
+    by_topic = _decoded(out)
+    _check(frames, by_topic, start_ns=0)  # a replay's log has no wall-clock time
+    assert {r["phase"] for r in frames} >= {"idle", "endurance", "avoidance"}
+    first = by_topic["/avoidctl/range"][0][3]
+    assert (first.min_range, first.max_range) == (np.float32(0.02), np.float32(4.5))
+    assert not list(tmp_path.glob("*.partial"))
+
+
+def test_mcap_of_a_run_log_has_its_wall_clock_and_clamp(tmp_path: Path, frame_log: Path) -> None:
+    """A run's sidecar gives the first frame's wall-clock time and the profile's clamp."""
+    log = tmp_path / "run.csv"
+    log.write_bytes(frame_log.read_bytes())
+    start_s = 1_797_280_945.25
+    sidecar = {"first_frame_unix_s": start_s, "profile": {"clamp": {"min_cm": 3, "max_cm": 300}}}
+    log.with_suffix(".json").write_text(json.dumps(sidecar))
+    out = tmp_path / "run.mcap"
+    assert run_cli("export", str(log), "--out", str(out)).returncode == 0  # mcap by default
+    by_topic = _decoded(out)
+    _check(rows(log), by_topic, start_ns=round(start_s * 1e9))
+    first = by_topic["/avoidctl/range"][0][3]
+    assert (first.min_range, first.max_range) == (np.float32(0.03), np.float32(3.0))
+
+
+def test_dds_types_encode_as_the_ros2msg_schemas() -> None:
+    """What a run publishes over DDS is, byte for byte, what the MCAP file holds: the DDS
+    types and the ros2msg definitions describe one layout."""
+    pytest.importorskip("cyclonedds")
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    from avoidctl.devices.ros2.messages import BY_ROS_TYPE, from_dict
+
+    values = FrameValues(
+        1_797_280_945_123_456_789, 31.5, 1.25, 0.5, "endurance", (1, -2, 3, 4, 5, 6)
+    )
+    for topic, message in messages(values, (2.0, 450.0)).items():
+        encoded = serialize_dynamic(topic.type, topic.definition)[topic.type](message)
+        assert bytes(encoded) == from_dict(BY_ROS_TYPE[topic.type], message).serialize()
+    assert {t.name for t in TOPICS} == set(TYPES)
+
+
+def test_csv_export_is_the_log_as_read(tmp_path: Path, frame_log: Path) -> None:
+    out = tmp_path / "copy.csv"
+    done = run_cli("export", str(frame_log), "--format", "csv", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    with frame_log.open() as a, out.open() as b:
+        assert next(csv.reader(a)) == next(csv.reader(b))
+    assert rows(out) == rows(frame_log)
+
+
+def test_export_mistakes_are_named(tmp_path: Path, frame_log: Path) -> None:
+    out = tmp_path / "out.mcap"
+    distance_log = EXAMPLES / "friend_hand_stays.csv"
+    done = run_cli("export", str(distance_log), "--out", str(out))
+    assert done.returncode == 2 and "not a frame log" in done.stderr
+    assert "replay LOG --out" in done.stderr
+    broken = tmp_path / "broken.csv"
+    lines = frame_log.read_text().splitlines()
+    cells = lines[3].split(",")
+    cells[1] = "soon"  # time_s
+    broken.write_text("\n".join([*lines[:3], ",".join(cells), *lines[4:]]) + "\n")
+    done = run_cli("export", str(broken), "--out", str(out))
+    assert done.returncode == 2, done.stderr
+    assert f"{broken}:4: time_s: expected a number, not 'soon'" in done.stderr
+    assert not out.exists() and not list(tmp_path.glob("*.partial"))
+    done = run_cli("export", str(frame_log), "--format", "csv", "--out", str(frame_log))
+    assert done.returncode == 2 and "input file itself" in done.stderr
+    done = run_cli("export", str(tmp_path / "none.csv"), "--out", str(out))
+    assert done.returncode == 2 and "no such file" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_without_mcap_it_says_what_to_install(tmp_path: Path, frame_log: Path) -> None:
+    """As where the mcap extra is not installed: mcap_ros2 cannot be imported."""
+    hide = "import sys; sys.modules['mcap_ros2'] = None; from avoidctl.cli import main; main()"
+    out = tmp_path / "run.mcap"
+    proc = subprocess.run(
+        [sys.executable, "-c", hide, "export", str(frame_log), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "pip install 'avoidctl[mcap]'" in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.exists()
