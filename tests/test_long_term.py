@@ -37,11 +37,22 @@ def test_repeated_near_threshold_approaches_set_off_an_avoidance_only_with_strai
     assert plain.returncode == 0, plain.stderr
     paper = json.loads(plain.stdout)
     assert paper["avoid_count"] == 0 and 0.6 < paper["max_s"] < 0.75
-    frames = tmp_path / "frames.csv"
+    frames, figure = tmp_path / "frames.csv", tmp_path / "strain.png"
     strained = run_cli(
-        "replay", log, "-r", "friend", "--set", ON[0], "--json", "--out", str(frames)
+        "replay",
+        log,
+        "-r",
+        "friend",
+        "--set",
+        ON[0],
+        "--json",
+        "--out",
+        str(frames),
+        "--plot",
+        str(figure),
     )
     assert strained.returncode == 0, strained.stderr
+    assert figure.read_bytes().startswith(b"\x89PNG")  # with its strain panel
     summary = json.loads(strained.stdout)
     assert summary["avoid_count"] >= 1 and summary["max_s"] == paper["max_s"]
     assert summary["avoidances"][0]["time_s"] > 9.0  # not in the first approach

@@ -234,3 +234,53 @@ def test_without_cyclonedds_it_says_what_to_install(tmp_path: Path, args: list[s
     )
     assert proc.returncode == 2, proc.stderr
     assert "pip install 'avoidctl[ros2]'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_an_audience_topic_sets_each_frames_audience(
+    tmp_path: Path, domain: int, cobot: VirtualMyCobot
+) -> None:
+    """`run --audience ros2:/avoidctl/audience`: a person tracker's std_msgs/UInt8 count
+    is the audience of the frames after it arrives, logged in every frame; a count that
+    stops coming stays as it was."""
+    from avoidctl.devices.virtual.arduino import VirtualArduino
+    from harness import hand_at
+
+    log = tmp_path / "run.csv"
+    dds = participant(domain)
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    writer = DataWriter(dds, Topic(dds, "rt/avoidctl/audience", msg.UInt8), qos=qos)
+    with VirtualArduino(hand_at(3.0), noise=False) as sensor:
+        proc = start_run(
+            sensor.path,
+            cobot.path,
+            log,
+            "-r",
+            "stranger",
+            "--set",
+            "expression.enabled=true",
+            "--audience",
+            "ros2:/avoidctl/audience",
+            "--ros2-domain",
+            str(domain),
+            "--duration",
+            "4",
+        )
+        sent_zero_at = None
+        while proc.poll() is None:
+            logged = len(rows(log))
+            if logged < 20:
+                writer.write(msg.UInt8(data=2))
+            elif sent_zero_at is None:
+                writer.write(msg.UInt8(data=0))  # once: it holds until another comes
+                sent_zero_at = logged
+            time.sleep(0.05)
+        code, _out, err = finish(proc)
+    assert code == 0, err
+    watching = [int(r["audience"]) for r in rows(log)]
+    assert sent_zero_at is not None and 2 in watching
+    first_two = watching.index(2)
+    last_two = len(watching) - 1 - watching[::-1].index(2)
+    assert set(watching[first_two : last_two + 1]) == {2}  # from the first count it holds
+    assert last_two + 1 >= sent_zero_at and set(watching[last_two + 1 :]) == {0}
+    assert last_two < len(watching) - 5  # the zero came, and stayed
+    assert "masked" in {r["phase"] for r in rows(log)}

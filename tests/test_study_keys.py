@@ -99,6 +99,8 @@ def test_keys_at_a_terminal(tmp_path: Path) -> None:
     assert note["text"] == "hello there" and note["frame"] >= mark["frame"]
     [change] = side["audience_changes"]
     assert change["audience"] == 3 and change["frame"] >= note["frame"]
+    watching = [int(r["audience"]) for r in rows(log)]  # the step sees it from the next frame
+    assert watching.index(3) == change["frame"] and set(watching[change["frame"] :]) == {3}
     assert side["study"]["complete"] is True
     assert side["study"]["answers"] == {"alive": 4, "said": "it jumped"}
     assert "audience: 3" in out and "mark 1 at" in out

@@ -105,6 +105,30 @@ def print_profile(console: Console, data: dict[str, Any]) -> None:
         f"strike cap {safety['strike_max_speed_pct']}%, "
         f"max step {safety['max_step_deg']} deg/frame; neutral {list(data['robot']['neutral_deg'])}"
     )
+    _print_future_work(console, data)
+
+
+def _print_future_work(console: Console, data: dict[str, Any]) -> None:
+    """The expression and long_term sections, one line each: on, or off."""
+    ex, lt = data["expression"], data["long_term"]
+    if ex["enabled"]:
+        masks = ", ".join(
+            f"{name} shows {ex[name]['shown']:g}, threshold x(1+{ex[name]['threshold_raise']:g}w), "
+            f"masked by {ex[name]['masked_motion']}"
+            for name in data["relationships"]
+        )
+        full, exponent = ex["audience_full"], ex["audience_exponent"]
+        console.print(f"expression on (w = min(1, (A/{full})^{exponent:g})): {masks}")
+    else:
+        console.print("expression off: what is shown is what is felt, whoever watches")
+    if lt["enabled"]:
+        console.print(
+            f"long_term on: strain above {lt['near_fraction']:g} e_th, half-life "
+            f"{lt['half_life_s']:g} s; e_th_eff = e_th max({lt['floor']:g}, "
+            f"1 - {lt['gain_per_s']:g} strain)"
+        )
+    else:
+        console.print("long_term off: e_th stays as it is")
 
 
 def print_motion(console: Console, motion: Motion, path: Path) -> None:

@@ -11,9 +11,11 @@ import numpy as np
 from avoidctl.analysis.distance_log import DistanceLog
 from avoidctl.analysis.frame_log import BackgroundFrameWriter, FrameWriter
 from avoidctl.analysis.plots import Trace
+from avoidctl.analysis.sidecar import RunSettings
 from avoidctl.analysis.summary import Summary
-from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.pipeline import Pipeline, Setup
 from avoidctl.step.model import PHASES, Frames
+from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
 
 BLOCK_FRAMES = 1 << 16  # frames stepped and written at a time: bounded memory
@@ -82,6 +84,38 @@ def replay(
     if writer is not None:
         writer.close()
     return summary
+
+
+def with_reloads(
+    setup: Setup,
+    reloads: Sequence[tuple[int, Setup]],
+    relationship: RelationshipName | RelationshipChoice | None,
+    dominance: Dominance | None,
+    calibration: tuple[float, float],
+) -> tuple[Pipeline, Switches]:
+    """The pipeline a replay starts with, and the switch to each reloaded setup at its
+    frame, all under the same relationship, Dominance and calibration (a live reload
+    keeps them)."""
+    pipeline = Pipeline.build(setup, relationship, dominance, calibration)
+    rel, dom = pipeline.relationship, pipeline.dominance
+    return pipeline, [(frame, Pipeline.build(s, rel, dom, calibration)) for frame, s in reloads]
+
+
+def replay_as_run(log: DistanceLog, run: RunSettings) -> Summary:
+    """A run's log replayed as ``avoidctl replay LOG`` replays it, under its sidecar's
+    settings alone: the stored files and reloads, relationship, Dominance, calibration
+    and the strain it started from, checked against the log's length."""
+    setup, reloads = run.setups()
+    pipeline, switches = with_reloads(
+        setup, reloads, run.relationship, run.dominance, run.calibration
+    )
+    return replay(
+        pipeline,
+        log,
+        switches=switches,
+        check_length=run.check_length,
+        start_strain=run.start_strain,
+    )
 
 
 def _pieces(

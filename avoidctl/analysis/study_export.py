@@ -18,11 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.replay import replay
+from avoidctl.analysis.replay import replay_as_run
 from avoidctl.analysis.sidecar import read_sidecar
 from avoidctl.analysis.study_trials import Attempt, Trial, end_answers, participants, trials
 from avoidctl.analysis.summary import Summary
-from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.study import LoadedStudy
 from avoidctl.errors import InputError, Problem
 
@@ -32,19 +31,7 @@ def replayed(log: Path) -> Summary:
     run = read_sidecar(log)
     if run is None:
         raise InputError(Problem("has no sidecar .json: not a trial avoidctl ran", str(log)))
-    setup, reloads = run.setups()
-    pipeline = Pipeline.build(setup, run.relationship, run.dominance, run.calibration)
-    switches = [
-        (frame, Pipeline.build(s, pipeline.relationship, pipeline.dominance, run.calibration))
-        for frame, s in reloads
-    ]
-    return replay(
-        pipeline,
-        read_distance_log(log),
-        switches=switches,
-        check_length=run.check_length,
-        start_strain=run.start_strain,  # a run with --person began there
-    )
+    return replay_as_run(read_distance_log(log), run)
 
 
 def setting_columns(loaded: LoadedStudy) -> list[str]:

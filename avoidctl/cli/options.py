@@ -167,6 +167,33 @@ SetOpt = Annotated[
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs instead of tables.")]
 MAX_AUDIENCE = 99
+RunAudienceOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--audience",
+        metavar="N|ros2:/TOPIC",
+        help="How many other people are present and watching (honne and tatemae: with the "
+        "profile's expression on, an audience masks what is shown, never what is felt); "
+        "or ros2:/TOPIC, a std_msgs/UInt8 count from a person tracker. The digit keys of "
+        "the live view set it too.",
+    ),
+]
+
+
+def split_audience(given: str | None) -> tuple[int, str | None]:
+    """``run --audience``: (the count to start from, the ROS 2 topic to follow, if any)."""
+    if given is None:
+        return 0, None
+    if given.startswith("ros2:"):
+        return 0, given
+    if not given.isdigit() or int(given) > MAX_AUDIENCE:
+        raise usage_error(
+            f"--audience {given!r}: expected how many people watch, 0-{MAX_AUDIENCE}, "
+            "or ros2:/TOPIC"
+        )
+    return int(given), None
+
+
 AudienceOpt = Annotated[
     int | None,
     typer.Option(

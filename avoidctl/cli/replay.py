@@ -145,7 +145,7 @@ def replay(
         )
         return
     from avoidctl.analysis.replay import replay as run_replay
-    from avoidctl.analysis.replay import trace
+    from avoidctl.analysis.replay import trace, with_reloads
 
     run = None if ignore_sidecar else _read_sidecar(log)
     fits = None if run is None else _fits_its_log(run)
@@ -159,11 +159,7 @@ def replay(
 
         found = load_calibration(calibration)
         scale_offset = (found.scale, found.offset_cm)
-    pipeline = build_pipeline(setup, relationship, dominance, scale_offset)
-    switches = [
-        (frame, build_pipeline(s, pipeline.relationship, pipeline.dominance, scale_offset))
-        for frame, s in reloads
-    ]
+    pipeline, switches = with_reloads(setup, reloads, relationship, dominance, scale_offset)
     start = 0.0 if run is None else run.start_strain  # a run with --person began there
     if plot is not None:
         from avoidctl.analysis.plots import dislike_figure, save

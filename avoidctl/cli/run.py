@@ -7,13 +7,14 @@ from typing import Annotated
 import typer
 
 from avoidctl.cli.options import (
-    AudienceOpt,
     DomOpt,
     ProfileOpt,
     RelOpt,
+    RunAudienceOpt,
     SetOpt,
     build_pipeline,
     load_setup,
+    split_audience,
     usage_error,
 )
 from avoidctl.step.names import PI_ARM_PORT
@@ -84,7 +85,7 @@ def run(
             "stderr. The sidecar records what the run obtained.",
         ),
     ] = False,
-    audience: AudienceOpt = None,
+    audience: RunAudienceOpt = None,
     person: Annotated[
         str | None,
         typer.Option(
@@ -131,6 +132,7 @@ def run(
             "--sim brings its own virtual sensor and arm: leave out --sensor and --arm"
         )
 
+    count, topic = split_audience(audience)
     pipeline = build_pipeline(load_setup(profile, set_), relationship, dominance)
     options = RunOptions(
         sensor=sensor,
@@ -146,7 +148,8 @@ def run(
         realtime=realtime,
         ros2=ros2,
         ros2_domain=ros2_domain,
-        audience=audience or 0,
+        audience=count,
+        audience_topic=topic,
         person=person,
     )
     raise typer.Exit(run_loop(pipeline, options))

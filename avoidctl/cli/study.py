@@ -11,7 +11,7 @@ from typing import Annotated, Any
 
 import typer
 
-from avoidctl.cli.options import JsonOpt, ProfileOpt, usage_error, validate_each
+from avoidctl.cli.options import JsonOpt, ProfileOpt, split_audience, usage_error, validate_each
 from avoidctl.cli.run import run as run_command
 
 study_app = typer.Typer(
@@ -137,6 +137,7 @@ def study_run(
     loaded = load_study(name)
     given = load_answers(answers, loaded.study) if answers is not None else None
     # an option not given (None) is RunOptions' default, as `avoidctl run` has it
+    devices["audience"], devices["audience_topic"] = split_audience(devices["audience"])
     options = RunOptions(**{key: value for key, value in devices.items() if value is not None})
     session = Session(loaded, participant, options, unattended=yes, answers=given)
     raise typer.Exit(run_participant(session))

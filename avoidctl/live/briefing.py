@@ -81,6 +81,17 @@ def briefing(
         else:
             after = f"after {first / FPS:.1f} s"
             lines.append(f"A hand held at {distance:g} cm: {_words(p.avoidance_motion)} {after}.")
+    if p.expression is not None:
+        masked = _words(p.expression.masked_motion)
+        lines.append(
+            "With others watching it shows less of what it feels (the times above are with "
+            f"nobody watching); an avoidance it holds back, it will {masked}."
+        )
+    if p.long_term is not None:
+        lines.append(
+            "Kept near its limit again and again it grows less tolerant, down to "
+            f"{p.long_term.floor:.0%} of its limit; rest restores it."
+        )
     lines.append(
         "To stop: Ctrl-C. The arm returns slowly to its neutral pose and stays powered and held."
     )

@@ -9,12 +9,10 @@ and its sidecar are closed.
 from __future__ import annotations
 
 import contextlib
-import signal
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -22,6 +20,7 @@ import numpy as np
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
+from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.sensor import SensorLost
 from avoidctl.errors import InputError, drop_stdout
@@ -32,7 +31,17 @@ from avoidctl.live.person import Memory, recall
 from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
-from avoidctl.live.setup import RunOptions, Source, calibrated, open_sensor, open_sink, ports, say
+from avoidctl.live.setup import (
+    RunOptions,
+    Source,
+    calibrated,
+    open_audience,
+    open_sensor,
+    open_sink,
+    ports,
+    say,
+)
+from avoidctl.live.stop_signals import Stop
 from avoidctl.live.timing import Ticker, Timing
 from avoidctl.step.animate import Animator, Pose, hold_neutral
 from avoidctl.step.envelope import Commands
@@ -43,22 +52,7 @@ EXIT_FAILED = 1
 EXIT_SENSOR_LOST = 3
 EXIT_ARM_LOST = 4
 EXIT_LOG_FAILED = 5
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
 RELOAD_EVERY_FRAMES = 10
-
-
-class _Stop:
-    """Set by Ctrl-C, SIGTERM, SIGHUP (a closed terminal, an SSH drop) or SIGQUIT: the loop
-    ends at the next frame boundary and the run stops as for any other end, arm to
-    neutral; the exit status is 128 + the signal's number (130, 143, 129, 131)."""
-
-    def __init__(self) -> None:
-        self.code: int | None = None
-        self.reason = ""
-
-    def __call__(self, signum: int, _frame: FrameType | None) -> None:
-        self.code = 128 + signum
-        self.reason = signal.Signals(signum).name
 
 
 def run(pipeline: Pipeline, options: RunOptions) -> int:
@@ -75,8 +69,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     sims: list[Any] = []
     sensor: Source | None = None
     arm: Arm = NoArm()
-    stop = _Stop()
-    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS if _not_ignored(sig)}
+    stop = Stop()
+    previous = stop.catch()
     view: View | None = None
     code = EXIT_OK
     reason = "duration"
@@ -91,6 +85,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         sensor = open_sensor(options, sensor_port, sensor_serial)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
         sink = open_sink(options, pipeline)
+        listener = open_audience(options)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
@@ -149,6 +144,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             sent,
             sink,
             memory,
+            listener,
         )
     except ArmLost as exc:
         arm_ok = False
@@ -200,8 +196,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         arm.close()
         for sim in sims:
             sim.stop()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        Stop.restore(previous)
         if memory is not None and record.rows:
             try:
                 memory.keep(summary.end_strain)
@@ -213,11 +208,6 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         except OSError:  # nobody reads it any more (a closed pipe or terminal); the
             drop_stdout()  # sidecar has it all
     return code
-
-
-def _not_ignored(sig: signal.Signals) -> bool:
-    """A hang-up that ``nohup`` set to be ignored stays ignored: the run goes on."""
-    return not (sig == signal.SIGHUP and signal.getsignal(sig) == signal.SIG_IGN)
 
 
 @dataclass
@@ -257,11 +247,12 @@ def _loop(
     summary: Summary,
     timing: Timing,
     ticker: Ticker,
-    stop: _Stop,
+    stop: Stop,
     reloads: list[dict[str, Any]],
     sent: _Sent,
     sink: Ros2FrameSink | None,
     memory: Memory | None,
+    listener: Ros2Audience | None,
 ) -> tuple[int, str]:
     """The frames, until a stop; the exit status and why."""
     watcher = ProfileWatcher(pipeline, options.overrides)
@@ -304,6 +295,8 @@ def _loop(
                 )
                 return EXIT_SENSOR_LOST, "sensor lost"
             read_at = time.monotonic()
+            if listener is not None:  # the newest word wins: a tracker's count, or a key
+                options.audience = keys.audience = listener.latest(options.audience)
             sent_pose = state.pose
             state, frames, commands = pipeline.advance(state, [raw], [options.audience])
             frame, command = frames.frame(0), commands.command(0)

@@ -13,6 +13,7 @@ from typing import Any
 
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.ros2.source import Ros2Range, is_ros2
@@ -40,6 +41,7 @@ class RunOptions:
     command_line: list[str] = field(default_factory=lambda: list(sys.argv))
     audience: int = 0  # how many people watch: the start value; keys 0-9 change it live
     person: str | None = None  # whose long-term strain to start from and keep (--person)
+    audience_topic: str | None = None  # ros2:/TOPIC: the audience from a person tracker
     # checked at each frame: (time_s, the frames so far, end key pressed) -> why the run
     # ends now, or None (a study's trial ends: after the first avoidance, on a key)
     ends: Callable[[float, Summary, bool], str | None] | None = None
@@ -105,6 +107,15 @@ def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:
         return None
     params = pipeline.params
     return Ros2FrameSink(domain_id(options.ros2_domain), (params.min_cm, params.max_cm))
+
+
+def open_audience(options: RunOptions) -> Ros2Audience | None:
+    """With ``--audience ros2:/TOPIC``, the subscription that keeps the audience current."""
+    if options.audience_topic is None:
+        return None
+    listener = Ros2Audience(options.audience_topic, domain_id(options.ros2_domain))
+    listener.open()
+    return listener
 
 
 def say(message: str) -> None:
