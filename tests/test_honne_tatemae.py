@@ -17,7 +17,7 @@ from avoidctl.analysis.distance_log import read_distance_log
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.step.model import AVOIDANCE, MASKED, Frames
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
-from harness import finish, hand_at, rows, start_run
+from harness import assert_arm_safe, finish, hand_at, rows, start_run
 
 ON = ["expression.enabled=true"]
 CLOSE = [400.0] * 5 + [3.0] * 80 + [400.0] * 40  # a stranger's hand at the sensor, 8 s
@@ -206,7 +206,8 @@ def test_sweep_refuses_what_it_does_not_compute() -> None:
 
 def test_a_run_logs_its_audience_and_replays_as_it_ran(tmp_path: Path) -> None:
     """``run --audience 2`` before a stranger: the audience is in every frame and the
-    sidecar, the masked motion plays, and the log replays to the run's very frames."""
+    sidecar, the masked motion plays (within the envelope), and the log replays to the
+    run's very frames."""
     from avoidctl.devices.virtual.arduino import VirtualArduino
     from avoidctl.devices.virtual.mycobot import VirtualMyCobot
     from harness import NEUTRAL
@@ -227,7 +228,8 @@ def test_a_run_logs_its_audience_and_replays_as_it_ran(tmp_path: Path) -> None:
             "4",
         )
         code, _out, err = finish(proc)
-    assert code == 0, err
+        assert code == 0, err
+        assert_arm_safe(arm)  # the masked motion too, through the envelope
     ran = rows(log)
     assert {r["audience"] for r in ran} == {"2"}
     assert "masked" in {r["phase"] for r in ran} and "avoidance" in {r["felt_phase"] for r in ran}

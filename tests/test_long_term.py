@@ -10,9 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
-from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from conftest import pipeline, run_cli
-from harness import NEUTRAL, finish, hand_at, rows, start_run
+from harness import finish, hand_at, rows, start_run
 
 ON = ["long_term.enabled=true"]
 NEAR_CM = 38.0  # a friend's s saturates at 0.69 there: 92 % of e_th (0.75), never past it
@@ -86,13 +85,8 @@ def test_a_person_brings_their_strain_to_their_next_run(tmp_path: Path) -> None:
     logs = []
     for k in (1, 2):
         log = tmp_path / f"run{k}.csv"
-        with (
-            VirtualArduino(hand_at(NEAR_CM), noise=False) as sensor,
-            VirtualMyCobot(angles=NEUTRAL) as arm,
-        ):
-            proc = start_run(
-                sensor.path, arm.path, log, *sets, "--person", "P07", "--duration", "4"
-            )
+        with VirtualArduino(hand_at(NEAR_CM), noise=False) as sensor:  # no arm: not its test
+            proc = start_run(sensor.path, "none", log, *sets, "--person", "P07", "--duration", "4")
             code, _out, err = finish(proc)
         assert code == 0, err
         logs.append(log)
