@@ -157,6 +157,11 @@ def test_export_mistakes_are_named(tmp_path: Path, frame_log: Path) -> None:
     assert done.returncode == 2, done.stderr
     assert f"{broken}:4: time_s: expected a number, not 'soon'" in done.stderr
     assert not out.exists() and not list(tmp_path.glob("*.partial"))
+    torn = tmp_path / "torn.csv"  # a run killed mid-line: its last row cut short
+    torn.write_text("\n".join([*lines[:3], ",".join(lines[3].split(",")[:18])]) + "\n")
+    done = run_cli("export", str(torn), "--out", str(out))
+    assert done.returncode == 2 and f"{torn}:4: the row has 18 of the header's" in done.stderr
+    assert not out.exists()
     done = run_cli("export", str(frame_log), "--format", "csv", "--out", str(frame_log))
     assert done.returncode == 2 and "input file itself" in done.stderr
     done = run_cli("export", str(tmp_path / "none.csv"), "--out", str(out))

@@ -16,6 +16,7 @@ import pytest
 import serial
 
 from avoidctl.analysis.frame_log import FRAME_COLUMNS
+from avoidctl.devices.atom import STOP
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from conftest import DEFAULT_PROFILE, run_cli
@@ -372,3 +373,22 @@ def test_reloads_are_recorded_in_the_sidecar(tmp_path: Path, arm: VirtualMyCobot
     frames = rows(log)
     at = reloads[0]["frame"]
     assert frames[at - 1]["phase"] == "avoidance" and frames[at]["phase"] != "avoidance"
+
+
+def test_a_stop_signal_on_the_way_back_to_neutral_is_still_a_stop(tmp_path: Path) -> None:
+    """Ctrl-C after the last frame, while the arm returns from a strike to neutral: the
+    return completes, and the run ends with 130 and says SIGINT, not "duration" and 0
+    (a study would otherwise start its next trial)."""
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(5.0), noise=False) as sensor, VirtualMyCobot(angles=NEUTRAL) as arm:
+        proc = start_run(sensor.path, arm.path, log, "--duration", "3")
+        deadline = time.monotonic() + 30
+        while STOP not in arm.commands() and time.monotonic() < deadline:
+            time.sleep(0.01)  # the loop has ended: the arm is halted, then glides back
+        proc.send_signal(signal.SIGINT)
+        code, out, err = finish(proc)
+        assert code == 130, err
+        assert_arm_safe(arm)
+    side = json.loads(log.with_suffix(".json").read_text())
+    assert side["end_reason"] == "SIGINT" and side["exit_status"] == 130
+    assert len(rows(log)) == 30 and "run ended (SIGINT)" in out

@@ -59,7 +59,11 @@ def print_summary(
                 soft_wrap=True,
             )
     else:
-        console.print("no avoidance: s never passed e_th")
+        console.print(
+            "no avoidance shown: the ones felt were held back before the audience"
+            if summary.felt
+            else "no avoidance: s never passed e_th"
+        )
     if out is not None:
         console.print(f"frames written to {out}")
 

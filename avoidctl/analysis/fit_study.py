@@ -31,6 +31,11 @@ def study_trials(name: Path, mark_index: int) -> tuple[LoadedStudy, list[Trial],
                 settings = read_sidecar(attempt.log)
                 if settings is None:  # trials() lists only attempts with a sidecar
                     continue
+                marks = attempt.sidecar.get("marks")
+                count = len(marks) if isinstance(marks, list) else 0
+                if mark_index > 1 and count < mark_index:  # not "none wanted": not marked
+                    left_out.append(f"{attempt.log}: {count} mark(s), no mark {mark_index}")
+                    continue
                 if settings.relationship.name is None:
                     left_out.append(
                         f"{attempt.log}: a closeness ({settings.relationship.value}), not a "

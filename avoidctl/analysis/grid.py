@@ -181,9 +181,9 @@ def build_grid(
             ) from None
         if pipe.params.long_term is not None or pipe.params.expression is not None:
             raise InputError(  # the vectorized sweep computes the model without them
-                f"with {' '.join(settings)} the profile has long_term or expression on; "
-                "sweep computes the paper's model (and the approach and after_avoidance "
-                "keys), not these: replay each setting instead (replay --compare audience)"
+                "the profile has long_term or expression on; sweep and fit compute the "
+                "paper's model (and the approach and after_avoidance keys) on a grid, not "
+                "these: turn them off, or replay each setting (replay --compare audience)"
             )
         return pipe
 

@@ -157,8 +157,15 @@ def log_clock(log: Path) -> LogClock:
 def frame_values(log: Path, clock: LogClock) -> Iterator[FrameValues]:
     """The log's frames, by column name (a log with more columns reads the same), each
     cell checked: a cell that is not a number is the user's error, naming its line."""
-    check_frame_log(log)
+    width = len(check_frame_log(log))
     for line, row in enumerate(read_frames(log), start=2):
+        cells: dict[Any, Any] = row  # csv.DictReader: extra cells under None, missing None
+        if None in cells or None in cells.values():  # avoidctl writes every row whole
+            fields = sum(v is not None for k, v in cells.items() if k is not None)
+            fields += len(cells.get(None) or ())
+            raise InputError(
+                Problem(f"the row has {fields} of the header's {width} fields", str(log), line)
+            )
 
         def number(column: str, row: dict[str, str] = row, line: int = line) -> float:
             try:

@@ -163,6 +163,13 @@ def fit(
     source, given, profile_ref = _trials(trials, study, mark_index)
     setup = load_setup(profile or profile_ref, set_)
     rel, kept = select(given, relationship, setup.loaded.profile.relationship, source)
+    if all(trial.observed_s is None for trial in kept):
+        print(
+            "avoidctl: warning: no trial has an observed avoidance (a mark, or an "
+            "observed_avoid_s): the fit can only find values with which the robot never "
+            "avoids, and any such value fits as well",
+            file=sys.stderr,
+        )
     if per_participant:
         participants_of(kept)  # every trial names its participant, before any work
     axes = axes_of(setup, keys, limits, rel)
@@ -175,6 +182,15 @@ def fit(
 
         save_fit_figure(plot, result, people)
         print(f"figure written to {plot}", file=sys.stderr)
+    for axis, u in zip(task.axes, result.point, strict=True):
+        if min(u, 1 - u) < 0.02:  # the best value is where the search had to stop
+            bound = axis.lo if u < 0.5 else axis.hi
+            print(
+                f"avoidctl: warning: {axis.key} = {result.params[axis.key].value:.4g} is at its "
+                f"bound {bound:.4g}: the data may want it beyond (widen --bounds "
+                f"{axis.key}=LO:HI)",
+                file=sys.stderr,
+            )
     if target is not None:
         _write(target, result, source)
     if as_json:

@@ -180,6 +180,18 @@ RunAudienceOpt = Annotated[
 ]
 
 
+def note_idle_audience(pipeline: "Pipeline", watched: bool) -> None:
+    """Say it when an audience is given to a profile whose expression is off: it changes
+    nothing then, which is easy to miss."""
+    profile = pipeline.setup.loaded.profile
+    if watched and not profile.expression.enabled:
+        print(
+            f"avoidctl: note: the audience changes nothing: profile {profile.name} has "
+            "expression off (--set expression.enabled=true turns it on)",
+            file=sys.stderr,
+        )
+
+
 def split_audience(given: str | None) -> tuple[int, str | None]:
     """``run --audience``: (the count to start from, the ROS 2 topic to follow, if any)."""
     if given is None:

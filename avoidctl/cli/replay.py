@@ -21,6 +21,7 @@ from avoidctl.cli.options import (
     complete_profiles,
     console,
     load_setup,
+    note_idle_audience,
     profile_option,
     usage_error,
 )
@@ -160,6 +161,7 @@ def replay(
         found = load_calibration(calibration)
         scale_offset = (found.scale, found.offset_cm)
     pipeline, switches = with_reloads(setup, reloads, relationship, dominance, scale_offset)
+    note_idle_audience(pipeline, bool(audience))
     start = 0.0 if run is None else run.start_strain  # a run with --person began there
     if plot is not None:
         from avoidctl.analysis.plots import dislike_figure, save

@@ -14,6 +14,7 @@ from avoidctl.cli.options import (
     SetOpt,
     build_pipeline,
     load_setup,
+    note_idle_audience,
     split_audience,
     usage_error,
 )
@@ -134,6 +135,7 @@ def run(
 
     count, topic = split_audience(audience)
     pipeline = build_pipeline(load_setup(profile, set_), relationship, dominance)
+    note_idle_audience(pipeline, bool(count or topic))
     options = RunOptions(
         sensor=sensor,
         sensor_baud=sensor_baud,

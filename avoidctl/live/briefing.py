@@ -26,7 +26,8 @@ def _words(name: str) -> str:
 def _who(pipeline: Pipeline) -> str:
     rel = pipeline.relationship
     if rel.name is not None:
-        return f"a {rel.name.value}"
+        article = "an" if rel.name.value[0] in "aeiou" else "a"
+        return f"{article} {rel.name.value}"
     return f"someone at closeness {rel.closeness:g} on its scale from stranger to partner"
 
 

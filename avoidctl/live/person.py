@@ -40,7 +40,8 @@ def recall(person_id: str | None, pipeline: Pipeline) -> Memory | None:
         raise InputError(
             Problem(
                 f"profile {pipeline.setup.loaded.profile.name} has long_term off, so there is "
-                "no strain to remember: add --set long_term.enabled=true",
+                "no strain to remember: add --set long_term.enabled=true (in a study: "
+                "set: [long_term.enabled=true] in its study.yaml)",
                 field="--person",
             )
         )

@@ -167,6 +167,10 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
                 say(reason)
+        # a stop signal on the way back to neutral is a stop all the same: whoever sent it
+        # (a study's experimenter) must not see the run end as if nothing had happened
+        if code == EXIT_OK and stop.code is not None:
+            code, reason = stop.code, stop.reason
         if view is not None:
             with contextlib.suppress(OSError):
                 view.close()
