@@ -37,11 +37,13 @@ BLOCK_ROWS = 1 << 16  # rows read at a time: memory bounded however long the log
 @dataclass(frozen=True, slots=True)
 class Block:
     """Consecutive readings of a log (None where missing), and their times and audience
-    when it has them."""
+    when it has them; ``each``: each sensor's raw reading (rows x sensors, NaN missing)
+    when the readings are several sensors' fused (avoidctl.analysis.sensor_log)."""
 
     readings: list[float | None]
     times_s: list[float] | None
     audience: np.ndarray | None = None
+    each: np.ndarray | None = None
 
 
 MAX_AUDIENCE = 1000  # people watching: more is a typo, not a crowd
@@ -239,25 +241,27 @@ def _parsed_rows(handle: TextIO, size: int, layout: _Layout) -> Iterator[Parsed]
     plain lines split at their commas while nothing is quoted (as ``_cells`` does for one
     column), the csv module's rows from a quote on (a quoted cell may hold a line break)."""
     while lines := list(itertools.islice(handle, size)):
-        if '"' in "".join(lines):
+        joined = ",".join(lines)
+        if '"' in joined:
             rows = csv.reader(itertools.chain(lines, handle))
             while chunk := list(itertools.islice(rows, size)):
                 yield _columns(chunk, layout)
             return
-        yield _split(lines, layout)
+        yield _split(lines, joined, layout)
 
 
-def _split(lines: list[str], layout: _Layout) -> Parsed:
+def _split(lines: list[str], joined: str, layout: _Layout) -> Parsed:
     """Unquoted lines into their cells at C speed when every line has the header's width
     and no cell could pass the csv module's field limit; else (an empty line, a short
     or long row) the csv module's rows, which ``_columns`` checks as it always did. The
     line end stays on each row's last cell, which float() and the missing-cell test
-    ignore as the csv module's parse would have removed it."""
+    ignore as the csv module's parse would have removed it. ``joined``: the lines joined
+    by commas."""
     width = layout.width
     commas = list(map(str.count, lines, itertools.repeat(",")))
     if commas.count(width - 1) != len(lines) or max(map(len, lines)) >= _MAX_FIELD:
         return _columns(list(csv.reader(lines)), layout)
-    cells = ",".join(lines).split(",")
+    cells = joined.split(",")
     times = None if layout.t_index is None else cells[layout.t_index :: width]
     audience = None if layout.a_index is None else cells[layout.a_index :: width]
     return _numbers(cells[layout.d_index :: width], times, audience)

@@ -55,6 +55,13 @@ FRAME_COLUMNS = (
 )
 
 
+def frame_columns(sensors: int | None = None) -> tuple[str, ...]:
+    """A frame log's header: with a profile's ``sensors`` (that many), each one's raw
+    reading last, after the fused ``distance_raw_cm``; for one sensor, FRAME_COLUMNS."""
+    each = () if sensors is None else (f"distance_raw_cm_{k}" for k in range(1, sensors + 1))
+    return (*FRAME_COLUMNS, *each)
+
+
 def is_frame_log(names: list[str]) -> bool:
     """A header avoidctl wrote, at this version or an earlier one."""
     return set(FRAME_COLUMNS) - set(ADDED_COLUMNS) <= set(names)
@@ -82,8 +89,11 @@ def _csv_cell(text: str) -> bytes:
     return text.encode()
 
 
-def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> bytes:
-    """Frames as CSV lines, every number printed so that it reads back bit for bit.
+def frame_lines(
+    times_s: np.ndarray, frames: Frames, commands: Commands, each_cm: np.ndarray | None = None
+) -> bytes:
+    """Frames as CSV lines, every number printed so that it reads back bit for bit;
+    ``each_cm`` (frames x sensors, NaN missing): each sensor's raw reading, last.
 
     Each column is printed at once (by orjson's shortest round-trip form) and the lines
     are put together from them; the cells from the phase on are printed once for a run
@@ -152,7 +162,10 @@ def frame_lines(times_s: np.ndarray, frames: Frames, commands: Commands) -> byte
         _rows(np.column_stack([frames.felt_intensity, frames.strain, frames.tolerance_eff])),
         strict=True,
     )
-    return b"\n".join(map(b",".join, lines)) + b"\n"
+    rows = map(b",".join, lines)
+    if each_cm is not None:
+        rows = map(b",".join, zip(rows, _rows(each_cm, blank_null=True), strict=True))
+    return b"\n".join(rows) + b"\n"
 
 
 def partial_path(path: Path) -> Path:
@@ -172,16 +185,22 @@ class FrameWriter:
     earlier file of that name is lost. (A path that is not a file, such as /dev/stdout or
     a pipe, is written as it is.) The live run writes its log with ``RunRecord``."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, sensors: int | None = None) -> None:
         self.path = path
         self._writing = writing_path(path)
         with self._reporting():
             self._handle = self._writing.open("wb")
-            self._handle.write(",".join(FRAME_COLUMNS).encode() + b"\n")
+            self._handle.write(",".join(frame_columns(sensors)).encode() + b"\n")
 
-    def write(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
+    def write(
+        self,
+        times_s: np.ndarray,
+        frames: Frames,
+        commands: Commands,
+        each: np.ndarray | None = None,
+    ) -> None:
         with self._reporting():
-            self._handle.write(frame_lines(times_s, frames, commands))
+            self._handle.write(frame_lines(times_s, frames, commands, each))
 
     def close(self) -> None:
         with self._reporting():
@@ -235,18 +254,24 @@ class BackgroundFrameWriter:
 
     QUEUED_BLOCKS = 4  # bounds the memory held by blocks on their way
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, sensors: int | None = None) -> None:
         self.path = path
         context = child_process_context()
         self._blocks: Queue[Block | None] = context.Queue(self.QUEUED_BLOCKS)
         self._outcome: Queue[Outcome] = context.Queue()
         self._process = context.Process(
-            target=_write_blocks, args=(path, self._blocks, self._outcome), daemon=True
+            target=_write_blocks, args=(path, sensors, self._blocks, self._outcome), daemon=True
         )
         self._process.start()
 
-    def write(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
-        self._blocks.put((times_s, frames, commands))
+    def write(
+        self,
+        times_s: np.ndarray,
+        frames: Frames,
+        commands: Commands,
+        each: np.ndarray | None = None,
+    ) -> None:
+        self._blocks.put((times_s, frames, commands, each))
 
     def close(self) -> None:
         """Wait for every block to be written; raise what went wrong, if anything did."""
@@ -269,12 +294,14 @@ class BackgroundFrameWriter:
         partial_path(self.path).unlink(missing_ok=True)
 
 
-Block = tuple[np.ndarray, Frames, Commands]
+Block = tuple[np.ndarray, Frames, Commands, np.ndarray | None]
 CLOSED_PIPE = "closed pipe"  # the background writer's word for a reader that went away
 Outcome = Problem | str | None
 
 
-def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Outcome]) -> None:
+def _write_blocks(
+    path: Path, sensors: int | None, blocks: Queue[Block | None], outcome: Queue[Outcome]
+) -> None:
     """The background writer's process: blocks in, until None; then the first problem
     met (or None) out. After a problem it still takes every block, so no put waits.
     Ctrl-C is the replay's to handle (it stops this process); if the replay is gone,
@@ -283,7 +310,7 @@ def _write_blocks(path: Path, blocks: Queue[Block | None], outcome: Queue[Outcom
     problem: Outcome = None
     writer: FrameWriter | None = None
     try:
-        writer = FrameWriter(path)
+        writer = FrameWriter(path, sensors)
     except InputError as exc:
         problem = exc.problems[0]
     while True:

@@ -11,9 +11,11 @@ import numpy as np
 from avoidctl.analysis.distance_log import DistanceLog
 from avoidctl.analysis.frame_log import BackgroundFrameWriter, FrameWriter
 from avoidctl.analysis.plots import Trace
+from avoidctl.analysis.sensor_log import FusedLog, fused
 from avoidctl.analysis.sidecar import RunSettings
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline, Setup
+from avoidctl.config.sensors import fusion_of
 from avoidctl.step.model import PHASES, Frames
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
@@ -54,8 +56,10 @@ def replay(
     summary = Summary()
     state = pipeline.start(start_strain)
     writer: FrameWriter | BackgroundFrameWriter | None = None
+    source = fused(log, fusion_of(pipeline.setup.loaded.profile.sensors))  # several sensors
+    sensors = source.count if isinstance(source, FusedLog) else None
     try:
-        for pipe, readings, times_s, watching in _pieces(pipeline, switches, log):
+        for pipe, readings, times_s, watching, each in _pieces(pipeline, switches, source):
             if audience is not None:
                 watching = np.full(len(readings), audience)
             if out is None:  # nothing consumes joint targets: the model's stages alone
@@ -72,9 +76,9 @@ def replay(
                 on_frames(times, frames)
             if out is not None and writer is None:  # a log of many blocks: in a process
                 long = len(readings) == BLOCK_FRAMES and (os.cpu_count() or 1) > 1
-                writer = BackgroundFrameWriter(out) if long else FrameWriter(out)
+                writer = BackgroundFrameWriter(out, sensors) if long else FrameWriter(out, sensors)
             if writer is not None:
-                writer.write(times, frames, commands)
+                writer.write(times, frames, commands, each)
         if check_length is not None:
             check_length(summary.frames)
     except BaseException:
@@ -118,11 +122,14 @@ def replay_as_run(log: DistanceLog, run: RunSettings) -> Summary:
     )
 
 
-def _pieces(
-    pipeline: Pipeline, switches: Switches, log: DistanceLog
-) -> Iterator[tuple[Pipeline, list[float | None], list[float] | None, np.ndarray | None]]:
-    """(pipeline, readings, times, audience) of each piece of the log in turn: its blocks
-    of at most BLOCK_FRAMES, each cut again at every switch."""
+Piece = tuple[
+    Pipeline, list[float | None], list[float] | None, np.ndarray | None, np.ndarray | None
+]
+
+
+def _pieces(pipeline: Pipeline, switches: Switches, log: DistanceLog | FusedLog) -> Iterator[Piece]:
+    """(pipeline, readings, times, audience, each sensor's) of each piece of the log in
+    turn: its blocks of at most BLOCK_FRAMES, each cut again at every switch."""
     pipe = pipeline
     waiting = list(switches)
     done = 0
@@ -134,7 +141,8 @@ def _pieces(
             stop = size if not waiting else min(size, at + waiting[0][0] - done)
             times = None if block.times_s is None else block.times_s[at:stop]
             watching = None if block.audience is None else block.audience[at:stop]
-            yield pipe, block.readings[at:stop], times, watching
+            each = None if block.each is None else block.each[at:stop]
+            yield pipe, block.readings[at:stop], times, watching, each
             done += stop - at
             at = stop
 

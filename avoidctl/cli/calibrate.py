@@ -87,6 +87,13 @@ def calibrate_sensor(
             "0.8..1.25, an offset over 5 cm, an RMS residual over 2 cm.",
         ),
     ] = False,
+    ir: Annotated[
+        bool,
+        typer.Option(
+            help="The Sharp IR sensor (firmware/hcsr04_ir): fit distance = k * volts^p from "
+            "--from-csv pairs (true_cm, volts) and print the sketch's IR_K and IR_P.",
+        ),
+    ] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Fit distance = scale * raw + offset: hold a flat object at each distance, press
@@ -94,6 +101,11 @@ def calibrate_sensor(
     unlike any HC-SR04's is shown and not saved, unless --force."""
     from avoidctl.config import calibration as cal
     from avoidctl.errors import InputError, Problem
+
+    if ir:
+        from avoidctl.cli.calibrate_ir import calibrate_ir
+
+        return calibrate_ir(from_csv, as_json)
 
     serial_number = port = None
     if from_csv is not None:

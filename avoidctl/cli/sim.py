@@ -12,15 +12,25 @@ sim_app = typer.Typer(
 )
 
 
-@sim_app.command("arduino", short_help="Serve a virtual Arduino + HC-SR04 on a pty.")
+@sim_app.command("arduino", short_help="Serve a virtual Arduino + HC-SR04(s) on a pty.")
 def sim_arduino(
     scenario: Annotated[
         str,
         typer.Option(
-            metavar="approach|CSV",
-            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave) or a distance-log CSV.",
+            metavar="approach|side|CSV",
+            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave), 'side' (a hand comes "
+            "in from sensor 1's side, stops at 25 cm, then 10 cm) or a distance-log CSV.",
         ),
     ] = "approach",
+    sensors: Annotated[
+        int,
+        typer.Option(
+            min=1,
+            max=4,
+            help="HC-SR04s on the Arduino: above 1, a line of comma-separated values per "
+            "frame, as firmware/hcsr04_multi prints (the profile's sensors.count).",
+        ),
+    ] = 1,
     noise: Annotated[
         bool, typer.Option(help="HC-SR04-like jitter, dropouts, 0 cm and ~3300 cm spikes.")
     ] = False,
@@ -32,7 +42,8 @@ def sim_arduino(
     from avoidctl.devices.virtual.arduino import VirtualArduino
     from avoidctl.devices.virtual.scenes import load_scene
 
-    device = VirtualArduino(load_scene(scenario), noise=noise, link=link).start()
+    scene = load_scene(scenario, sensors)
+    device = VirtualArduino(scene, sensors=sensors, noise=noise, link=link).start()
     _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
 
 

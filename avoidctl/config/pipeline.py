@@ -148,6 +148,7 @@ def with_overrides(setup: Setup, overrides: list[str], *, read_files: bool = Tru
     p, doc = loaded.profile, loaded.doc
     motions = dict(setup.motions)
     problems = []
+    gain = max(p.relationships.get(r).amplitude_gain for r in RelationshipName)
     for name, kind, where in _named_motions(p):
         try:
             if name not in motions and not read_files:
@@ -160,7 +161,7 @@ def with_overrides(setup: Setup, overrides: list[str], *, read_files: bool = Tru
                     problems.append(doc.problem(where, f"no motion file {name}.yaml in motions/"))
                     continue
                 motions[name] = load_motion(name)
-            _checked_envelope(motions[name], p)
+            _checked_envelope(motions[name], p, gain)
         except InputError as exc:
             problems.extend(exc.problems)
             continue
@@ -193,10 +194,9 @@ def _named_motions(p: Profile) -> list[tuple[str, Kind, tuple[str, ...]]]:
     return named
 
 
-def _checked_envelope(motion: LoadedMotion, p: Profile) -> None:
+def _checked_envelope(motion: LoadedMotion, p: Profile, gain: float) -> None:
     """check_in_envelope, remembered on the motion for what the check depends on: the
-    neutral pose, the limits, the step bound and the largest amplitude gain."""
-    gain = max(p.relationships.get(r).amplitude_gain for r in RelationshipName)
+    neutral pose, the limits, the step bound and ``gain``, the largest amplitude gain."""
     key = (p.robot.neutral_deg, p.safety.joint_limits_deg, p.safety.max_step_deg, gain)
     if key not in motion.checked:
         check_in_envelope(motion, p)

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from avoidctl.config import library
 from avoidctl.config.expression import ExpressionSection, LongTermSection
 from avoidctl.config.profile_new import new_profile as new_profile
+from avoidctl.config.sensors import SensorsSection
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 from avoidctl.step.curve import Joints
 from avoidctl.step.names import Dominance, RelationshipName
@@ -297,9 +298,9 @@ class Profile(StrictModel):
         LongTermSection(), description="strain that lowers e_th near the limit (off)"
     )
     zone_n: ZoneConvention = Field(
-        ZoneConvention(),
-        description="n at a Hall zone's near and far bound (calibrate curve --zone)",
+        ZoneConvention(), description="n at a Hall zone's near, far bound (calibrate curve --zone)"
     )
+    sensors: SensorsSection | None = Field(None, description="several sensors, fused (off: one)")
     safety: Safety
     robot: Robot
     relationships: Relationships

@@ -2,9 +2,12 @@
 
 The Arduino streams one reading per line (the shipped sketch, or the usual third-party
 formats: ``23.4``, ``23 cm``, ``Distance: 23.4 cm``, ``Ping: 23cm``; ``none`` for no
-echo). Each frame takes the newest reading that arrived since the last frame, or None
-(a missing reading, which the model's policy handles). A line that does not parse is
-counted and kept for the view, never fatal.
+echo). With several sensors (firmware/hcsr04_multi, firmware/hcsr04_ir) a line holds one
+value per sensor, in sensor order, separated by commas, semicolons or tabs, each value in
+any of those forms (``23.4,none,87.0``; ``S1: 23 cm; S2: none``). Each frame takes the
+newest line that arrived since the last frame, or None (a missing reading, which the
+model's policy handles). A line that does not parse, or holds another number of values
+than there are sensors, is counted and kept for the view, never fatal.
 """
 
 from __future__ import annotations
@@ -15,12 +18,16 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from avoidctl.errors import InputError, Problem
+from avoidctl.step.fusion import Fusion
 
 _NUMBER = re.compile(
-    r"^\s*(?:[A-Za-z][A-Za-z ]*[:=]\s*)?([+-]?\d+(?:\.\d*)?|[+-]?\.\d+)\s*(?:cm)?\s*$",
+    r"^\s*(?:[A-Za-z][A-Za-z0-9_ ]*[:=]\s*)?([+-]?\d+(?:\.\d*)?|[+-]?\.\d+)\s*(?:cm)?\s*$",
     re.IGNORECASE,
 )
+_SEPARATORS = re.compile(r"[,;\t]")
 _NO_ECHO = {"none", "no echo", "out of range", "-", "nan", "timeout"}
 # USB VID:PID of Arduino UNOs and the common USB-serial chips of their clones.
 ARDUINO_IDS = {
@@ -61,6 +68,16 @@ def parse_line(line: str) -> float | NoEcho | None:
     return value
 
 
+def parse_values(line: str) -> tuple[float | NoEcho, ...] | None:
+    """One value per sensor (as ``parse_line`` reads each), or None for a line that is
+    not a reading: a single-value line gives one value."""
+    if len(line) > MAX_LINE:
+        return None
+    parts = _SEPARATORS.split(line)
+    values = tuple(value for part in parts if (value := parse_line(part)) is not None)
+    return values if len(values) == len(parts) else None
+
+
 @dataclass(slots=True)
 class LineStats:
     lines: int = 0
@@ -87,15 +104,23 @@ class SensorLost(Exception):
 
 @dataclass
 class LineReader:
-    """Splits a byte stream into lines and parses them; keeps the newest reading."""
+    """Splits a byte stream into lines and parses them; keeps the newest reading.
+
+    ``sensors``: how many values a line holds; a line with another number is bad."""
 
     stats: LineStats = field(default_factory=LineStats)
+    sensors: int = 1
     _buffer: bytes = b""
 
     def feed_all(self, data: bytes) -> list[float | NoEcho]:
-        """Parse every complete line in ``data``: its readings and no-echoes, in order."""
+        """Parse every complete line in ``data``: its readings and no-echoes, in order
+        (of one sensor: with several, ``feed_lines``)."""
+        return [line[0] for line in self.feed_lines(data)]
+
+    def feed_lines(self, data: bytes) -> list[tuple[float | NoEcho, ...]]:
+        """Parse every complete line in ``data``: each line's values, one per sensor."""
         self._buffer += data
-        values: list[float | NoEcho] = []
+        values: list[tuple[float | NoEcho, ...]] = []
         *lines, self._buffer = self._buffer.split(b"\n")
         if len(self._buffer) > MAX_LINE:  # a line that never ends is garbage
             lines.append(self._buffer)
@@ -105,16 +130,15 @@ class LineReader:
             if not text:
                 continue
             self.stats.lines += 1
-            value = parse_line(text)
-            if value is None:
+            line = parse_values(text)
+            if line is None or len(line) != self.sensors:
                 self.stats.bad += 1
                 self.stats.last_bad = text[:40]
-            elif isinstance(value, NoEcho):
-                self.stats.no_echo += 1
-                values.append(value)
-            else:
-                self.stats.readings += 1
-                values.append(value)
+                continue
+            echoes = sum(isinstance(value, NoEcho) for value in line)
+            self.stats.no_echo += echoes
+            self.stats.readings += len(line) - echoes
+            values.append(line)
         return values
 
     def feed(self, data: bytes) -> float | NoEcho | None:
@@ -124,12 +148,15 @@ class LineReader:
 
 
 class Sensor:
-    """The Arduino on a serial port (a device path or any pyserial URL)."""
+    """The Arduino on a serial port (a device path or any pyserial URL); with a ``fusion``
+    of several sensors, a line holds a value per sensor, and ``read`` fuses them."""
 
-    def __init__(self, port: str, baud: int = 115200) -> None:
+    def __init__(self, port: str, baud: int = 115200, fusion: Fusion | None = None) -> None:
         self.port = port
         self.baud = baud
-        self.reader = LineReader()
+        self.fusion = fusion
+        self.reader = LineReader(sensors=1 if fusion is None else fusion.count)
+        self._each = self._no_readings()
         self._serial: Any = None
         self.serial_number: str | None = None
 
@@ -156,12 +183,35 @@ class Sensor:
         return data
 
     def read(self) -> float | None:
-        """The newest reading since the last call (no echo counts as missing), or None.
+        """The newest reading since the last call (no echo counts as missing), or None;
+        with several sensors, the newest line's readings fused (each kept for the log).
 
         Raises SensorLost when the port fails; the caller decides to ``try_reopen``."""
+        if self.fusion is not None:
+            each = self.read_each()
+            self._each = np.array([[math.nan if v is None else v for v in each]])
+            return self.fusion.fuse_frame(each)
         data = self._bytes()
         value = self.reader.feed(data) if data else None
         return value if isinstance(value, float) else None
+
+    def read_each(self) -> tuple[float | None, ...]:
+        """Each sensor's value in the newest line since the last call (no echo counts as
+        missing, None), all None when no line came. Raises SensorLost as ``read`` does."""
+        data = self._bytes()
+        lines = self.reader.feed_lines(data) if data else []
+        newest = lines[-1] if lines else (NO_ECHO,) * self.reader.sensors
+        return tuple(value if isinstance(value, float) else None for value in newest)
+
+    def take_each(self) -> np.ndarray | None:
+        """Each sensor's raw reading at the last ``read`` (1 x sensors, NaN missing), for the
+        frame log, then none until the next read (a frame the sensor was lost); None with
+        one sensor."""
+        each, self._each = self._each, self._no_readings()
+        return each
+
+    def _no_readings(self) -> np.ndarray | None:
+        return None if self.fusion is None else np.full((1, self.fusion.count), math.nan)
 
     def lines(self) -> list[float | NoEcho]:
         """Every reading and no-echo that arrived since the last call (calibration)."""
@@ -172,7 +222,7 @@ class Sensor:
         """Forget what arrived so far (readings taken before the object was in place)."""
         while self._bytes():
             pass
-        self.reader = LineReader(self.reader.stats)
+        self.reader = LineReader(self.reader.stats, self.reader.sensors)
 
     def try_reopen(self) -> bool:
         """One attempt to reopen the port (the loop calls it once a frame while lost)."""
@@ -183,7 +233,7 @@ class Sensor:
             self._serial = serial.serial_for_url(self.port, baudrate=self.baud, timeout=0)
         except (serial.SerialException, OSError, ValueError):
             return False
-        self.reader = LineReader(self.reader.stats)
+        self.reader = LineReader(self.reader.stats, self.reader.sensors)
         self.reader.stats.reconnects += 1
         return True
 

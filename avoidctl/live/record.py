@@ -47,30 +47,32 @@ def _create(path: Path) -> int:
 class RunRecord:
     """The run's log and sidecar, both created exclusively (O_EXCL) at once."""
 
-    def __init__(self, log: Path, log_fd: int) -> None:
+    def __init__(self, log: Path, log_fd: int, columns: tuple[str, ...] = FRAME_COLUMNS) -> None:
         self.log = log
         self.sidecar = log.with_suffix(".json")
         self.data: dict[str, Any] = {}
         self.rows = 0
         self._fd: int | None = log_fd
         self._size = 0
-        self._append(",".join(FRAME_COLUMNS).encode() + b"\n")
+        self._append(",".join(columns).encode() + b"\n")
 
     @classmethod
-    def create(cls, given: Path | None, stem: Callable[[], str]) -> RunRecord:
+    def create(
+        cls, given: Path | None, stem: Callable[[], str], columns: tuple[str, ...] = FRAME_COLUMNS
+    ) -> RunRecord:
         """The log at ``given`` (an error, exit 2, if it or its sidecar exists), or a new
-        name in ``runs/`` that no other run has taken."""
+        name in ``runs/`` that no other run has taken; ``columns``: its header."""
         if given is not None:
-            return cls._at(given, taken_is_error=True)
+            return cls._at(given, columns, taken_is_error=True)
         base = stem()
         for attempt in range(1, 1000):
             path = DEFAULT_FOLDER / (base + ("" if attempt == 1 else f"-{attempt}") + ".csv")
             with contextlib.suppress(FileExistsError):
-                return cls._at(path, taken_is_error=False)
+                return cls._at(path, columns, taken_is_error=False)
         raise InputError(Problem("no free run log name", source=str(DEFAULT_FOLDER)))
 
     @classmethod
-    def _at(cls, path: Path, *, taken_is_error: bool) -> RunRecord:
+    def _at(cls, path: Path, columns: tuple[str, ...], *, taken_is_error: bool) -> RunRecord:
         def refused(why: str) -> InputError:
             return InputError(Problem(why, source=str(path), field="--log"))
 
@@ -99,7 +101,7 @@ class RunRecord:
                 raise
             why = "already exists" if isinstance(exc, FileExistsError) else exc.strerror
             raise refused(f"the sidecar {sidecar.name} {why}; choose another --log") from None
-        return cls(path, log_fd)
+        return cls(path, log_fd, columns)
 
     def _append(self, data: bytes) -> None:
         """All of ``data`` or, when the write fails, none of it: the file is cut back to
@@ -115,8 +117,14 @@ class RunRecord:
             raise LogFailed(f"cannot write the run log {self.log}: {exc.strerror}") from None
         self._size += len(data)
 
-    def write_frames(self, times_s: np.ndarray, frames: Frames, commands: Commands) -> None:
-        self._append(frame_lines(times_s, frames, commands))
+    def write_frames(
+        self,
+        times_s: np.ndarray,
+        frames: Frames,
+        commands: Commands,
+        each: np.ndarray | None = None,
+    ) -> None:
+        self._append(frame_lines(times_s, frames, commands, each))
         self.rows += len(frames)
 
     def write_sidecar(self, *, final: bool = False, **fields: Any) -> None:

@@ -17,12 +17,14 @@ from typing import Any
 
 import numpy as np
 
+from avoidctl.analysis.frame_log import frame_columns
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.sink import Ros2FrameSink
-from avoidctl.devices.sensor import SensorLost
+from avoidctl.devices.sensor import Sensor, SensorLost
 from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.keys import Keys
@@ -63,8 +65,11 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     is checked before the arm is powered, and a run that ends before its first frame
     leaves no log behind."""
     memory = recall(options.person, pipeline)  # before anything is created
+    fusion = fusion_of(pipeline.setup.loaded.profile.sensors)  # fixed for the run: its columns
     record = RunRecord.create(
-        options.log, lambda: default_stem(pipeline.relationship.value, pipeline.dominance.value)
+        options.log,
+        lambda: default_stem(pipeline.relationship.value, pipeline.dominance.value),
+        frame_columns(None if fusion is None else fusion.count),
     )
     sims: list[Any] = []
     sensor: Source | None = None
@@ -82,7 +87,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     reloads: list[dict[str, Any]] = []
     try:
         sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
-        sensor = open_sensor(options, sensor_port, sensor_serial)
+        sensor = open_sensor(options, sensor_port, sensor_serial, fusion)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
         sink = open_sink(options, pipeline)
         listener = open_audience(options)
@@ -313,7 +318,8 @@ def _loop(
             arm.check()
             sent_at = time.monotonic()
             times = np.array([time_s])
-            record.write_frames(times, frames, commands)
+            each = sensor.take_each() if isinstance(sensor, Sensor) else None  # per-sensor raw
+            record.write_frames(times, frames, commands, each)
             if sink is not None:
                 sink.publish(start, frame, command)
             summary.add(times, frames)

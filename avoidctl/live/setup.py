@@ -13,11 +13,14 @@ from typing import Any
 
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.ros2.source import Ros2Range, is_ros2
 from avoidctl.devices.sensor import Sensor, detect_port
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.fusion import Fusion
 from avoidctl.step.names import PI_ARM_PORT
 
 Source = Sensor | Ros2Range  # where a run's distances come from
@@ -77,7 +80,9 @@ def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str
         from avoidctl.devices.virtual.mycobot import VirtualMyCobot
         from avoidctl.devices.virtual.scenes import approach
 
-        arduino = VirtualArduino(approach(), noise=True).start()
+        fusion = fusion_of(pipeline.setup.loaded.profile.sensors)
+        count = 1 if fusion is None else fusion.count  # the profile's sensors, as a line
+        arduino = VirtualArduino(approach(), sensors=count, noise=True).start()
         cobot = VirtualMyCobot(angles=list(pipeline.setup.loaded.profile.robot.neutral_deg)).start()
         sims.extend([arduino, cobot])
         return arduino.path, None, cobot.path
@@ -89,13 +94,19 @@ def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str
     return port, serial_number or serial_number_of(port), options.arm
 
 
-def open_sensor(options: RunOptions, port: str, serial_number: str | None) -> Source:
-    """The run's distance source, opened: the Arduino on its port, or a ROS 2 topic."""
+def open_sensor(
+    options: RunOptions, port: str, serial_number: str | None, fusion: Fusion | None = None
+) -> Source:
+    """The run's distance source, opened: the Arduino on its port (with a ``fusion``, its
+    sensors read and fused), or a ROS 2 topic (one reading a frame)."""
     sensor: Source
+    if is_ros2(port) and fusion is not None:
+        why = "a ROS 2 topic gives one reading a frame; the profile's sensors section is for "
+        raise InputError(Problem(why + "an Arduino with several sensors", field="--sensor"))
     if is_ros2(port):
         sensor = Ros2Range(port, domain_id(options.ros2_domain))
     else:
-        sensor = Sensor(port, options.sensor_baud)
+        sensor = Sensor(port, options.sensor_baud, fusion)
         sensor.serial_number = serial_number
     sensor.open()
     return sensor

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from avoidctl.step.phases import AVOIDANCE, MASKED
-from avoidctl.step.windows import Felt, Window, paint
+from avoidctl.step.windows import Felt, Window, each_free, paint
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,12 +87,13 @@ def express(
         s[f.at] = f.s
     threshold = felt.tolerance * (1.0 + ex.threshold_raise * weight)
     public: list[Window] = []
-    until = carried.avoidance[0]
-    for i in np.flatnonzero(s > threshold).tolist():
-        if first + i >= until:
-            level = min(float(s[i]) / max_dislike, 1.0)
-            until = first + i + avoidance_frames(level)
-            public.append((i, level, until))
+
+    def show(i: int) -> int:
+        level = min(float(s[i]) / max_dislike, 1.0)
+        public.append((i, level, first + i + avoidance_frames(level)))
+        return public[-1][2]
+
+    each_free(np.flatnonzero(s > threshold), first, carried.avoidance[0], show)
     phase = felt_endurance[0].copy()
     intensity = felt_endurance[1] * (1.0 - (1.0 - ex.shown) * weight)
     fired = np.zeros(count, dtype=bool)

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from itertools import accumulate
 
 import numpy as np
 
 from avoidctl.step.phases import ENDURANCE, IDLE
 from avoidctl.step.rate import FRAME_S
+from avoidctl.step.recurrence import decayed_sum
 
 Window = tuple[
     int, float, int
@@ -47,10 +47,15 @@ class Fire:
     s: float
 
 
-def decayed_sum(values: Sequence[float], decay: float, initial: float) -> list[float]:
-    """x_t = v_t + decay * x_{t-1} from x_0 = ``initial``, in Python floats: the very
-    operations a frame at a time does, for a block of any length."""
-    return list(accumulate(values, lambda x, v: v + decay * x, initial=initial))[1:]
+def each_free(over: np.ndarray, first: int, until: int, fire: Callable[[int], int]) -> int:
+    """Fire at each frame of ``over`` (indices into the block, rising) that is not inside
+    the window before it: ``fire(i)`` starts one at i and says the frame it ends before.
+    Only the fires are visited, not every frame above the threshold. The last end."""
+    k = int(np.searchsorted(over, until - first))
+    while k < len(over):
+        until = fire(int(over[k]))
+        k = int(np.searchsorted(over, until - first, side="left"))
+    return until
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,7 +70,7 @@ class Tolerance:
         assert self.long_term is not None
         lt = self.long_term
         fed = np.where(s > lt.near * self.base, FRAME_S, 0.0)
-        return np.array(decayed_sum(fed.tolist(), lt.retain, initial))
+        return decayed_sum(fed, lt.retain, initial)
 
     def effective(self, strain: np.ndarray) -> np.ndarray:
         """e_th_eff for each frame's strain (e_th itself without long_term)."""
@@ -107,30 +112,30 @@ def felt_avoidances(
     by it on each frame one fires, and s and strain after it are computed again from the
     discharged value, a stretch at a time (none can fire before the playing one ends)."""
     s0, strain0, until = start
-    values = n.tolist()
-    count = len(values)
+    count = len(n)
+    fires: list[Fire] = []
 
     def fire(i: int, s_i: float) -> Fire:
         level = min(s_i / max_dislike, 1.0)
         return Fire(i, level, first + i + avoidance_frames(level), s_i)
 
     if discharge == 1.0:
-        s = np.array(decayed_sum(values, decay, s0))
+        s = decayed_sum(n, decay, s0)
         strain = tolerance.strain(s, strain0) if tolerance.long_term else np.zeros(count)
         tol = tolerance.effective(strain)
-        fires = []
-        for i in np.flatnonzero(s > tol).tolist():
-            if first + i >= until:
-                fires.append(fire(i, float(s[i])))
-                until = fires[-1].until
+
+        def refire(i: int) -> int:
+            fires.append(fire(i, float(s[i])))
+            return fires[-1].until
+
+        each_free(np.flatnonzero(s > tol), first, until, refire)
         return Felt(s, fires, strain, tol)
     s, strain, tol = np.empty(count), np.zeros(count), np.empty(count)
-    fires = []
     at, s_carry, strain_carry, ahead = 0, s0, strain0, DISCHARGE_LOOKAHEAD
     while at < count:
         free = max(until - first, at)  # no fire before it
         end = min(count, free + ahead)
-        s[at:end] = decayed_sum(values[at:end], decay, s_carry)
+        s[at:end] = decayed_sum(n[at:end], decay, s_carry)
         if tolerance.long_term:
             strain[at:end] = tolerance.strain(s[at:end], strain_carry)
         tol[at:end] = tolerance.effective(strain[at:end])

@@ -2,7 +2,10 @@
 
 It speaks the shipped sketch's protocol: one reading per line in cm (``none`` for no
 echo) every 60 ms, one reading at once for each poll byte ``p``, and ``s`` / ``r`` to
-stop and resume streaming. With ``noise`` it
+stop and resume streaming. With ``sensors`` N > 1 it speaks firmware/hcsr04_multi's: one
+line per frame with a value per sensor, comma-separated (``23.4,none,87.0``); a scene
+of plain distances is seen alike by every sensor, a scene of tuples (``side``) gives
+each sensor its own. With ``noise`` it
 misbehaves like a real sensor: jitter, dropped lines, no-echo lines, 0 cm readings and
 ~3300 cm spikes. Tests can also stall it, flood it, make it send garbage or spikes, and
 unplug and replug it.
@@ -13,12 +16,16 @@ from __future__ import annotations
 import random
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from avoidctl.devices.virtual.pty import PtyDevice
 from avoidctl.step.rate import FPS
 
 PING_PERIOD_S = 0.06
+PING_GAP_S = 0.03  # firmware/hcsr04_multi: one sensor after another, 30 ms apart
+
+Distances = tuple[float | None, ...]  # one frame: each sensor's distance (None: nothing)
 
 
 class VirtualArduino(PtyDevice):
@@ -26,20 +33,23 @@ class VirtualArduino(PtyDevice):
 
     def __init__(
         self,
-        scene: list[float | None],
+        scene: Sequence[float | Distances | None],
         *,
+        sensors: int = 1,
         noise: bool = False,
         loop: bool = True,
         line_format: str = "{:.1f}",
         link: Path | None = None,
         seed: int = 7,
     ) -> None:
-        self.scene = scene or [None]
+        self.sensors = sensors
+        self.scene = [d if isinstance(d, tuple) else (d,) * sensors for d in scene or [None]]
         self.noise = noise
         self.loop = loop
         self.line_format = line_format
         self.random = random.Random(seed)
-        self.period_s = PING_PERIOD_S
+        self.ping_period_s = PING_PERIOD_S if sensors == 1 else PING_GAP_S * sensors
+        self.period_s = self.ping_period_s
         self.stalled_until = 0.0
         self.garbage = False
         self.spikes = False
@@ -54,7 +64,7 @@ class VirtualArduino(PtyDevice):
 
     def hold(self, distance: float | None) -> None:
         """From now on the sensor sees an object held at ``distance`` cm (None: nothing)."""
-        self.scene = [distance]
+        self.scene = [(distance,) * self.sensors]
         self.rewind()
 
     # faults, for tests
@@ -62,7 +72,7 @@ class VirtualArduino(PtyDevice):
         self.stalled_until = time.monotonic() + seconds
 
     def flood(self, factor: float = 10.0) -> None:
-        self.period_s = PING_PERIOD_S / factor
+        self.period_s = self.ping_period_s / factor
 
     def unplug(self) -> None:
         with self._lock:
@@ -72,7 +82,7 @@ class VirtualArduino(PtyDevice):
         with self._lock:
             self.pty.open()
 
-    def distance_now(self) -> float | None:
+    def distances_now(self) -> Distances:
         index = int((time.monotonic() - self._start) * FPS)
         if self.loop:
             index %= len(self.scene)
@@ -85,8 +95,19 @@ class VirtualArduino(PtyDevice):
                 bytes(self.random.getrandbits(8) for _ in range(self.random.randint(1, 30))) + b"\n"
             )
         if self.spikes:
-            return f"{self.random.uniform(3200, 3500):.1f}\n".encode()
-        distance = self.distance_now()
+            return (
+                ",".join(
+                    f"{self.random.uniform(3200, 3500):.1f}" for _ in range(self.sensors)
+                ).encode()
+                + b"\n"
+            )
+        texts = [self._value(distance) for distance in self.distances_now()]
+        kept = [text for text in texts if text is not None]
+        return (",".join(kept) + "\r\n").encode() if len(kept) == len(texts) else None
+
+    def _value(self, distance: float | None) -> str | None:
+        """One sensor's value as the sketch prints it, with noise if asked for; None: the
+        line is lost (3 % of the values, so of the lines with one sensor)."""
         if self.noise:
             roll = self.random.random()
             if roll < 0.03:
@@ -99,8 +120,7 @@ class VirtualArduino(PtyDevice):
                 distance = self.random.uniform(3200, 3500)
             elif distance is not None:
                 distance = max(0.0, distance + self.random.gauss(0, 0.4))
-        text = "none" if distance is None else self.line_format.format(distance)
-        return (text + "\r\n").encode()
+        return "none" if distance is None else self.line_format.format(distance)
 
     def _serve(self) -> None:
         next_ping = time.monotonic()

@@ -1,0 +1,43 @@
+"""s_t = n_t + c*s_{t-1} over a block, bit for bit as the frame-by-frame loop gives it.
+
+A compiled linear filter (``scipy.signal.lfilter``) computes the same values, but importing
+scipy.signal takes 0.6-0.9 s, more than this recurrence costs a whole 1M-frame replay;
+and no vector formula (powers of c, prefix sums) rounds as the loop does. What makes a
+log cheap is that most of its frames are outside the personal space, where n is 0: there
+s_t = 0 + c*s_{t-1}, a running product that ``np.multiply.accumulate`` computes with the
+very same multiplications. Only the frames with some dislike go through the loop.
+"""
+
+from __future__ import annotations
+
+from itertools import accumulate
+
+import numpy as np
+
+MIN_RUN = 32  # shorter runs of n = 0 stay in the loop: a run costs a few numpy calls
+
+
+def decayed_sum(n: np.ndarray, decay: float, initial: float) -> np.ndarray:
+    """s for each n, from s = ``initial`` before the first: exactly the values of
+    ``list(accumulate(n, lambda s, x: x + decay * s, initial=initial))[1:]``."""
+    values = np.asarray(n, dtype=float)
+    out = np.empty(len(values))
+    idle = np.zeros(len(values) + 2, dtype=np.int8)
+    idle[1:-1] = (values == 0.0) & ~np.signbit(values)  # +0.0 only: 0.0 + y is y
+    edges = np.flatnonzero(np.diff(idle)).reshape(-1, 2)
+    runs = edges[edges[:, 1] - edges[:, 0] >= MIN_RUN].tolist()
+    s, at = initial, 0
+    for start, stop in [*runs, [len(values), len(values)]]:
+        if start > at:  # frames with some dislike (and short pauses): the loop itself
+            part = list(
+                accumulate(values[at:start].tolist(), lambda s, x: x + decay * s, initial=s)
+            )
+            out[at:start] = part[1:]
+            s = part[-1]
+        if stop > start:  # 0.0 + c*s: the product, and + 0.0 as the loop adds it (-0.0 -> 0.0)
+            factors = np.full(stop - start, decay)
+            factors[0] = decay * s
+            out[start:stop] = np.multiply.accumulate(factors) + 0.0
+            s = float(out[stop - 1])
+        at = stop
+    return out
