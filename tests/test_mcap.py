@@ -1,6 +1,7 @@
 """`avoidctl export LOG --format mcap`: the frame log as ROS 2 messages in an MCAP file,
-read back with the MCAP reader and decoded with mcap-ros2-support's decoder, message by
-message against the log; and `--format csv`, the log as read."""
+read back with the MCAP reader and decoded with mcap-ros2-support's decoder (against the
+schemas the file holds), message by message against the log, in Jazzy's layouts and in
+Humble's; and `--format csv`, the log as read."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ pytest.importorskip("mcap_ros2")
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from avoidctl.analysis.mcap_export import TOPICS, FrameValues, messages
+from avoidctl.analysis.mcap_export import DISTROS, FrameValues, messages
 from conftest import EXAMPLES, run_cli
 from harness import rows
 
@@ -87,17 +88,43 @@ def _check(frames: list[dict[str, str]], by_topic: dict[str, Any], start_ns: int
                 assert list(decoded.position) == [math.radians(x) for x in degrees]
 
 
-def test_mcap_holds_every_frame_of_a_replay(tmp_path: Path, frame_log: Path) -> None:
+@pytest.mark.parametrize(
+    ("args", "ros_distro", "variance"),
+    [
+        ([], None, True),  # Jazzy's layouts by default
+        (["--ros2-distro", "humble"], "jazzy", False),  # the option over the environment
+        ([], "iron", False),  # a sourced ROS 2's ROS_DISTRO
+    ],
+    ids=["default", "option", "ROS_DISTRO"],
+)
+def test_mcap_holds_every_frame_of_a_replay(
+    tmp_path: Path,
+    frame_log: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    args: list[str],
+    ros_distro: str | None,
+    variance: bool,
+) -> None:
+    if ros_distro is None:
+        monkeypatch.delenv("ROS_DISTRO", raising=False)
+    else:
+        monkeypatch.setenv("ROS_DISTRO", ros_distro)
     out = tmp_path / "run.mcap"
-    done = run_cli("export", str(frame_log), "--format", "mcap", "--out", str(out))
+    done = run_cli("export", str(frame_log), "--format", "mcap", "--out", str(out), *args)
     assert done.returncode == 0, done.stderr
     frames = rows(frame_log)
     assert f"{len(frames)} frames" in done.stdout
     by_topic = _decoded(out)
     _check(frames, by_topic, start_ns=0)  # a replay's log has no wall-clock time
     assert {r["phase"] for r in frames} >= {"idle", "endurance", "avoidance"}
-    first = by_topic["/avoidctl/range"][0][3]
+    schema, _channel, _message, first = by_topic["/avoidctl/range"][0]
     assert (first.min_range, first.max_range) == (np.float32(0.02), np.float32(4.5))
+    # the Range schema the file holds, and so each message decoded by it, has variance
+    # only in Jazzy's layout; Humble's CDR is 4 bytes shorter (52: the encapsulation, the
+    # stamp, "avoidctl_sensor", radiation_type padded to 4, four float32)
+    assert (b"float32 variance\n" in schema.data) is variance
+    assert all(hasattr(e[3], "variance") is variance for e in by_topic["/avoidctl/range"])
+    assert {len(e[2].data) for e in by_topic["/avoidctl/range"]} == {56 if variance else 52}
     assert not list(tmp_path.glob("*.partial"))
 
 
@@ -122,18 +149,23 @@ def test_dds_types_encode_as_the_ros2msg_schemas() -> None:
     pytest.importorskip("cyclonedds")
     from mcap_ros2._dynamic import serialize_dynamic
 
-    from avoidctl.devices.ros2.messages import BY_ROS_TYPE, from_dict
+    from avoidctl.devices.ros2.messages import from_dict, ros_types
 
     values = FrameValues(
         1_797_280_945_123_456_789, 31.5, 1.25, 0.5, "endurance", (1, -2, 3, 4, 5, 6)
     )
-    for topic, message in messages(values, (2.0, 450.0)).items():
-        encoded = serialize_dynamic(topic.type, topic.definition)[topic.type](message)
-        assert bytes(encoded) == from_dict(BY_ROS_TYPE[topic.type], message).serialize()
-    assert {t.name for t in TOPICS} == set(TYPES)
+    for distro in (DISTROS["humble"], DISTROS["jazzy"]):
+        kinds = ros_types(distro)
+        for topic, message in messages(values, (2.0, 450.0), distro).items():
+            encoded = serialize_dynamic(topic.type, topic.definition)[topic.type](message)
+            assert bytes(encoded) == from_dict(kinds[topic.type], message).serialize()
+        assert {t.name for t in distro.topics} == set(TYPES)
 
 
-def test_csv_export_is_the_log_as_read(tmp_path: Path, frame_log: Path) -> None:
+def test_csv_export_is_the_log_as_read(
+    tmp_path: Path, frame_log: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("ROS_DISTRO", "noetic")  # a ROS 1 release: no matter to a CSV
     out = tmp_path / "copy.csv"
     done = run_cli("export", str(frame_log), "--format", "csv", "--out", str(out))
     assert done.returncode == 0, done.stderr
@@ -167,6 +199,13 @@ def test_export_mistakes_are_named(tmp_path: Path, frame_log: Path) -> None:
     done = run_cli("export", str(tmp_path / "none.csv"), "--out", str(out))
     assert done.returncode == 2 and "no such file" in done.stderr
     assert "Traceback" not in done.stderr
+    done = run_cli("export", str(frame_log), "--out", str(out), "--ros2-distro", "hydrogen")
+    assert done.returncode == 2 and "--ros2-distro: 'hydrogen' is not a ROS 2" in done.stderr
+    assert "humble" in done.stderr and "jazzy" in done.stderr
+    csv_out = ["--format", "csv", "--out", str(tmp_path / "out.csv")]
+    done = run_cli("export", str(frame_log), *csv_out, "--ros2-distro", "humble")
+    assert done.returncode == 2 and "--ros2-distro is for --format mcap" in done.stderr
+    assert not out.exists() and not (tmp_path / "out.csv").exists()
 
 
 def test_without_mcap_it_says_what_to_install(tmp_path: Path, frame_log: Path) -> None:

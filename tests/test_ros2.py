@@ -1,7 +1,8 @@
 """ROS 2 over DDS, on the loopback with the real cyclonedds: a participant in the test
 publishes sensor_msgs/Range into `avoidctl run --sensor ros2:/hand_range --ros2` (a real
 process, the virtual myCobot) and subscribes to what it publishes, by ROS 2's DDS names,
-checking every message against the frame log.
+checking every message against the frame log; as a Jazzy node, and as a Humble node
+(Range without variance) with `--ros2-distro humble`.
 
 DDS here runs on the loopback only, without multicast (CYCLONEDDS_URI below), so the
 tests need no network and never meet another machine's participants; each test has its
@@ -11,6 +12,7 @@ own domain id, so tests running side by side never meet each other's either.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 import os
 import subprocess
@@ -90,15 +92,47 @@ def test_range_messages_as_readings() -> None:
     assert (stats.lines, stats.readings, stats.no_echo) == (10, 3, 7)
 
 
+def test_a_range_source_reads_its_releases_layout_only(domain: int) -> None:
+    """A Humble node's Range (no variance) and a Jazzy node's on one topic: the source of
+    each release reads its own and nothing of the other's (DDS does not match them)."""
+    from avoidctl.analysis.mcap_export import DISTROS
+    from avoidctl.devices.ros2.source import Ros2Range
+
+    dds = participant(domain)
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    sent = {"humble": (msg.RangeWithoutVariance, 0.3), "jazzy": (msg.Range, 0.6)}
+    writers = [
+        (DataWriter(dds, Topic(dds, "rt/hand_range", kind), qos=qos), kind(range=m, max_range=4))
+        for kind, m in sent.values()
+    ]
+    sources = {name: Ros2Range("ros2:/hand_range", domain, DISTROS[name]) for name in sent}
+    read: dict[str, set[float | None]] = {name: set() for name in sent}
+    for source in sources.values():
+        source.open()
+    for _ in range(20):
+        for writer, message in writers:
+            writer.write(message)
+        time.sleep(0.05)
+        for name, source in sources.items():
+            read[name].add(source.read())
+    assert read["humble"] - {None} == {float(np.float32(0.3)) * 100}
+    assert read["jazzy"] - {None} == {float(np.float32(0.6)) * 100}
+
+
 def _publish_hand(
-    writer: DataWriter[msg.Range], proc: subprocess.Popen[str], readers: dict[str, Any], log: Path
+    writer: DataWriter[Any],
+    range_kind: type[msg.AnyRange],
+    proc: subprocess.Popen[str],
+    readers: dict[str, Any],
+    log: Path,
 ) -> dict[str, list[Any]]:
-    """Range at 20 Hz until the run ends: the hand at 0.3 m until 20 frames are logged,
-    then NaN (no reading); and what the run publishes, taken as it comes."""
+    """Range (of ``range_kind``'s layout) at 20 Hz until the run ends: the hand at 0.3 m until
+    20 frames are logged, then NaN (no reading); and what the run publishes, taken as it
+    comes."""
     got: dict[str, list[Any]] = {name: [] for name in readers}
     while proc.poll() is None:
         metres = 0.3 if len(rows(log)) < 20 else math.nan
-        writer.write(msg.Range(min_range=0.02, max_range=4.0, range=metres))
+        writer.write(range_kind(min_range=0.02, max_range=4.0, range=metres))
         for name, (reader, kind) in readers.items():
             got[name] += _taken(reader, kind)
         time.sleep(0.05)
@@ -115,12 +149,29 @@ def cobot() -> Iterator[VirtualMyCobot]:
         yield device
 
 
+@pytest.mark.parametrize(
+    ("distro", "args", "range_kind"),
+    [
+        ("jazzy", [], msg.Range),  # the default, ROS_DISTRO unset
+        ("humble", ["--ros2-distro", "Humble"], msg.RangeWithoutVariance),
+    ],
+    ids=["jazzy", "humble"],
+)
 def test_run_from_a_range_topic_publishes_every_frame(
-    tmp_path: Path, domain: int, cobot: VirtualMyCobot
+    tmp_path: Path,
+    domain: int,
+    cobot: VirtualMyCobot,
+    monkeypatch: pytest.MonkeyPatch,
+    distro: str,
+    args: list[str],
+    range_kind: type[msg.AnyRange],
 ) -> None:
+    """Peers of the run's release: the test's Range publisher and subscribers have its
+    layout, and would read nothing of a run in the other's (see below)."""
+    monkeypatch.delenv("ROS_DISTRO", raising=False)
     log = tmp_path / "run.csv"
     kinds = {
-        "rt/avoidctl/range": msg.Range,
+        "rt/avoidctl/range": range_kind,
         "rt/avoidctl/dislike": msg.Float64,
         "rt/avoidctl/momentary": msg.Float64,
         "rt/avoidctl/phase": msg.String,
@@ -129,11 +180,12 @@ def test_run_from_a_range_topic_publishes_every_frame(
     readers = {name: (_reader(domain, name, kind), kind) for name, kind in kinds.items()}
     dds = participant(domain)
     qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
-    writer = DataWriter(dds, Topic(dds, "rt/hand_range", msg.Range), qos=qos)
+    writer = DataWriter(dds, Topic(dds, "rt/hand_range", range_kind), qos=qos)
     proc = start_run(
         "ros2:/hand_range",
         cobot.path,
         log,
+        *args,
         "--ros2",
         "--ros2-domain",
         str(domain),
@@ -142,7 +194,7 @@ def test_run_from_a_range_topic_publishes_every_frame(
         "--set",
         "missing_reading.hold_s=0.3",
     )
-    got = _publish_hand(writer, proc, readers, log)
+    got = _publish_hand(writer, range_kind, proc, readers, log)
     code, _out, err = finish(proc)
     assert code == 0, err
     assert_arm_safe(cobot)
@@ -185,6 +237,7 @@ def test_run_from_a_range_topic_publishes_every_frame(
     for stamp, t in zip(stamps, times, strict=True):
         assert stamp - stamps[0] == pytest.approx(t - times[0], abs=1e-6)
     assert abs(stamps[0] - time.time()) < 60
+    assert json.loads(log.with_suffix(".json").read_text())["ros2_distro"] == distro
     # and the log replays as it ran
     replayed = tmp_path / "replayed.csv"
     done = run_cli("replay", str(log), "-r", "friend", "-d", "high", "--out", str(replayed))
@@ -199,6 +252,8 @@ def test_run_from_a_range_topic_publishes_every_frame(
         (["--sensor", "ros2:/9lives"], {}, "--sensor"),
         (["--sensor", "ros2:/hand_range"], {"ROS_DOMAIN_ID": "many"}, "ROS_DOMAIN_ID"),
         (["--sensor", "ros2:/hand_range", "--ros2-domain", "300"], {}, "--ros2-domain"),
+        (["--sensor", "ros2:/hand_range", "--ros2-distro", "hydrogen"], {}, "--ros2-distro"),
+        (["--sensor", "loop://", "--ros2"], {"ROS_DISTRO": "noetic"}, "ROS_DISTRO"),
     ],
 )
 def test_ros2_mistakes_are_named(

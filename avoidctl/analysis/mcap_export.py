@@ -6,6 +6,10 @@ the same names, types and values.
 The MCAP file is written by mcap-ros2-support from these definitions (CDR, as a ROS 2
 node writes it; no DDS needed): ``ros2 bag play``, Foxglove and PlotJuggler open it. Each
 message's log and publish time is its frame's time.
+
+The layouts are a ROS 2 release's (``Distro``): sensor_msgs/Range gained ``float32
+variance`` in Jazzy (ros2/common_interfaces#181): a Jazzy node does not read a Humble
+node's Range (4 bytes short), and a Humble node need not read a Jazzy node's.
 """
 
 from __future__ import annotations
@@ -43,15 +47,14 @@ class Topic:
     definition: str  # its ros2msg text
 
 
-RANGE = Topic(
-    "/avoidctl/range",
-    "sensor_msgs/msg/Range",
-    _with_header(
-        "uint8 ULTRASOUND=0\nuint8 INFRARED=1\nstd_msgs/Header header\nuint8 radiation_type\n"
-        "float32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\n"
-        "float32 variance\n"
-    ),
+_RANGE = (
+    "uint8 ULTRASOUND=0\nuint8 INFRARED=1\nstd_msgs/Header header\nuint8 radiation_type\n"
+    "float32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\n"
 )
+RANGE = Topic(
+    "/avoidctl/range", "sensor_msgs/msg/Range", _with_header(_RANGE + "float32 variance\n")
+)
+RANGE_WITHOUT_VARIANCE = Topic(RANGE.name, RANGE.type, _with_header(_RANGE))  # Humble's, Iron's
 DISLIKE = Topic("/avoidctl/dislike", "std_msgs/msg/Float64", "float64 data\n")
 MOMENTARY = Topic("/avoidctl/momentary", "std_msgs/msg/Float64", "float64 data\n")
 PHASE = Topic("/avoidctl/phase", "std_msgs/msg/String", "string data\n")
@@ -63,7 +66,54 @@ JOINT_TARGETS = Topic(
         "float64[] effort\n"
     ),
 )
-TOPICS = (RANGE, DISLIKE, MOMENTARY, PHASE, JOINT_TARGETS)
+
+
+@dataclass(frozen=True, slots=True)
+class Distro:
+    """A ROS 2 release, as far as the messages avoidctl reads and writes differ between
+    releases: a run and an export use the layouts of the peers' release."""
+
+    name: str
+    range_variance: bool  # sensor_msgs/Range has ``variance`` (Jazzy and later)
+
+    @property
+    def range_topic(self) -> Topic:
+        return RANGE if self.range_variance else RANGE_WITHOUT_VARIANCE
+
+    @property
+    def topics(self) -> tuple[Topic, ...]:
+        """What a run publishes with ``--ros2`` and an MCAP file holds."""
+        return (self.range_topic, DISLIKE, MOMENTARY, PHASE, JOINT_TARGETS)
+
+
+DISTROS = {
+    **{name: Distro(name, range_variance=False) for name in ("foxy", "galactic", "humble", "iron")},
+    **{
+        name: Distro(name, range_variance=True)
+        for name in ("jazzy", "kilted", "lyrical", "rolling")
+    },
+}
+
+
+def ros2_distro(given: str | None) -> Distro:
+    """The release of ``--ros2-distro`` (in any case), else of ``ROS_DISTRO`` (a sourced
+    ROS 2 sets it), else Jazzy; a name not known is the user's error."""
+    if given is not None:
+        where, name = "--ros2-distro", given
+    else:
+        where, name = "ROS_DISTRO", os.environ.get("ROS_DISTRO", "").strip() or "jazzy"
+    distro = DISTROS.get(name.casefold())
+    if distro is None:
+        raise InputError(
+            Problem(
+                f"{name!r} is not a ROS 2 release avoidctl knows: one of {', '.join(DISTROS)} "
+                "(a later release has Jazzy's layouts: --ros2-distro jazzy)",
+                field=where,
+            )
+        )
+    return distro
+
+
 # The myCobot 280's joints as its URDF (elephantrobotics' mycobot_description) names them.
 JOINT_NAMES = (
     "joint2_to_joint1",
@@ -90,22 +140,26 @@ class FrameValues:
     targets_deg: tuple[float, ...]
 
 
-def messages(values: FrameValues, clamp_cm: tuple[float, float]) -> dict[Topic, dict[str, Any]]:
-    """A frame's messages, each as nested dicts of its fields. The Range's limits are the
-    profile's clamp, so a distance the model reads as nobody there (``above_max_cm``) is
-    out of range, as ROS 2 consumers read it."""
+def messages(
+    values: FrameValues, clamp_cm: tuple[float, float], distro: Distro
+) -> dict[Topic, dict[str, Any]]:
+    """A frame's messages in ``distro``'s layouts, each as nested dicts of its fields. The
+    Range's limits are the profile's clamp, so a distance the model reads as nobody there
+    (``above_max_cm``) is out of range, as ROS 2 consumers read it."""
     sec, nanosec = divmod(values.stamp_ns, 1_000_000_000)
     stamp = {"sec": sec, "nanosec": nanosec}
+    reading = {
+        "header": {"stamp": stamp, "frame_id": SENSOR_FRAME_ID},
+        "radiation_type": 0,  # ULTRASOUND
+        "field_of_view": HC_SR04_FIELD_OF_VIEW_RAD,
+        "min_range": clamp_cm[0] / 100,
+        "max_range": clamp_cm[1] / 100,
+        "range": values.distance_cm / 100,
+    }
+    if distro.range_variance:
+        reading["variance"] = 0.0  # not known
     return {
-        RANGE: {
-            "header": {"stamp": stamp, "frame_id": SENSOR_FRAME_ID},
-            "radiation_type": 0,  # ULTRASOUND
-            "field_of_view": HC_SR04_FIELD_OF_VIEW_RAD,
-            "min_range": clamp_cm[0] / 100,
-            "max_range": clamp_cm[1] / 100,
-            "range": values.distance_cm / 100,
-            "variance": 0.0,  # not known
-        },
+        distro.range_topic: reading,
         DISLIKE: {"data": values.s},
         MOMENTARY: {"data": values.n},
         PHASE: {"data": values.phase},
@@ -227,8 +281,8 @@ def _output(out: Path) -> Iterator[BinaryIO]:
         os.replace(writing, out)
 
 
-def write_mcap(log: Path, out: Path) -> int:
-    """The log as an MCAP file at ``out``; the number of frames."""
+def write_mcap(log: Path, out: Path, distro: Distro) -> int:
+    """The log as an MCAP file at ``out``, in ``distro``'s layouts; the number of frames."""
     try:
         from mcap_ros2.writer import Writer
     except ImportError:
@@ -240,9 +294,9 @@ def write_mcap(log: Path, out: Path) -> int:
     frames = 0
     with _output(out) as handle:
         writer = Writer(handle)
-        schemas = {t: writer.register_msgdef(t.type, t.definition) for t in TOPICS}
+        schemas = {t: writer.register_msgdef(t.type, t.definition) for t in distro.topics}
         for values in frame_values(log, clock):
-            for topic, message in messages(values, clock.clamp_cm).items():
+            for topic, message in messages(values, clock.clamp_cm, distro).items():
                 writer.write_message(
                     topic.name,
                     schemas[topic],

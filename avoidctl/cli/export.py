@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from avoidctl.cli.options import choice_option
+from avoidctl.cli.options import choice_option, usage_error
 
 
 class Format(StrEnum):
@@ -28,6 +28,16 @@ def export(
             "time; csv: the frame log's columns as read.",
         ),
     ] = Format.mcap,
+    ros2_distro: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-distro",
+            metavar="NAME",
+            help="With mcap: the ROS 2 release whose layouts the file has (sensor_msgs/Range: "
+            "humble and iron without variance; jazzy, kilted, lyrical, rolling with it); "
+            "default ROS_DISTRO, or jazzy.",
+        ),
+    ] = None,
 ) -> None:
     """Export a frame log: MCAP (ros2 bag play, Foxglove, PlotJuggler) or CSV.
 
@@ -40,7 +50,11 @@ def export(
     from avoidctl.analysis import mcap_export
     from avoidctl.errors import check_output_path
 
+    if format_ is Format.csv and ros2_distro is not None:
+        raise usage_error("--ros2-distro is for --format mcap; a CSV has no ROS 2 layout")
     check_output_path(out, "--out", not_same_as=log)
-    write = mcap_export.write_mcap if format_ is Format.mcap else mcap_export.write_csv
-    frames = write(log, out)
+    if format_ is Format.mcap:
+        frames = mcap_export.write_mcap(log, out, mcap_export.ros2_distro(ros2_distro))
+    else:
+        frames = mcap_export.write_csv(log, out)
     print(f"{out}: {frames} frames as {format_.value}")

@@ -115,6 +115,16 @@ def run(
             help="ROS 2 domain id of --ros2 and --sensor ros2:...; default ROS_DOMAIN_ID, or 0.",
         ),
     ] = None,
+    ros2_distro: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-distro",
+            metavar="NAME",
+            help="ROS 2 release of the nodes that --ros2 and --sensor ros2:... meet, whose "
+            "sensor_msgs/Range layout they use: humble or iron (without variance), jazzy, "
+            "kilted, lyrical or rolling (with it); default ROS_DISTRO, or jazzy.",
+        ),
+    ] = None,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -150,6 +160,7 @@ def run(
         realtime=realtime,
         ros2=ros2,
         ros2_domain=ros2_domain,
+        ros2_distro=ros2_distro,
         audience=count,
         audience_topic=topic,
         person=person,

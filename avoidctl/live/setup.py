@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from avoidctl.analysis.mcap_export import Distro, ros2_distro
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
@@ -51,6 +52,7 @@ class RunOptions:
     sidecar: dict[str, Any] = field(default_factory=dict)  # more fields for it (a study's)
     ros2: bool = False  # publish each frame on ROS 2 topics (avoidctl.devices.ros2.sink)
     ros2_domain: int | None = None  # None: ROS_DOMAIN_ID, else 0
+    ros2_distro: str | None = None  # the peers' ROS 2 release; None: ROS_DISTRO, else jazzy
 
 
 def calibrated(
@@ -104,7 +106,7 @@ def open_sensor(
         why = "a ROS 2 topic gives one reading a frame; the profile's sensors section is for "
         raise InputError(Problem(why + "an Arduino with several sensors", field="--sensor"))
     if is_ros2(port):
-        sensor = Ros2Range(port, domain_id(options.ros2_domain))
+        sensor = Ros2Range(port, domain_id(options.ros2_domain), distro_of(options))
     else:
         sensor = Sensor(port, options.sensor_baud, fusion)
         sensor.serial_number = serial_number
@@ -117,7 +119,16 @@ def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:
     if not options.ros2:
         return None
     params = pipeline.params
-    return Ros2FrameSink(domain_id(options.ros2_domain), (params.min_cm, params.max_cm))
+    clamp_cm = (params.min_cm, params.max_cm)
+    return Ros2FrameSink(domain_id(options.ros2_domain), clamp_cm, distro_of(options))
+
+
+def distro_of(options: RunOptions) -> Distro:
+    """The ROS 2 release whose layouts the run's Range messages have, noted for the sidecar
+    (written once the sensor and sink are open): a log says what its peers could read."""
+    distro = ros2_distro(options.ros2_distro)
+    options.sidecar["ros2_distro"] = distro.name
+    return distro
 
 
 def open_audience(options: RunOptions) -> Ros2Audience | None:

@@ -3,8 +3,8 @@
 and writes them as its own. Field for field these are the ros2msg definitions of
 ``avoidctl.analysis.mcap_export`` (the tests check that both encode to the same bytes).
 
-Range is the layout of ROS 2 Jazzy and later, with ``variance`` last; Humble's and Iron's
-Range has no ``variance``.
+Range comes in two layouts, one DDS type name: Jazzy's and later, with ``variance`` last,
+and Humble's and Iron's without it; ``ros_types`` gives a release's.
 """
 
 import dataclasses
@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32
+
+from avoidctl.analysis.mcap_export import Distro
 
 if TYPE_CHECKING:  # what the sequences hold, for mypy (cyclonedds types them loosely)
     Strings = list[str]
@@ -47,6 +49,21 @@ class Range(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
 
 
 @dataclass
+class RangeWithoutVariance(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
+    """Range as ROS 2 Humble and Iron have it."""
+
+    header: Header = field(default_factory=Header)
+    radiation_type: uint8 = 0
+    field_of_view: float32 = 0.0
+    min_range: float32 = 0.0
+    max_range: float32 = 0.0
+    range: float32 = 0.0
+
+
+AnyRange = Range | RangeWithoutVariance
+
+
+@dataclass
 class Float64(IdlStruct, typename="std_msgs::msg::dds_::Float64_"):
     data: float64 = 0.0
 
@@ -70,13 +87,21 @@ class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
     effort: Doubles = field(default_factory=list)
 
 
-BY_ROS_TYPE: dict[str, type[IdlStruct]] = {
-    "sensor_msgs/msg/Range": Range,
-    "std_msgs/msg/Float64": Float64,
-    "std_msgs/msg/String": String,
-    "std_msgs/msg/UInt8": UInt8,
-    "sensor_msgs/msg/JointState": JointState,
-}
+def range_type(distro: Distro) -> type[AnyRange]:
+    """sensor_msgs/Range in ``distro``'s layout."""
+    return Range if distro.range_variance else RangeWithoutVariance
+
+
+def ros_types(distro: Distro) -> dict[str, type[IdlStruct]]:
+    """The DDS type of each ROS 2 type avoidctl reads or writes, in ``distro``'s layouts."""
+    return {
+        "sensor_msgs/msg/Range": range_type(distro),
+        "std_msgs/msg/Float64": Float64,
+        "std_msgs/msg/String": String,
+        "std_msgs/msg/UInt8": UInt8,
+        "sensor_msgs/msg/JointState": JointState,
+    }
+
 
 M = TypeVar("M", bound=IdlStruct)
 

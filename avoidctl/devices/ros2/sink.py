@@ -1,14 +1,14 @@
 """``avoidctl run --ros2``: each frame published on ROS 2 topics once it is in the log,
 the names, types and values an MCAP export of the log has (avoidctl.analysis.mcap_export
-maps a frame to its messages for both). Stamps are the frame's measured start on the
-wall clock."""
+maps a frame to its messages for both), in the layouts of the run's ROS 2 release. Stamps
+are the frame's measured start on the wall clock."""
 
 from __future__ import annotations
 
 import time
 from typing import Any
 
-from avoidctl.analysis.mcap_export import TOPICS, FrameValues, messages
+from avoidctl.analysis.mcap_export import Distro, FrameValues, messages
 from avoidctl.devices.ros2.dds import Publisher, require_cyclonedds
 from avoidctl.step.envelope import Command
 from avoidctl.step.model import Frame
@@ -21,22 +21,25 @@ def unix_offset_s() -> float:
 
 
 class Ros2FrameSink:
-    """A publisher per topic, on one domain."""
+    """A publisher per topic, on one domain, in ``distro``'s layouts."""
 
-    def __init__(self, domain: int, clamp_cm: tuple[float, float]) -> None:
+    def __init__(self, domain: int, clamp_cm: tuple[float, float], distro: Distro) -> None:
         require_cyclonedds()
-        from avoidctl.devices.ros2.messages import BY_ROS_TYPE
+        from avoidctl.devices.ros2.messages import ros_types
 
         self.clamp_cm = clamp_cm
+        self.distro = distro
         self.offset_s = unix_offset_s()
+        self._types = ros_types(distro)
         self._publishers: dict[str, Publisher[Any]] = {
-            topic.name: Publisher(domain, topic.name, BY_ROS_TYPE[topic.type]) for topic in TOPICS
+            topic.name: Publisher(domain, topic.name, self._types[topic.type])
+            for topic in distro.topics
         }
 
     def publish(self, started_at: float, frame: Frame, command: Command) -> None:
         """The frame that started at ``started_at`` (monotonic seconds), and the targets
         sent to the arm for it."""
-        from avoidctl.devices.ros2.messages import BY_ROS_TYPE, from_dict
+        from avoidctl.devices.ros2.messages import from_dict
 
         values = FrameValues(
             round((started_at + self.offset_s) * 1e9),
@@ -46,5 +49,5 @@ class Ros2FrameSink:
             frame.phase.value,
             tuple(command.target),
         )
-        for topic, fields in messages(values, self.clamp_cm).items():
-            self._publishers[topic.name].write(from_dict(BY_ROS_TYPE[topic.type], fields))
+        for topic, fields in messages(values, self.clamp_cm, self.distro).items():
+            self._publishers[topic.name].write(from_dict(self._types[topic.type], fields))

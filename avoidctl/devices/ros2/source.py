@@ -7,7 +7,9 @@ a missing reading, which the profile's ``missing_reading`` policy holds for ``ho
 and then reads as nobody there: a reading older than ``hold_s`` counts as missing, the
 frame log records the frames that really had one, and the run replays exactly.
 A ``range`` outside [min_range, max_range], NaN or infinite (REP 117's "nothing in
-range") is a missing reading too, counted like the serial sensor's no-echo.
+range") is a missing reading too, counted like the serial sensor's no-echo. The Range
+read is in the layout of the run's ROS 2 release (``--ros2-distro``): a publisher of
+another release is not read at all.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from avoidctl.devices.ros2.dds import Subscription, require_cyclonedds, topic_na
 from avoidctl.devices.sensor import NO_ECHO, LineStats, NoEcho
 
 if TYPE_CHECKING:
-    from avoidctl.devices.ros2.messages import Range
+    from avoidctl.analysis.mcap_export import Distro
+    from avoidctl.devices.ros2.messages import AnyRange
 
 SCHEME = "ros2:"
 
@@ -30,7 +33,7 @@ def is_ros2(sensor: str | None) -> bool:
     return sensor is not None and sensor.startswith(SCHEME)
 
 
-def parse_range(message: Range) -> float | NoEcho:
+def parse_range(message: AnyRange) -> float | NoEcho:
     """The distance in cm, or NO_ECHO when the message says nothing is in range."""
     value = message.range
     if not math.isfinite(value) or not message.min_range <= value <= message.max_range:
@@ -45,7 +48,7 @@ class RangeReader:
 
     stats: LineStats = field(default_factory=LineStats)
 
-    def feed(self, messages: list[Range]) -> float | NoEcho | None:
+    def feed(self, messages: list[AnyRange]) -> float | NoEcho | None:
         """The newest message's reading, or None when none came."""
         value: float | NoEcho | None = None
         for message in messages:
@@ -59,21 +62,23 @@ class RangeReader:
 
 
 class Ros2Range:
-    """A sensor_msgs/Range topic on a ROS 2 domain as the run's sensor."""
+    """A sensor_msgs/Range topic on a ROS 2 domain, in ``distro``'s layout, as the run's
+    sensor."""
 
-    def __init__(self, sensor: str, domain: int) -> None:
+    def __init__(self, sensor: str, domain: int, distro: Distro) -> None:
         self.topic = topic_name(sensor.removeprefix(SCHEME), "--sensor")
         self.port = SCHEME + self.topic
         self.domain = domain
+        self.distro = distro
         self.serial_number: str | None = None
         self.reader = RangeReader()
-        self._subscription: Subscription[Range] | None = None
+        self._subscription: Subscription[AnyRange] | None = None
 
     def open(self) -> None:
         require_cyclonedds()
-        from avoidctl.devices.ros2.messages import Range
+        from avoidctl.devices.ros2.messages import range_type
 
-        self._subscription = Subscription(self.domain, self.topic, Range)
+        self._subscription = Subscription(self.domain, self.topic, range_type(self.distro))
 
     def read(self) -> float | None:
         """The newest reading since the last call, in cm, or None (none came, or it was
