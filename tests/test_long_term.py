@@ -87,8 +87,9 @@ def test_a_person_brings_their_strain_to_their_next_run(tmp_path: Path) -> None:
         log = tmp_path / f"run{k}.csv"
         with VirtualArduino(hand_at(NEAR_CM), noise=False) as sensor:  # no arm: not its test
             proc = start_run(sensor.path, "none", log, *sets, "--person", "P07", "--duration", "4")
-            code, _out, err = finish(proc)
+            code, out, err = finish(proc)
         assert code == 0, err
+        assert ("first run" if k == 1 else "starts from") in out  # the briefing says it
         logs.append(log)
     first, second = (_first_avoid(rows(log)) for log in logs)
     assert second < first

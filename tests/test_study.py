@@ -54,7 +54,9 @@ def test_template_runs_as_it_is_under_sim(tmp_path: Path) -> None:
     assert "Bartneck" in text and "Godspeed" in text
     schema = json.loads((study / "study.schema.json").read_text())
     assert "conditions" in schema["properties"]
-    table = run_cli("study", "plan", "pilot", "-n", "5", cwd=tmp_path).stdout.splitlines()
+    planned = run_cli("study", "plan", "pilot", "-n", "5", cwd=tmp_path)
+    assert "a multiple of 4 keeps it balanced" in planned.stderr  # 5 uses row 1 twice
+    table = planned.stdout.splitlines()
     assert table[0].split() == ["participant", "1", "2", "3", "4"]
     plan = {line.split()[0]: line.split()[1:] for line in table[1:]}
     assert sorted(plan["P02"]) == sorted(TEMPLATE_CONDITIONS)

@@ -11,6 +11,8 @@ import sys
 import threading
 from pathlib import Path
 
+import pytest
+
 from conftest import EXAMPLES, REPO, run_cli
 
 LOG = str(EXAMPLES / "friend_hand_stays.csv")
@@ -183,3 +185,41 @@ def test_out_to_a_path_that_is_not_a_file_writes_through_it(tmp_path: Path) -> N
     assert result.returncode == 0, result.stderr
     assert got and got[0].startswith("decay,log,") and got[0].count("\n") == 3
     assert fifo.is_fifo() and sorted(p.name for p in tmp_path.iterdir()) == ["rows"]
+
+
+@pytest.mark.parametrize(
+    "specs",
+    [
+        ["friend.tolerance=0.5:1.5:0.25", "decay=0.5,0.7,0.9"],
+        ["friend.speed_gain=0.5,1,2", "friend.personal_space_cm=40,76", "friend.approach_gain=0,1"],
+        ["stranger.tolerance=2,2.4", "relationships.friend.max_dislike=2,3", "idle_floor=0,0.1"],
+        ["friend.tolerance=0.5,1", "idle_floor=0.01,0.2"],  # both change one number: built
+    ],
+)
+def test_a_grid_holds_the_numbers_each_combination_built_alone_has(specs: list[str]) -> None:
+    """Merged from its values (or built, where merging is not exact), every combination's
+    numbers are those of its own profile built with its values as --set."""
+    from avoidctl.analysis.grid import build_grid, combinations, parse_param
+    from avoidctl.config.pipeline import Pipeline, load, with_overrides
+    from avoidctl.step.names import Dominance, RelationshipName
+
+    setup = load("default")
+    params = [parse_param(s) for s in specs]
+    grid = build_grid(setup, params, RelationshipName.friend, Dominance.high)
+    keys = [p.key for p in params]
+    for i, combo in enumerate(combinations(params)):
+        sets = [f"{k}={v}" for k, v in zip(keys, combo, strict=True)]
+        pipe = Pipeline.build(with_overrides(setup, sets), RelationshipName.friend, Dominance.high)
+        p, av = pipe.params, pipe.animator.avoidance
+        expected = {
+            "decay": p.decay, "tolerance": p.tolerance, "max_dislike": p.max_dislike,
+            "idle_floor": p.idle_floor, "speed_min": av.speed_min, "speed_max": av.speed_max,
+            "speed_gain": av.speed_gain, "speed_cap": av.speed_cap,
+            "total_s": av.curve.end_s + av.return_s, "approach_gain": p.approach_gain,
+        }  # fmt: skip
+        got = {name: float(grid.columns[name][i]) for name in expected if name in grid.columns}
+        assert got == {name: expected[name] for name in got}, sets
+        assert (grid.curves[grid.curve[i]].personal_space_cm, grid.curves[grid.curve[i]].b) == (
+            p.personal_space_cm,
+            p.b,
+        )

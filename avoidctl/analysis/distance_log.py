@@ -27,6 +27,7 @@ import numpy as np
 from avoidctl.analysis.frame_log import is_frame_log
 from avoidctl.config.csvfile import check_width, opened
 from avoidctl.errors import InputError, Problem
+from avoidctl.step.names import MAX_AUDIENCE
 
 _MAX_FIELD = 1 << 16
 
@@ -44,9 +45,6 @@ class Block:
     times_s: list[float] | None
     audience: np.ndarray | None = None
     each: np.ndarray | None = None
-
-
-MAX_AUDIENCE = 1000  # people watching: more is a typo, not a crowd
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,11 +1,12 @@
 """A sweep's grid: the values of each ``--param``, every combination of them checked as a
 profile before any frame is computed, and kept as columns of numbers, not as profiles.
 
-Each combination is built the ordinary way (overrides applied to the profile, validated,
-its Pipeline built), so its numbers are the very ones replay would use; only those numbers
-are kept (a few dozen bytes a combination), so a million combinations fit in memory. Each
-value is first tried on its own, so a value out of range is reported at once, before the
-slower pass over every combination that finds those invalid only together. The key
+Each value is first built on its own the ordinary way (overrides applied to the profile,
+validated, its Pipeline built), so a value out of range is reported at once. Each
+combination's numbers are then those replay would use: merged from its values' pipelines
+where that is exact, with the combinations invalid together found in one check
+(``grid_merge``), else built the ordinary way too. Only those numbers are kept (a few
+dozen bytes a combination), so a million combinations fit in memory. The key
 ``closeness`` is not a profile value but the relationship's place on the closeness scale
 (``avoidctl.config.closeness``): each combination's pipeline is built at it, as
 ``replay -r VALUE`` builds its own.
@@ -21,8 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from avoidctl.analysis.grid_merge import merged_combinations
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
+from avoidctl.step.animate import Avoidance
 from avoidctl.step.model import Params
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
@@ -187,9 +190,9 @@ def build_grid(
             )
         return pipe
 
-    for param in params:  # each value alone first: one out of range is said at once
-        for text in param.texts:
-            build([f"{param.key}={text}"])
+    # each value alone first: one out of range is said at once
+    singles = [[build([f"{param.key}={text}"]) for text in param.texts] for param in params]
+    built = _combinations_built(setup, params, singles, build)
     columns = {name: np.empty(count) for name in _COLUMNS}
     group = np.empty(count, dtype=np.intp)
     curve = np.empty(count, dtype=np.intp)
@@ -197,10 +200,7 @@ def build_grid(
     curves: dict[tuple[float, float, float], int] = {}
     group_params: list[Params] = []
     curve_params: list[Params] = []
-    keys = [p.key for p in params]
-    for i, combo in enumerate(combinations(params)):
-        pipe = build([f"{k}={v}" for k, v in zip(keys, combo, strict=True)])
-        p, av = pipe.params, pipe.animator.avoidance
+    for i, (p, av) in enumerate(built):
         for name, value in (
             ("decay", p.decay),
             ("tolerance", p.tolerance),
@@ -230,6 +230,37 @@ def build_grid(
     if progress is not None:
         progress(count % 1000)
     return Grid(list(params), count, columns, group, curve, group_params, curve_params)
+
+
+def _combinations_built(
+    setup: Setup,
+    params: Sequence[SweepParam],
+    singles: list[list[Pipeline]],
+    build: Callable[[list[str]], Pipeline],
+) -> Iterator[tuple[Params, Avoidance]]:
+    """Each combination's (Params, Avoidance): merged from its values' pipelines where
+    that is exact (``grid_merge``), with the combinations invalid together found by one
+    check; else each built the ordinary way."""
+    keys = [p.key for p in params]
+
+    def ordinary(combo: Sequence[str]) -> tuple[Params, Avoidance]:
+        pipe = build([f"{k}={v}" for k, v in zip(keys, combo, strict=True)])
+        return pipe.params, pipe.animator.avoidance
+
+    rels = setup.loaded.profile.relationships
+    merged = merged_combinations(
+        keys,
+        singles,
+        build([]),
+        [[float(text) for text in p.texts] for p in params],
+        lambda rel, name: float(getattr(rels.get(rel), name)),
+    )
+    if merged is None:
+        return map(ordinary, combinations(params))
+    each, first_bad = merged
+    if first_bad is not None:  # said as building it says it
+        ordinary(next(itertools.islice(combinations(params), first_bad, None)))
+    return each
 
 
 def _closeness(text: str) -> RelationshipChoice:

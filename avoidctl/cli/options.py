@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar, get_args
 import typer
 from typer.core import TyperArgument, TyperGroup, TyperOption
 
-from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
+from avoidctl.step.names import MAX_AUDIENCE, Dominance, RelationshipChoice, RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.config.library import Kind
@@ -166,7 +166,6 @@ SetOpt = Annotated[
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON for programs instead of tables.")]
-MAX_AUDIENCE = 99
 RunAudienceOpt = Annotated[
     str | None,
     typer.Option(

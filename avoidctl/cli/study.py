@@ -75,11 +75,19 @@ def study_plan(
 ) -> None:
     """Print each participant's order of conditions (P01, P02, ...), as `study run` will
     run them."""
-    from avoidctl.config.counterbalance import participant_ids
+    from avoidctl.config.counterbalance import participant_ids, williams_rows
     from avoidctl.config.study import load_study
 
     loaded = load_study(name, check_conditions=False)
     plan = {pid: [c.name for c in loaded.sequence(pid)] for pid in participant_ids(participants)}
+    square = len(williams_rows(len(loaded.study.conditions)))
+    if loaded.study.counterbalance == "latin_square" and participants % square:
+        print(
+            f"avoidctl: note: the balanced Latin square of {len(loaded.study.conditions)} "
+            f"conditions has {square} rows; with {participants} participants some rows are "
+            f"used more often than others: a multiple of {square} keeps it balanced",
+            file=sys.stderr,
+        )
     if as_json:
         rows = [{"id": pid, "order": order} for pid, order in plan.items()]
         print(json.dumps({"participants": rows}))

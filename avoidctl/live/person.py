@@ -24,6 +24,15 @@ class Memory:
         """The sidecar's ``person``: who, and the strain the run started from."""
         return {"id": self.person_id, "start_strain": self.start_strain}
 
+    def describe(self) -> str:
+        """A line for the briefing: whose strain this run starts from."""
+        if not self.seen_before:
+            return f"Person {self.person_id}: first run; the strain starts at 0."
+        return (
+            f"Person {self.person_id}: starts from {self.start_strain:.1f} s of strain "
+            "(their last run's, decayed for the time since)."
+        )
+
     def keep(self, end_strain: float) -> None:
         people.save(self.person_id, end_strain, self.half_life_s, datetime.now(UTC))
 

@@ -102,6 +102,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             if note is not None:
                 say(note)
         lines = briefing(pipeline, calibration)
+        lines += [] if memory is None else [memory.describe()]
         print("\n".join(lines), flush=True)
         record.write_sidecar(
             log=str(record.log),

@@ -56,6 +56,9 @@ class Dominance(StrEnum):
     high = "high"
 
 
+# People watching (honne and tatemae): more than this is a typo, not a crowd.
+MAX_AUDIENCE = 1000
+
 # Hall's proxemic zones, near and far bound in cm.
 HALL_ZONES_CM: dict[str, tuple[float, float]] = {
     "intimate": (0.0, 46.0),

@@ -1,0 +1,126 @@
+"""A sweep's combinations without a profile each, where that gives the very same numbers.
+
+Building a combination the ordinary way (overrides applied, the profile validated, its
+Pipeline built) costs far more than stepping it. For keys that each set only their own
+numbers of the step, and whose only check together with another key is a relationship's
+e_max > e_th, every combination is its values' single-value pipelines merged: the fields
+each value changes from the sweep's base are laid over the base, and the e_max > e_th
+rule is checked for all combinations at once. Anything else (another key, two keys that
+change one field, the closeness) is built the ordinary way. ``build_grid`` checks each
+value alone the ordinary way before either, so every value is validated as a profile.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.step.animate import Avoidance
+from avoidctl.step.model import Params
+from avoidctl.step.names import RelationshipName
+
+# a relationship's keys that touch nothing but their own numbers (amplitude_gain is not:
+# the motions' envelope check depends on the largest of them)
+LOCAL_KEYS = (
+    "tolerance",
+    "max_dislike",
+    "personal_space_cm",
+    "approach_gain",
+    "approach_ref_cm_s",
+    "speed_gain",
+    "decay",
+)
+
+PROFILE_KEYS = ("decay", "idle_floor")  # the profile's own, touching only their numbers
+# the Avoidance's numbers (its curve is the motion's: no local key changes it)
+AVOIDANCE_FIELDS = ("speed_min", "speed_max", "speed_gain", "speed_cap", "return_s")
+
+Built = tuple[Params, Avoidance]
+Target = tuple[RelationshipName | None, str]
+Delta = tuple[dict[str, Any], dict[str, Any]]  # the Params and Avoidance fields changed
+
+
+def local_key(key: str) -> Target | None:
+    """(relationship, field) of ``friend.tolerance`` or ``relationships.friend.tolerance``
+    when the field is one of LOCAL_KEYS, (None, key) for PROFILE_KEYS; else None."""
+    if key in PROFILE_KEYS:
+        return None, key
+    parts = key.split(".")
+    if parts[0] == "relationships":
+        parts = parts[1:]
+    if len(parts) != 2 or parts[0] not in RelationshipName.__members__:
+        return None
+    return (RelationshipName(parts[0]), parts[1]) if parts[1] in LOCAL_KEYS else None
+
+
+def _delta(base: Built, built: Built) -> Delta:
+    (p0, av0), (p1, av1) = base, built
+    params = {
+        f.name: getattr(p1, f.name)
+        for f in dataclasses.fields(p1)
+        if f.name != "avoidance_frames" and getattr(p1, f.name) != getattr(p0, f.name)
+    }
+    avoidance = {f: getattr(av1, f) for f in AVOIDANCE_FIELDS if getattr(av1, f) != getattr(av0, f)}
+    return params, avoidance
+
+
+def merged_combinations(
+    keys: Sequence[str],
+    singles: Sequence[Sequence[Pipeline]],
+    base: Pipeline,
+    values: Sequence[Sequence[float]],
+    base_values: Callable[[RelationshipName, str], float],
+) -> tuple[Iterator[Built], int | None] | None:
+    """Every combination's (Params, Avoidance), in ``combinations`` order, and the index
+    of the first combination that breaks e_max > e_th (None: none does); None when the
+    keys cannot be merged (then each combination is built the ordinary way)."""
+    targets = [local_key(key) for key in keys]
+    if any(t is None for t in targets) or len(set(targets)) != len(targets):
+        return None
+    start: Built = (base.params, base.animator.avoidance)
+    deltas = [[_delta(start, (s.params, s.animator.avoidance)) for s in each] for each in singles]
+    touched = [
+        {f for params, avoidance in each for f in [*params, *(f"av.{a}" for a in avoidance)]}
+        for each in deltas
+    ]
+    if sum(len(t) for t in touched) != len(set().union(*touched)):
+        return None  # two keys change one number: merging them would not be exact
+    first_bad = _first_invalid(targets, values, base_values)  # type: ignore[arg-type]
+    return _merged(start, deltas), first_bad
+
+
+def _merged(start: Built, deltas: list[list[Delta]]) -> Iterator[Built]:
+    base_params, base_avoidance = start
+    for combo in np.ndindex(*(len(each) for each in deltas)):
+        params: dict[str, Any] = {}
+        avoidance: dict[str, Any] = {}
+        for k, i in enumerate(combo):
+            params.update(deltas[k][i][0])
+            avoidance.update(deltas[k][i][1])
+        av = dataclasses.replace(base_avoidance, **avoidance) if avoidance else base_avoidance
+        p = dataclasses.replace(base_params, **params, avoidance_frames=av.frames)
+        yield p, av
+
+
+def _first_invalid(
+    targets: Sequence[Target],
+    values: Sequence[Sequence[float]],
+    base_values: Callable[[RelationshipName, str], float],
+) -> int | None:
+    """The first combination (in ``combinations`` order) with a relationship's swept
+    max_dislike not above its tolerance, by one vectorized check over the grid."""
+    shape = tuple(len(v) for v in values)
+    grids = np.meshgrid(*(np.asarray(v, dtype=float) for v in values), indexing="ij")
+    bad = np.zeros(shape, dtype=bool)
+    for rel in {r for r, _ in targets if r is not None}:
+        limits = {}
+        for name in ("tolerance", "max_dislike"):
+            at = [k for k, t in enumerate(targets) if t == (rel, name)]
+            limits[name] = grids[at[0]] if at else np.full(shape, base_values(rel, name))
+        bad |= limits["max_dislike"] <= limits["tolerance"]
+    flat = np.flatnonzero(bad.reshape(-1))
+    return int(flat[0]) if len(flat) else None
