@@ -187,7 +187,7 @@ def test_a_trial_run_but_not_answered_gets_only_its_questions(tmp_path: Path) ->
         devices = ("--sensor", sensor.path, "--arm", "none")
         # Enter starts the trial; then standard input ends before the questions
         done = run_cli("study", "run", str(study), "-P", "P01", *devices, stdin="\n")
-        assert done.returncode == 130 and "standard input is closed" in done.stdout
+        assert done.returncode == 2 and "standard input is closed" in done.stdout
         status = json.loads(run_cli("study", "status", str(study), "--json").stdout)
         assert status["participants"][0]["trials"] == ["unanswered"]
         again = ("--yes", "--answers", str(answers))

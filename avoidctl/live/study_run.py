@@ -38,6 +38,7 @@ from avoidctl.live.setup import RunOptions
 
 CONSENT_FILE = "consent.json"
 EXIT_STOPPED = 130
+EXIT_NO_INPUT = 2  # the waits need a terminal: a usage error, as for any missing input
 
 
 @dataclasses.dataclass
@@ -67,8 +68,9 @@ def run_participant(session: Session) -> int:
         return _session(session)
     except (KeyboardInterrupt, EOFError, _Stopped) as exc:
         code = exc.code if isinstance(exc, _Stopped) else EXIT_STOPPED
-        if isinstance(exc, EOFError):
-            _say("standard input is closed: nothing to wait on (--yes runs without waits)")
+        if isinstance(exc, EOFError):  # not a stop: nobody is there to answer (exit 2)
+            _say("\nstandard input is closed: nothing to wait on (--yes runs without waits)")
+            code = EXIT_NO_INPUT
         _say(f"\nstopped; `avoidctl study run` again continues with {session.participant}")
         return code
     finally:
