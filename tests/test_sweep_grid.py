@@ -188,22 +188,41 @@ def test_out_to_a_path_that_is_not_a_file_writes_through_it(tmp_path: Path) -> N
 
 
 @pytest.mark.parametrize(
-    "specs",
+    ("base", "specs"),
     [
-        ["friend.tolerance=0.5:1.5:0.25", "decay=0.5,0.7,0.9"],
-        ["friend.speed_gain=0.5,1,2", "friend.personal_space_cm=40,76", "friend.approach_gain=0,1"],
-        ["stranger.tolerance=2,2.4", "relationships.friend.max_dislike=2,3", "idle_floor=0,0.1"],
-        ["friend.tolerance=0.5,1", "idle_floor=0.01,0.2"],  # both change one number: built
+        ([], ["friend.tolerance=0.5:1.5:0.25", "decay=0.5,0.7,0.9"]),
+        (
+            [],
+            [
+                "friend.speed_gain=0.5,1,2",
+                "friend.personal_space_cm=40,76",
+                "friend.approach_gain=0,1",
+            ],
+        ),
+        (
+            [],
+            [
+                "stranger.tolerance=2,2.4",
+                "relationships.friend.max_dislike=2,3",
+                "idle_floor=0,0.1",
+            ],
+        ),
+        ([], ["friend.tolerance=0.5,1", "idle_floor=0.01,0.2"]),  # both change one number: built
+        # a value that changes nothing from the base alone, but does together with another
+        (["idle_floor=0"], ["friend.tolerance=0.5,1.5", "idle_floor=0,0.2"]),
+        ([], ["decay=0.5,0.9", "friend.decay=0.7"]),  # friend's decay equal to the profile's
     ],
 )
-def test_a_grid_holds_the_numbers_each_combination_built_alone_has(specs: list[str]) -> None:
+def test_a_grid_holds_the_numbers_each_combination_built_alone_has(
+    base: list[str], specs: list[str]
+) -> None:
     """Merged from its values (or built, where merging is not exact), every combination's
     numbers are those of its own profile built with its values as --set."""
     from avoidctl.analysis.grid import build_grid, combinations, parse_param
     from avoidctl.config.pipeline import Pipeline, load, with_overrides
     from avoidctl.step.names import Dominance, RelationshipName
 
-    setup = load("default")
+    setup = load("default", base)
     params = [parse_param(s) for s in specs]
     grid = build_grid(setup, params, RelationshipName.friend, Dominance.high)
     keys = [p.key for p in params]

@@ -5,9 +5,14 @@ Pipeline built) costs far more than stepping it. For keys that each set only the
 numbers of the step, and whose only check together with another key is a relationship's
 e_max > e_th, every combination is its values' single-value pipelines merged: the fields
 each value changes from the sweep's base are laid over the base, and the e_max > e_th
-rule is checked for all combinations at once. Anything else (another key, two keys that
-change one field, the closeness) is built the ordinary way. ``build_grid`` checks each
-value alone the ordinary way before either, so every value is validated as a profile.
+rule is checked for all combinations at once. Which numbers a key can change is declared
+(LOCAL_KEYS, PROFILE_KEYS), not inferred from its values, for a value may change nothing
+from the base and still matter together with another key (a relationship's decay equal to
+the profile's, which a profile decay swept beside it would then not override; e_th times
+an idle floor of 0). Two keys that can change one number, another key, or a value that
+changes a number its key is not declared to change: built the ordinary way.
+``build_grid`` checks each value alone the ordinary way before either, so every value is
+validated as a profile.
 """
 
 from __future__ import annotations
@@ -23,19 +28,18 @@ from avoidctl.step.animate import Avoidance
 from avoidctl.step.model import Params
 from avoidctl.step.names import RelationshipName
 
-# a relationship's keys that touch nothing but their own numbers (amplitude_gain is not:
-# the motions' envelope check depends on the largest of them)
-LOCAL_KEYS = (
-    "tolerance",
-    "max_dislike",
-    "personal_space_cm",
-    "approach_gain",
-    "approach_ref_cm_s",
-    "speed_gain",
-    "decay",
-)
-
-PROFILE_KEYS = ("decay", "idle_floor")  # the profile's own, touching only their numbers
+# a relationship's keys that touch nothing but these numbers of the step (``av.``: of the
+# avoidance); amplitude_gain is not one: the motions' envelope check takes the largest
+LOCAL_KEYS = {
+    "tolerance": ("tolerance", "idle_floor"),  # the step's idle floor is idle_floor * e_th
+    "max_dislike": ("max_dislike",),
+    "personal_space_cm": ("personal_space_cm",),
+    "approach_gain": ("approach_gain",),
+    "approach_ref_cm_s": ("approach_ref_cm_s",),
+    "speed_gain": ("av.speed_gain",),
+    "decay": ("decay",),
+}
+PROFILE_KEYS = {"decay": ("decay",), "idle_floor": ("idle_floor",)}  # the profile's own
 # the Avoidance's numbers (its curve is the motion's: no local key changes it)
 AVOIDANCE_FIELDS = ("speed_min", "speed_max", "speed_gain", "speed_cap", "return_s")
 
@@ -83,14 +87,22 @@ def merged_combinations(
         return None
     start: Built = (base.params, base.animator.avoidance)
     deltas = [[_delta(start, (s.params, s.animator.avoidance)) for s in each] for each in singles]
-    touched = [
-        {f for params, avoidance in each for f in [*params, *(f"av.{a}" for a in avoidance)]}
-        for each in deltas
-    ]
-    if sum(len(t) for t in touched) != len(set().union(*touched)):
-        return None  # two keys change one number: merging them would not be exact
+    declared = [set(_declared(target)) for target in targets]  # type: ignore[arg-type]
+    if sum(len(d) for d in declared) != len(set().union(*declared)):
+        return None  # two keys can change one number: merging them would not be exact
+    for each, allowed in zip(deltas, declared, strict=True):
+        changed = {
+            f for params, avoidance in each for f in [*params, *(f"av.{a}" for a in avoidance)]
+        }
+        if not changed <= allowed:
+            return None  # a value changed more than its key is declared to
     first_bad = _first_invalid(targets, values, base_values)  # type: ignore[arg-type]
     return _merged(start, deltas), first_bad
+
+
+def _declared(target: Target) -> tuple[str, ...]:
+    rel, field = target
+    return PROFILE_KEYS[field] if rel is None else LOCAL_KEYS[field]
 
 
 def _merged(start: Built, deltas: list[list[Delta]]) -> Iterator[Built]:
