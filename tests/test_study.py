@@ -99,7 +99,7 @@ BAD_STUDY = """\
 title: bad
 profile: default
 conditions:
-  - {name: a, relationship: friend, dominance: high}
+  - {name: a, relationship: freind, dominance: high}
   - {name: b, relationship: friend, dominance: loud}
   - name: c
     set: {friend.tolerance: -1}
@@ -110,10 +110,16 @@ trial: {duration_s: 10, setle_s: 2}
 def test_study_mistakes_are_file_line_errors(tmp_path: Path) -> None:
     first, second = tmp_path / "first.yaml", tmp_path / "second.yaml"
     first.write_text(BAD_STUDY)
-    second.write_text(BAD_STUDY.replace("loud", "low").replace("setle", "settle"))
+    second.write_text(
+        BAD_STUDY.replace("loud", "low").replace("setle", "settle").replace("freind", "friend")
+    )
     done = run_cli("study", "validate", str(first), str(second))
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert f"{first}:5: conditions.1.dominance" in done.stderr
+    assert (  # one message for a word that is no relationship, not one per type it could be
+        f"{first}:4: conditions.0.relationship: expected one of stranger, acquaintance, "
+        "friend, partner, or a closeness in [0, 1], got 'freind'\n" in done.stderr
+    )
     assert f"{first}:8: trial.setle_s: unknown key (did you mean 'settle_s'?)" in done.stderr
     assert f"{second}:6: conditions.2: condition 'c'" in done.stderr  # the profile refuses it
     assert "friend.tolerance" in done.stderr

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from avoidctl.config import library
 from avoidctl.config.counterbalance import Scheme, order
@@ -65,6 +65,15 @@ class Condition(StrictModel):
     set: dict[str, Scalar] = Field(
         {}, description="profile values for this condition, as --set KEY=VALUE takes them"
     )
+
+    @field_validator("relationship", mode="before")
+    @classmethod
+    def _name_or_closeness(cls, value: object) -> object:
+        """One message for a word that is no relationship (not one per union branch)."""
+        if isinstance(value, str) and value not in RelationshipName.__members__:
+            names = ", ".join(RelationshipName)
+            raise ValueError(f"expected one of {names}, or a closeness in [0, 1]")
+        return value
 
     def overrides(self) -> list[str]:
         """``KEY=VALUE`` texts: a value in JSON, which ``--set`` reads back (as YAML) as is."""
