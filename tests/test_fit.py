@@ -123,6 +123,9 @@ def test_write_refuses_a_shipped_profile(tmp_path: Path) -> None:
     refused = run_cli("fit", "trials.csv", "--params", "decay", "--write", "default", cwd=tmp_path)
     assert refused.returncode == 2 and "shipped with avoidctl" in refused.stderr
     assert "Traceback" not in refused.stderr
+    missing = run_cli("fit", "trials.csv", "--params", "decay", "--write", "nosuch", cwd=tmp_path)
+    assert missing.returncode == 2 and "--write nosuch: no such profile" in missing.stderr
+    assert "avoidctl profiles new nosuch" in missing.stderr
 
 
 def test_per_participant_recovers_two_groups_with_different_tolerances(tmp_path: Path) -> None:

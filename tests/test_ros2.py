@@ -197,6 +197,7 @@ def test_run_from_a_range_topic_publishes_every_frame(
     got = _publish_hand(writer, range_kind, proc, readers, log)
     code, _out, err = finish(proc)
     assert code == 0, err
+    assert f"publishing each frame on ROS 2 domain {domain}" in err  # it says so
     assert_arm_safe(cobot)
     frames = rows(log)
     assert 39 <= len(frames) <= 41

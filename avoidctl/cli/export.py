@@ -18,7 +18,7 @@ class Format(StrEnum):
 
 def export(
     log: Annotated[Path, typer.Argument(metavar="LOG", help="A frame log (CSV) of run or replay.")],
-    out: Annotated[Path, typer.Option("--out", metavar="FILE", help="The file to write.")],
+    out: Annotated[Path, typer.Option("--out", "-o", metavar="FILE", help="The file to write.")],
     format_: Annotated[
         Format,
         choice_option(

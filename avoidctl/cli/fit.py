@@ -217,9 +217,19 @@ def _trials(
 
 
 def _writable(name: str) -> "Setup":
+    """The profile --write names, checked before any work: one that exists (said as
+    --write's, with how to make it) and is not shipped with avoidctl."""
     from avoidctl.cli.calibrate import writable_profile
+    from avoidctl.errors import InputError
 
-    setup = load_setup(name, None)
+    try:
+        setup = load_setup(name, None)
+    except InputError as exc:
+        if not any(p.field == "--profile" for p in exc.problems):
+            raise
+        raise usage_error(
+            f"--write {name}: no such profile; make one with `avoidctl profiles new {name}`"
+        ) from None
     writable_profile(setup)
     return setup
 

@@ -120,7 +120,14 @@ def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:
         return None
     params = pipeline.params
     clamp_cm = (params.min_cm, params.max_cm)
-    return Ros2FrameSink(domain_id(options.ros2_domain), clamp_cm, distro_of(options))
+    domain, distro = domain_id(options.ros2_domain), distro_of(options)
+    sink = Ros2FrameSink(domain, clamp_cm, distro)
+    say(
+        f"publishing each frame on ROS 2 domain {domain} ({distro.name}'s layouts): "
+        "/avoidctl/range, /avoidctl/dislike, /avoidctl/momentary, /avoidctl/phase, "
+        "/avoidctl/joint_targets"
+    )
+    return sink
 
 
 def distro_of(options: RunOptions) -> Distro:
