@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from avoidctl.analysis.frame_log import is_frame_log, read_frames, writing_path
+from avoidctl.config.csvfile import check_width
 from avoidctl.config.profile import Clamp
 from avoidctl.errors import InputError, Problem
 
@@ -210,36 +211,39 @@ def log_clock(log: Path) -> LogClock:
 
 def frame_values(log: Path, clock: LogClock) -> Iterator[FrameValues]:
     """The log's frames, by column name (a log with more columns reads the same), each
-    cell checked: a cell that is not a number is the user's error, naming its line."""
-    width = len(check_frame_log(log))
-    for line, row in enumerate(read_frames(log), start=2):
-        cells: dict[Any, Any] = row  # csv.DictReader: extra cells under None, missing None
-        if None in cells or None in cells.values():  # avoidctl writes every row whole
-            fields = sum(v is not None for k, v in cells.items() if k is not None)
-            fields += len(cells.get(None) or ())
-            raise InputError(
-                Problem(f"the row has {fields} of the header's {width} fields", str(log), line)
+    row whole and each cell checked, as replay reads a frame log: a row cut short or a
+    cell that is not a number is the user's error, naming its line."""
+    header = check_frame_log(log)
+    source = str(log)
+    with log.open(newline="", encoding="utf-8") as handle:
+        rows = csv.reader(handle)
+        next(rows)  # the header, checked above
+        for cells in rows:
+            line = rows.line_num
+            if not cells:  # an empty line holds no frame (DictReader's rule, kept)
+                continue
+            check_width(cells, len(header), [], source, line, whole=True)
+            row = dict(zip(header, cells, strict=True))
+
+            def number(column: str, row: dict[str, str] = row, line: int = line) -> float:
+                try:
+                    value = float(row[column])
+                except ValueError:
+                    raise InputError(
+                        Problem(f"expected a number, not {row[column]!r}", source, line, column)
+                    ) from None
+                if not math.isfinite(value):
+                    raise InputError(Problem("expected a finite number", source, line, column))
+                return value
+
+            yield FrameValues(
+                clock.first_frame_ns + round(number("time_s") * 1e9),
+                number("distance_cm"),
+                number("s"),
+                number("n"),
+                row["phase"],
+                tuple(number(f"target_j{j}") for j in range(1, 7)),
             )
-
-        def number(column: str, row: dict[str, str] = row, line: int = line) -> float:
-            try:
-                value = float(row[column])
-            except (TypeError, ValueError):
-                raise InputError(
-                    Problem(f"expected a number, not {row[column]!r}", str(log), line, column)
-                ) from None
-            if not math.isfinite(value):
-                raise InputError(Problem("expected a finite number", str(log), line, column))
-            return value
-
-        yield FrameValues(
-            clock.first_frame_ns + round(number("time_s") * 1e9),
-            number("distance_cm"),
-            number("s"),
-            number("n"),
-            row["phase"] or "",
-            tuple(number(f"target_j{j}") for j in range(1, 7)),
-        )
 
 
 def check_frame_log(log: Path) -> list[str]:
