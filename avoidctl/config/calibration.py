@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from avoidctl.config import library
-from avoidctl.config.csvfile import check_width, opened
+from avoidctl.config.csvfile import named_cells
 from avoidctl.errors import InputError, Problem
 
 SENSOR_MIN_CM = 2.0
@@ -192,36 +192,16 @@ def fit(stations: list[Station], sensor: str | None = None, port: str | None = N
 
 def stations_from_csv(path: Path) -> list[Station]:
     """Recorded pairs: columns true_cm and raw_cm (a blank raw_cm is a dropout)."""
-    import csv
-
-    source = str(path)
     stations: dict[float, Station] = {}
-    with opened(path) as handle:
-        rows = csv.reader(handle)
-        names = [n.strip().lower() for n in next(rows, [])]
-        if "true_cm" not in names or "raw_cm" not in names:
+    for line, (true_cell, raw_cell) in named_cells(path, ("true_cm", "raw_cm")):
+        try:
+            true = float(true_cell)
+            raw = float(raw_cell) if raw_cell else None
+        except ValueError:
             raise InputError(
-                Problem("expected the columns true_cm and raw_cm", source=source, line=1)
-            )
-        read = [(name, names.index(name)) for name in ("true_cm", "raw_cm")]
-        for row in rows:
-            if not row:
-                continue
-            check_width(row, len(names), read, source, rows.line_num)
-            true_cell, raw_cell = (row[i].strip() for _, i in read)
-            try:
-                true = float(true_cell)
-                raw = float(raw_cell) if raw_cell else None
-            except ValueError:
-                raise InputError(
-                    Problem(
-                        "expected numbers",
-                        source=source,
-                        line=rows.line_num,
-                        field="true_cm, raw_cm",
-                    )
-                ) from None
-            stations.setdefault(true, Station(true)).raw.append(raw)
+                Problem("expected numbers", source=str(path), line=line, field="true_cm, raw_cm")
+            ) from None
+        stations.setdefault(true, Station(true)).raw.append(raw)
     return list(stations.values())
 
 

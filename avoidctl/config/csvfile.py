@@ -75,3 +75,23 @@ def check_width(
                     field=name,
                 )
             )
+
+
+def named_cells(path: Path, columns: Sequence[str]) -> Iterator[tuple[int, list[str]]]:
+    """(line, the cells of ``columns``, stripped) of each non-empty row of a CSV whose
+    header names them (in any case, in any order, among others): a header without them, or
+    a row that does not hold them (``check_width``), is an error naming the file and line."""
+    source = str(path)
+    with opened(path) as handle:
+        rows = csv.reader(handle)
+        names = [n.strip().lower() for n in next(rows, [])]
+        if not all(name in names for name in columns):
+            raise InputError(
+                Problem(f"expected the columns {' and '.join(columns)}", source=source, line=1)
+            )
+        read = [(name, names.index(name)) for name in columns]
+        for row in rows:
+            if not row:
+                continue
+            check_width(row, len(names), read, source, rows.line_num)
+            yield rows.line_num, [row[i].strip() for _, i in read]

@@ -10,13 +10,12 @@ distances, as every sketch of avoidctl does.
 
 from __future__ import annotations
 
-import csv
 import math
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
 
-from avoidctl.config.csvfile import check_width, opened
+from avoidctl.config.csvfile import named_cells
 from avoidctl.errors import InputError, Problem
 
 IR_FLOOR_V = 0.1  # below: the output of a Sharp that sees nothing, or not wired
@@ -82,33 +81,21 @@ def fit_ir(pairs: list[tuple[float, float]], source: str | None = None) -> IrCur
 
 def pairs_from_csv(path: Path) -> list[tuple[float, float]]:
     """Recorded pairs: columns true_cm and volts (the sketch's output after 'v')."""
-    source = str(path)
     pairs = []
-    with opened(path) as handle:
-        rows = csv.reader(handle)
-        names = [n.strip().lower() for n in next(rows, [])]
-        if "true_cm" not in names or "volts" not in names:
+    for line, (true_cell, volts_cell) in named_cells(path, ("true_cm", "volts")):
+        try:
+            true_cm, volts = float(true_cell), float(volts_cell)
+        except ValueError:
+            true_cm = volts = math.nan
+        if not (math.isfinite(true_cm) and true_cm > 0 and 0 <= volts <= MAX_V):
             raise InputError(
-                Problem("expected the columns true_cm and volts", source=source, line=1)
-            )
-        read = [(name, names.index(name)) for name in ("true_cm", "volts")]
-        for row in rows:
-            if not row:
-                continue
-            check_width(row, len(names), read, source, rows.line_num)
-            try:
-                true_cm, volts = (float(row[i]) for _, i in read)
-            except ValueError:
-                true_cm = volts = math.nan
-            if not (math.isfinite(true_cm) and true_cm > 0 and 0 <= volts <= MAX_V):
-                raise InputError(
-                    Problem(
-                        f"expected a true distance > 0 cm and a voltage of 0-{MAX_V:g} V "
-                        "(are the columns swapped?)",
-                        source=source,
-                        line=rows.line_num,
-                        field="true_cm, volts",
-                    )
+                Problem(
+                    f"expected a true distance > 0 cm and a voltage of 0-{MAX_V:g} V "
+                    "(are the columns swapped?)",
+                    source=str(path),
+                    line=line,
+                    field="true_cm, volts",
                 )
-            pairs.append((true_cm, volts))
+            )
+        pairs.append((true_cm, volts))
     return pairs
