@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import math
 import random
-from itertools import accumulate
+from itertools import accumulate, pairwise
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import read_distance_log
+from avoidctl.analysis.distance_log import DistanceLog, read_distance_log
 from avoidctl.analysis.replay import replay
 from avoidctl.errors import InputError
 from avoidctl.step.model import Frames
@@ -116,6 +117,11 @@ def row_by_row(path: Path) -> list[float | None]:
     return [None if c.strip().lower() in ("", "none") else float(c) for c in cells]
 
 
+def block_readings(log: DistanceLog, size: int) -> list[float | None]:
+    """The readings of a log's blocks of ``size``, None where missing (NaN in a block)."""
+    return [None if math.isnan(r) else r for b in log.blocks(size) for r in b.readings.tolist()]
+
+
 @pytest.mark.parametrize("times", [True, False])
 @pytest.mark.parametrize("block", [7, 64, 1 << 16])
 def test_blank_cells_in_bursts_read_as_missing_in_any_block(
@@ -123,7 +129,7 @@ def test_blank_cells_in_bursts_read_as_missing_in_any_block(
 ) -> None:
     path = session_log(tmp_path / "log.csv", 900, seed=3, times=times)
     log = read_distance_log(path)
-    readings = [r for b in log.blocks(block) for r in b.readings]
+    readings = block_readings(log, block)
     expected = row_by_row(path)
     assert readings == expected
     assert 20 < expected.count(None) < 100
@@ -139,11 +145,11 @@ def test_crlf_lines_quotes_and_extra_columns_read_as_the_csv_module_reads_them(
     lines[200] = '20.1,"33.5",x201'
     path.write_bytes(("time_s,distance_cm,note\r\n" + "\r\n".join(lines) + "\r\n").encode())
     log = read_distance_log(path)
-    readings = [r for b in log.blocks(64) for r in b.readings]
+    readings = block_readings(log, 64)
     expected = [None if i % 5 == 0 else float(40 + i) for i in range(1, 301)]
     expected[200] = 33.5
     assert readings == expected
-    assert [t for b in log.blocks(64) for t in b.times_s or ()][-1] == 30.0
+    assert [t for b in log.blocks(64) if b.times_s is not None for t in b.times_s][-1] == 30.0
 
 
 @pytest.mark.parametrize(
@@ -172,6 +178,28 @@ def test_a_bad_cell_among_blank_ones_is_named_by_its_line(
     assert problem.line == line and problem.source == str(path)
     assert problem.field == field
     assert words in problem.message
+
+
+@pytest.mark.parametrize("ending", ["\n", "\r\n", "\r"])
+@pytest.mark.parametrize(("short", "long"), [(3, 9), (9, 3), (50, 51)])
+def test_a_short_row_and_a_long_one_in_a_block_do_not_add_up_to_whole_rows(
+    short: int, long: int, ending: str, tmp_path: Path
+) -> None:
+    """One row a cell short and another a cell long have, together, as many cells as whole
+    rows. The cells are chosen so that columns shifted between the two would still read
+    (times increasing, distances in range): only the rows' widths tell them apart, and
+    the short or long row is an error at its line, as the csv module's reading says."""
+    cells = [f"{k / 2:.1f}" for k in range(2, 242)]  # 1.0, 1.5, 2.0, ...: any pair reads
+    widths = [2] * 120
+    widths[short - 2], widths[long - 2] = 1, 3
+    starts = list(accumulate(widths, initial=0))
+    rows = [",".join(cells[a:b]) for a, b in pairwise(starts)]
+    path = tmp_path / "log.csv"
+    path.write_bytes(("time_s,distance_cm" + ending + ending.join(rows) + ending).encode())
+    with pytest.raises(InputError) as caught:
+        for _ in read_distance_log(path).blocks(64):
+            pass
+    assert caught.value.problems[0].line == min(short, long)
 
 
 def plain(n: list[float], decay: float, initial: float) -> list[float]:

@@ -67,7 +67,7 @@ def replay(
             else:
                 state, frames, commands = pipe.advance(state, readings, watching)
             times = (
-                np.array(times_s)
+                times_s
                 if times_s is not None
                 else np.arange(frames.first, frames.first + len(readings)) / FPS
             )
@@ -122,9 +122,7 @@ def replay_as_run(log: DistanceLog, run: RunSettings) -> Summary:
     )
 
 
-Piece = tuple[
-    Pipeline, list[float | None], list[float] | None, np.ndarray | None, np.ndarray | None
-]
+Piece = tuple[Pipeline, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]
 
 
 def _pieces(pipeline: Pipeline, switches: Switches, log: DistanceLog | FusedLog) -> Iterator[Piece]:

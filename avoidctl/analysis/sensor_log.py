@@ -47,9 +47,7 @@ class FusedLog:
         raw = self._each(size or 1 << 16)
         for block in self.log.blocks(size):
             each = next(raw)
-            fused = self.fusion.fuse(each)
-            readings = [None if math.isnan(v) else v for v in fused.tolist()]
-            yield replace(block, readings=readings, each=each)
+            yield replace(block, readings=self.fusion.fuse(each), each=each)
 
     def _each(self, size: int) -> Iterator[np.ndarray]:
         """The per-sensor cells, ``size`` rows at a time (as the log's blocks are cut)."""

@@ -11,7 +11,7 @@ log replays exactly.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,7 +42,7 @@ from avoidctl.errors import InputError, Problem
 from avoidctl.step.animate import Animator, Avoidance, Endurance
 from avoidctl.step.curve import Joints
 from avoidctl.step.envelope import Commands, Envelope
-from avoidctl.step.model import Audience, Frames, Params
+from avoidctl.step.model import Audience, Frames, Params, Readings
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
 from avoidctl.step.stages import Step, StepState
@@ -377,7 +377,7 @@ class Pipeline:
         return self.step.start(strain)
 
     def advance(
-        self, state: StepState, readings: Sequence[float | None], audience: Audience = None
+        self, state: StepState, readings: Readings, audience: Audience = None
     ) -> tuple[StepState, Frames, Commands]:
         """A frame per reading (and per audience count; None: nobody watching)."""
         return self.step.advance(state, readings, audience)

@@ -207,12 +207,13 @@ class Frames:
 
 
 Audience = Sequence[int] | np.ndarray | None  # people watching, per frame; None: nobody
+Readings = Sequence[float | None] | np.ndarray  # cm per frame; None or NaN: missing
 
 
 def advance(
     p: Params,
     state: State,
-    readings: Sequence[float | None],
+    readings: Readings,
     audience: Audience = None,
 ) -> tuple[State, Frames]:
     """Advance one frame per reading (and per audience count: none is nobody watching):
@@ -225,7 +226,7 @@ def advance(
     factor, an elementwise product), so no vector library's rounding differs between a
     block of one and a block of a million."""
     count = len(readings)
-    raw = np.array(readings, dtype=float)  # None -> NaN; readings themselves are finite
+    raw = np.asarray(readings, dtype=float)  # None -> NaN; readings themselves are finite
     present = ~np.isnan(raw)
     measured = p.scale * raw[present] + p.offset_cm
     recent = state.recent_raw

@@ -4,12 +4,11 @@ log) both call, so a run's log replays exactly."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 from avoidctl.step.animate import Animator, Pose
 from avoidctl.step.envelope import Commands
-from avoidctl.step.model import Audience, Frames, Params, State, advance
+from avoidctl.step.model import Audience, Frames, Params, Readings, State, advance
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,7 +28,7 @@ class Step:
         return StepState(State(strain=strain), self.animator.start())
 
     def advance(
-        self, state: StepState, readings: Sequence[float | None], audience: Audience = None
+        self, state: StepState, readings: Readings, audience: Audience = None
     ) -> tuple[StepState, Frames, Commands]:
         """A frame per reading (and audience count): the model, then the motion generator
         and the envelope."""
@@ -38,7 +37,7 @@ class Step:
         return StepState(felt.dislike, pose), frames, commands
 
     def feel(
-        self, state: StepState, readings: Sequence[float | None], audience: Audience = None
+        self, state: StepState, readings: Readings, audience: Audience = None
     ) -> tuple[StepState, Frames]:
         """The model's stages alone, for what needs only the frames (a summary, a sweep, a
         figure of s): the phases, intensities and avoidance windows are the very ones
