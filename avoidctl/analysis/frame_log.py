@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import errno
-import multiprocessing
+import os
 import signal
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import orjson
 
+from avoidctl.analysis.child_process import ParentGone, child_process_context, get_from_parent
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import PHASES, Frames
@@ -236,16 +237,6 @@ class FrameWriter:
         self.close()
 
 
-def child_process_context() -> (
-    multiprocessing.context.ForkContext | multiprocessing.context.SpawnContext
-):
-    """fork where there is one (a child starts in milliseconds, with what is loaded),
-    spawn elsewhere: for work taken off a process that must keep its pace."""
-    if "fork" in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("fork")
-    return multiprocessing.get_context("spawn")
-
-
 class BackgroundFrameWriter:
     """A FrameWriter in a second process: a long replay computes its next blocks of
     frames while the last ones are printed, which on two cores takes most of the printing
@@ -260,7 +251,9 @@ class BackgroundFrameWriter:
         self._blocks: Queue[Block | None] = context.Queue(self.QUEUED_BLOCKS)
         self._outcome: Queue[Outcome] = context.Queue()
         self._process = context.Process(
-            target=_write_blocks, args=(path, sensors, self._blocks, self._outcome), daemon=True
+            target=_write_blocks,
+            args=(path, sensors, self._blocks, self._outcome, os.getpid()),
+            daemon=True,
         )
         self._process.start()
 
@@ -300,12 +293,16 @@ Outcome = Problem | str | None
 
 
 def _write_blocks(
-    path: Path, sensors: int | None, blocks: Queue[Block | None], outcome: Queue[Outcome]
+    path: Path,
+    sensors: int | None,
+    blocks: Queue[Block | None],
+    outcome: Queue[Outcome],
+    parent: int,
 ) -> None:
     """The background writer's process: blocks in, until None; then the first problem
     met (or None) out. After a problem it still takes every block, so no put waits.
-    Ctrl-C is the replay's to handle (it stops this process); if the replay is gone,
-    so is the point of writing."""
+    Ctrl-C is the replay's to handle (it stops this process); if the replay is gone
+    (killed), so is the point of writing: the partial file is removed."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     problem: Outcome = None
     writer: FrameWriter | None = None
@@ -315,8 +312,10 @@ def _write_blocks(
         problem = exc.problems[0]
     while True:
         try:
-            block = blocks.get()
-        except (EOFError, OSError):  # the replay died
+            block = get_from_parent(blocks, parent)
+        except (ParentGone, EOFError, OSError):  # the replay died
+            if writer is not None:
+                writer.discard()
             return
         if block is None:
             break

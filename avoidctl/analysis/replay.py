@@ -11,6 +11,7 @@ import numpy as np
 from avoidctl.analysis.distance_log import DistanceLog
 from avoidctl.analysis.frame_log import BackgroundFrameWriter, FrameWriter
 from avoidctl.analysis.plots import Trace
+from avoidctl.analysis.read_ahead import read_ahead
 from avoidctl.analysis.sensor_log import FusedLog, fused
 from avoidctl.analysis.sidecar import RunSettings
 from avoidctl.analysis.summary import Summary
@@ -131,7 +132,7 @@ def _pieces(pipeline: Pipeline, switches: Switches, log: DistanceLog | FusedLog)
     pipe = pipeline
     waiting = list(switches)
     done = 0
-    for block in log.blocks(BLOCK_FRAMES):
+    for block in read_ahead(log, BLOCK_FRAMES):
         at, size = 0, len(block.readings)
         while at < size:
             while waiting and waiting[0][0] <= done:

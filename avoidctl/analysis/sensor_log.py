@@ -11,6 +11,7 @@ import csv
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -42,6 +43,10 @@ class FusedLog:
     @property
     def count(self) -> int:
         return len(self.indices)
+
+    @property
+    def path(self) -> Path:
+        return self.log.path
 
     def blocks(self, size: int | None = None) -> Iterator[Block]:
         raw = self._each(size or 1 << 16)

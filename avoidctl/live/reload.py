@@ -15,7 +15,7 @@ import time
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
-from avoidctl.analysis.frame_log import child_process_context
+from avoidctl.analysis.child_process import child_process_context
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
 from avoidctl.step.names import Dominance, RelationshipChoice

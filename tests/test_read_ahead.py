@@ -1,0 +1,167 @@
+"""A long log read one process ahead gives the blocks, the errors and the end that
+reading it inline gives, and its reader never outlives the replay."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from avoidctl.analysis import read_ahead as ahead
+from avoidctl.analysis.distance_log import Block, read_distance_log
+from avoidctl.analysis.sensor_log import fused
+from avoidctl.errors import InputError
+from avoidctl.step.fusion import Fusion
+
+
+def session(path: Path, rows: int, bad_line: int | None = None) -> Path:
+    """time_s, distance_cm (blanks and none now and then) and audience; with
+    ``bad_line``, that line's reading is no number."""
+    rng = random.Random(7)
+    lines, d = ["time_s,distance_cm,audience"], 200.0
+    for i in range(1, rows + 1):
+        d = min(max(d + rng.gauss(0, 6), 2.0), 400.0)
+        cell = "" if rng.random() < 0.02 else "none" if rng.random() < 0.01 else f"{d:.1f}"
+        lines.append(f"{i / 10:.1f},{cell},{rng.randrange(4)}")
+    if bad_line is not None:
+        lines[bad_line - 1] = lines[bad_line - 1].split(",")[0] + ",12 cm,0"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def same_blocks(a: list[Block], b: list[Block]) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.readings, y.readings)  # NaN where NaN
+        np.testing.assert_array_equal(x.times_s, y.times_s)
+        np.testing.assert_array_equal(x.audience, y.audience)
+
+
+@pytest.fixture
+def every_log_ahead(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every log counts as long: the reader process is used whatever its size."""
+    monkeypatch.setattr(ahead, "READ_AHEAD_BYTES", 0)
+
+
+@pytest.mark.usefixtures("every_log_ahead")
+def test_the_blocks_read_ahead_are_the_blocks_read_inline(tmp_path: Path) -> None:
+    log = read_distance_log(session(tmp_path / "log.csv", 5_000))
+    inline = list(log.blocks(700))
+    assert len(inline) == 8
+    same_blocks(list(ahead.read_ahead(log, 700)), inline)
+    assert multiprocessing.active_children() == []
+
+
+@pytest.mark.usefixtures("every_log_ahead")
+def test_several_sensors_read_ahead_keep_each_sensors_readings(tmp_path: Path) -> None:
+    rng = random.Random(3)
+    rows = ["distance_raw_cm,distance_raw_cm_1,distance_raw_cm_2"]
+    for _ in range(3_000):
+        a, b = (rng.choice(["", f"{rng.uniform(5, 300):.1f}"]) for _ in range(2))
+        rows.append(f",{a},{b}")
+    path = tmp_path / "two.csv"
+    path.write_text("\n".join(rows) + "\n")
+    log = fused(read_distance_log(path), Fusion("nearest", (1.0, 1.0), (0.0, -2.0)))
+    inline = list(log.blocks(400))
+    got = list(ahead.read_ahead(log, 400))
+    same_blocks(got, inline)
+    for x, y in zip(got, inline, strict=True):
+        np.testing.assert_array_equal(x.each, y.each)
+    assert np.isnan(inline[0].readings).any() and not np.isnan(inline[0].readings).all()
+
+
+@pytest.mark.usefixtures("every_log_ahead")
+def test_a_bad_line_far_down_is_named_as_inline(tmp_path: Path) -> None:
+    """The problem is raised after the blocks before it, naming its file, line and field."""
+    log = read_distance_log(session(tmp_path / "log.csv", 5_000, bad_line=4_321))
+    got: list[Block] = []
+    with pytest.raises(InputError) as caught:
+        got.extend(ahead.read_ahead(log, 700))
+    problem = caught.value.problems[0]
+    assert (problem.source, problem.line, problem.field) == (str(log.path), 4_321, "distance_cm")
+    assert len(got) == 6  # the blocks before the one holding line 4,321
+    assert multiprocessing.active_children() == []
+
+
+@pytest.mark.usefixtures("every_log_ahead")
+def test_a_replay_that_stops_early_stops_its_reader(tmp_path: Path) -> None:
+    log = read_distance_log(session(tmp_path / "log.csv", 20_000))
+    blocks = ahead.read_ahead(log, 500)
+    next(blocks)
+    assert len(multiprocessing.active_children()) == 1
+    blocks.close()
+    assert multiprocessing.active_children() == []
+
+
+def test_a_short_log_is_read_inline(tmp_path: Path) -> None:
+    log = read_distance_log(session(tmp_path / "log.csv", 2_000))
+    assert log.path.stat().st_size < ahead.READ_AHEAD_BYTES
+    blocks = ahead.read_ahead(log, 500)
+    next(blocks)
+    assert multiprocessing.active_children() == []
+    blocks.close()
+
+
+def children_of(pid: int) -> list[int]:
+    """The processes whose parent is ``pid``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def running(pid: int) -> bool:
+    """Not gone, and not a zombie left for a parent that no longer waits."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
+@pytest.mark.parametrize("out", [False, True])
+def test_no_helper_outlives_a_replay_killed_outright(out: bool, tmp_path: Path) -> None:
+    """The replay stopped, then killed (no handler runs): its reader, blocked on a full
+    queue, and its frame log writer (with --out), waiting for blocks, see their parent
+    gone and end instead of waiting forever; the writer removes its partial file."""
+    log = session(tmp_path / "long.csv", 400_000)
+    assert log.stat().st_size > ahead.READ_AHEAD_BYTES
+    frames = tmp_path / "frames.csv"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "avoidctl", "replay", str(log)]
+        + (["--out", str(frames)] if out else ["--json"]),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 30
+    while len(children := children_of(proc.pid)) < 1 + out and time.monotonic() < deadline:
+        assert proc.poll() is None, "the replay ended before its helpers were seen"
+        time.sleep(0.005)
+    assert len(children) == 1 + out, children
+    os.kill(proc.pid, signal.SIGSTOP)  # the replay takes no more blocks, sends no more
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    try:
+        while any(map(running, children)) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(map(running, children))
+    finally:
+        for pid in filter(running, children):
+            os.kill(pid, signal.SIGKILL)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.csv"]
