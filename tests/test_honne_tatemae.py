@@ -251,3 +251,33 @@ def test_a_run_logs_its_audience_and_replays_as_it_ran(tmp_path: Path) -> None:
         "felt_intensity",
     ]
     assert [[r[c] for c in model] for r in rows(again)] == [[r[c] for c in model] for r in ran]
+
+
+def test_the_figure_draws_the_public_threshold_the_audience_raised(tmp_path: Path) -> None:
+    """A stranger's hand with three people watching, then none: the figure's public e_th
+    is e_th_eff x (1 + threshold_raise) while they watch and e_th_eff after; nobody
+    watching at all, the line is not drawn."""
+    pytest.importorskip("matplotlib")
+    from avoidctl.analysis.plots import dislike_figure
+    from avoidctl.analysis.replay import trace
+
+    log = tmp_path / "log.csv"
+    watched = [3] * 60 + [0] * (len(CLOSE) - 60)
+    cells = zip(CLOSE, watched, strict=True)
+    log.write_text("distance_cm,audience\n" + "".join(f"{d},{a}\n" for d, a in cells))
+    pipe = pipeline("stranger", overrides=ON)
+    raise_ = pipe.params.expression.threshold_raise
+    _, drawn = trace(pipe, read_distance_log(log), "watched")
+    e_th = pipe.params.tolerance
+    assert drawn.tolerance_public[:60] == [e_th * (1 + raise_)] * 60
+    assert drawn.tolerance_public[60:] == [e_th] * (len(CLOSE) - 60)
+    label = "public $e_{th}$ (raised by the audience)"
+    figure = dislike_figure(drawn, "watched")
+    line = next(x for x in figure.axes[2].get_lines() if x.get_label() == label)
+    assert list(line.get_ydata()) == drawn.tolerance_public
+    alone = tmp_path / "alone.csv"
+    alone.write_text("distance_cm\n" + "".join(f"{d}\n" for d in CLOSE))
+    _, unwatched = trace(pipe, read_distance_log(alone), "alone")
+    assert unwatched.tolerance_public == []
+    labels = [x.get_label() for x in dislike_figure(unwatched, "alone").axes[2].get_lines()]
+    assert label not in labels

@@ -136,9 +136,9 @@ def running(pid: int) -> bool:
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
 @pytest.mark.parametrize("out", [False, True])
 def test_no_helper_outlives_a_replay_killed_outright(out: bool, tmp_path: Path) -> None:
-    """The replay stopped, then killed (no handler runs): its reader, blocked on a full
-    queue, and its frame log writer (with --out), waiting for blocks, see their parent
-    gone and end instead of waiting forever; the writer removes its partial file."""
+    """The replay stopped, then killed (no handler runs): its helper, the reader blocked
+    on a full queue (--json) or the frame log writer waiting for blocks (--out), sees its
+    parent gone and ends instead of waiting forever; the writer removes its partial file."""
     log = session(tmp_path / "long.csv", 400_000)
     assert log.stat().st_size > ahead.READ_AHEAD_BYTES
     frames = tmp_path / "frames.csv"
@@ -149,10 +149,10 @@ def test_no_helper_outlives_a_replay_killed_outright(out: bool, tmp_path: Path) 
         stderr=subprocess.DEVNULL,
     )
     deadline = time.monotonic() + 30
-    while len(children := children_of(proc.pid)) < 1 + out and time.monotonic() < deadline:
-        assert proc.poll() is None, "the replay ended before its helpers were seen"
+    while not (children := children_of(proc.pid)) and time.monotonic() < deadline:
+        assert proc.poll() is None, "the replay ended before its helper was seen"
         time.sleep(0.005)
-    assert len(children) == 1 + out, children
+    assert len(children) == 1, children
     os.kill(proc.pid, signal.SIGSTOP)  # the replay takes no more blocks, sends no more
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)

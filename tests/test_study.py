@@ -217,3 +217,29 @@ def test_study_run_takes_every_device_option_of_run() -> None:
     borrowed = [p for p in inspect.signature(run).parameters if p not in STUDY_SETS]
     assert "sim" in borrowed and set(borrowed) <= fields
     assert set(borrowed) <= set(inspect.signature(study_run).parameters)
+
+
+def test_validate_notes_an_audience_the_profile_ignores(tmp_path: Path) -> None:
+    """Legal, and easy to miss: a condition's audience with the expression off changes
+    nothing. Noted at its line; not for a condition that turns the expression on."""
+    path = tmp_path / "watched.yaml"
+    path.write_text(
+        "title: watched\n"
+        "profile: default\n"
+        "conditions:\n"
+        "  - {name: alone, relationship: stranger}\n"
+        "  - {name: seen, relationship: stranger, audience: 3}\n"
+        "  - name: masked\n"
+        "    relationship: stranger\n"
+        "    audience: 3\n"
+        "    set: {expression.enabled: true}\n"
+        "trial: {duration_s: 10}\n"
+    )
+    done = run_cli("study", "validate", str(path))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout == f"{path}: ok\n"
+    assert done.stderr == (
+        f"avoidctl: note: {path}:5: conditions.1.audience: condition 'seen' sets audience 3, "
+        "but its profile has expression off: the audience changes nothing "
+        "(expression.enabled: true in set: turns it on)\n"
+    )

@@ -162,12 +162,18 @@ class Trace:
     felt_phases: list[str] = field(default_factory=list)  # as felt (phases: as shown)
     strain: list[float] = field(default_factory=list)
     tolerance_eff: list[float] = field(default_factory=list)
+    tolerance_public: list[float] = field(default_factory=list)  # raised by an audience
 
 
 def dislike_figure(trace: Trace, title: str) -> Any:
     """The paper's Fig. 2 from a log: distance, n_t and s_t over time, e_th and e_max,
     endurance shaded by its intensity, each avoidance marked with motion and intensity."""
-    from avoidctl.analysis.plots_layers import draw_masking, draw_strain, strained
+    from avoidctl.analysis.plots_layers import (
+        draw_masking,
+        draw_public_threshold,
+        draw_strain,
+        strained,
+    )
 
     plt = pyplot()
     rows = 4 if strained(trace) else 3
@@ -216,6 +222,7 @@ def dislike_figure(trace: Trace, title: str) -> Any:
             )
         )
     draw_masking(ax_s, trace, top)
+    draw_public_threshold(ax_s, trace)
     ax_s.plot(t, trace.s, color="black", label="accumulated dislike $s_t$")
     ax_s.axhline(trace.tolerance, color="tab:orange", linestyle="--", label="$e_{th}$ (tolerance)")
     ax_s.axhline(trace.max_dislike, color="tab:red", linestyle="--", label="$e_{max}$")

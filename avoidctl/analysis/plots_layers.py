@@ -1,5 +1,6 @@
 """What the Future Work adds to the paper's Fig. 2: where the public face hid what was
-felt (honne and tatemae), and the long-term strain with the tolerance it lowered.
+felt (honne and tatemae) and the raised threshold it showed avoidances at, and the
+long-term strain with the tolerance it lowered.
 Called by ``plots.dislike_figure``, with matplotlib already imported."""
 
 from __future__ import annotations
@@ -39,6 +40,22 @@ def draw_masking(ax: Any, trace: Trace, top: float) -> None:
         Patch(facecolor="none", edgecolor="0.45", hatch="///", label="shown differs from felt"),
     ]
     ax.add_artist(ax.legend(handles=handles, loc="center right", fontsize="small"))
+
+
+def draw_public_threshold(ax_s: Any, trace: Trace) -> None:
+    """The threshold an avoidance must pass to be shown, raised by the audience (an
+    avoidance felt under it is masked): drawn when an audience raised it."""
+    if not trace.tolerance_public:
+        return
+    ax_s.step(
+        trace.times_s,
+        trace.tolerance_public,
+        where="post",
+        color="tab:purple",
+        linestyle="-.",
+        linewidth=1,
+        label="public $e_{th}$ (raised by the audience)",
+    )
 
 
 def draw_strain(ax_strain: Any, ax_s: Any, trace: Trace) -> None:

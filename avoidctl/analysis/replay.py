@@ -17,6 +17,7 @@ from avoidctl.analysis.sidecar import RunSettings
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline, Setup
 from avoidctl.config.sensors import fusion_of
+from avoidctl.step.expression import audience_weight
 from avoidctl.step.model import PHASES, Frames
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
@@ -60,7 +61,8 @@ def replay(
     source = fused(log, fusion_of(pipeline.setup.loaded.profile.sensors))  # several sensors
     sensors = source.count if isinstance(source, FusedLog) else None
     try:
-        for pipe, readings, times_s, watching, each in _pieces(pipeline, switches, source):
+        pieces = _pieces(pipeline, switches, source, ahead=out is None)
+        for pipe, readings, times_s, watching, each in pieces:
             if audience is not None:
                 watching = np.full(len(readings), audience)
             if out is None:  # nothing consumes joint targets: the model's stages alone
@@ -126,13 +128,18 @@ def replay_as_run(log: DistanceLog, run: RunSettings) -> Summary:
 Piece = tuple[Pipeline, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]
 
 
-def _pieces(pipeline: Pipeline, switches: Switches, log: DistanceLog | FusedLog) -> Iterator[Piece]:
+def _pieces(
+    pipeline: Pipeline, switches: Switches, log: DistanceLog | FusedLog, *, ahead: bool
+) -> Iterator[Piece]:
     """(pipeline, readings, times, audience, each sensor's) of each piece of the log in
-    turn: its blocks of at most BLOCK_FRAMES, each cut again at every switch."""
+    turn: its blocks of at most BLOCK_FRAMES, each cut again at every switch. ``ahead``:
+    a long log read by a second process (not while one writes the frames: on two cores
+    the writer's work and the step's fill them, and a third process slows both)."""
     pipe = pipeline
     waiting = list(switches)
     done = 0
-    for block in read_ahead(log, BLOCK_FRAMES):
+    blocks = read_ahead(log, BLOCK_FRAMES) if ahead else log.blocks(BLOCK_FRAMES)
+    for block in blocks:
         at, size = 0, len(block.readings)
         while at < size:
             while waiting and waiting[0][0] <= done:
@@ -168,6 +175,12 @@ def trace(
         start_strain=start_strain,
     )
     p = pipeline.params
+    public: list[float] = []
+    if p.expression is not None and any(f.audience.any() for _, f in blocks):
+        ex = p.expression
+        for _, f in blocks:
+            raised = f.tolerance_eff * (1.0 + ex.threshold_raise * audience_weight(ex, f.audience))
+            public.extend(raised.tolist())
     return summary, Trace(
         label=label,
         times_s=[t for times, _ in blocks for t in times.tolist()],
@@ -183,4 +196,5 @@ def trace(
         felt_phases=[PHASES[code].value for _, f in blocks for code in f.felt_phase.tolist()],
         strain=[x for _, f in blocks for x in f.strain.tolist()],
         tolerance_eff=[x for _, f in blocks for x in f.tolerance_eff.tolist()],
+        tolerance_public=public,
     )

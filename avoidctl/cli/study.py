@@ -7,12 +7,15 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from avoidctl.cli.options import JsonOpt, ProfileOpt, split_audience, usage_error, validate_each
 from avoidctl.cli.run import run as run_command
+
+if TYPE_CHECKING:
+    from avoidctl.config.study import LoadedStudy
 
 study_app = typer.Typer(
     help="Run a user study: conditions, counterbalancing, trials, questionnaires, export.",
@@ -51,10 +54,11 @@ def study_new(name: StudyArg, profile: ProfileOpt = "default") -> None:
 def study_validate(
     names: Annotated[list[Path], typer.Argument(metavar="NAME", help="Study folders or files.")],
 ) -> None:
-    """Check study files and build every condition's pipeline (exit 2 if any fails)."""
+    """Check study files and build every condition's pipeline (exit 2 if any fails). A
+    condition's audience that its profile ignores (expression off) is noted."""
     from avoidctl.config.study import load_study
 
-    validate_each(names, load_study)
+    validate_each(names, lambda name: _note_idle_audiences(load_study(name)))
 
 
 @study_app.command("schema", short_help="Print the JSON Schema of study files.")
@@ -143,6 +147,7 @@ def study_run(
             "--sim brings its own virtual sensor and arm: leave out --sensor and --arm"
         )
     loaded = load_study(name)
+    _note_idle_audiences(loaded)
     given = load_answers(answers, loaded.study) if answers is not None else None
     # an option not given (None) is RunOptions' default, as `avoidctl run` has it
     devices["audience"], devices["audience_topic"] = split_audience(devices["audience"])
@@ -218,3 +223,9 @@ def study_export(
 
         save(export.figure(loaded, table), plot)
         print(f"wrote {plot}")
+
+
+def _note_idle_audiences(loaded: "LoadedStudy") -> None:
+    """Say which conditions set an audience their profile ignores (easy to miss)."""
+    for note in loaded.idle_audiences():
+        print(f"avoidctl: note: {note}", file=sys.stderr)

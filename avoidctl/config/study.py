@@ -213,6 +213,22 @@ class LoadedStudy:
             where = self.doc.problem(("conditions", index), f"condition {condition.name!r}")
             raise InputError([where, *exc.problems]) from None
 
+    def idle_audiences(self) -> list[Problem]:
+        """The conditions that set an audience their profile ignores (its expression is
+        off for them): legal, as a study may hold the audience to compare with a profile
+        that masks, and easy to miss."""
+        return [
+            self.doc.problem(
+                ("conditions", index, "audience"),
+                f"condition {condition.name!r} sets audience {condition.audience}, but its "
+                "profile has expression off: the audience changes nothing "
+                "(expression.enabled: true in set: turns it on)",
+            )
+            for index, condition in enumerate(self.study.conditions)
+            if condition.audience
+            and not self.pipeline(condition).setup.loaded.profile.expression.enabled
+        ]
+
     def sequence(self, participant: str) -> list[Condition]:
         """The participant's trials in order: the counterbalanced order of the conditions,
         ``trials_per_condition`` times over."""
