@@ -250,3 +250,33 @@ def test_study_trials_are_observed_at_their_marks_under_their_runs_calibration(
     assert "left out: " in result.stderr and "02-friend-medium.csv: did not run to its end" in (
         result.stderr
     )
+
+
+def test_write_says_which_value_a_changed_values_comment_described(tmp_path: Path) -> None:
+    """``tolerance: 0.75  # the paper's value`` becomes ``tolerance: 1.1  # was 0.75 before
+    avoidctl fit; the paper's value``; a second fit keeps that (it is still true); values
+    not fitted keep their comments untouched."""
+    from avoidctl.analysis.fit_write import write_fit
+
+    mine = tmp_path / "mine.yaml"
+    shutil.copy(DEFAULT_PROFILE, mine)
+    before = mine.read_text().splitlines()
+    decay = next(i for i, x in enumerate(before) if x.startswith("decay:"))
+    friend = next(i for i, x in enumerate(before) if "e_th(friend)" in x)
+    acquaintance = next(i for i, x in enumerate(before) if "e_th(acq)" in x)
+    changes = [(("relationships", "friend", "tolerance"), 1.1), (("decay",), 0.8)]
+    write_fit(mine, changes, "on a day: tolerance, decay from t.csv")
+    after = [x for x in mine.read_text().splitlines() if not x.strip().startswith("# fitted")]
+    assert after[friend].split("#", 1) == [
+        before[friend].split("#", 1)[0].replace("0.75", "1.1 "),
+        " was 0.75 before avoidctl fit; e_th(friend), the paper's value",
+    ]
+    assert after[decay].endswith(
+        "# was 0.7 before avoidctl fit; c, the paper's example value (s_t = n_t + 0.7 s_{t-1})"
+    )
+    assert after[acquaintance] == before[acquaintance]
+    write_fit(mine, [(("relationships", "friend", "tolerance"), 1.3)], "again")
+    again = [x for x in mine.read_text().splitlines() if not x.strip().startswith("# fitted")]
+    assert again[friend].startswith(before[friend].split("#", 1)[0].replace("0.75", "1.3 "))
+    assert again[friend].endswith("# was 0.75 before avoidctl fit; e_th(friend), the paper's value")
+    assert load(str(mine)).loaded.profile.relationships.friend.tolerance == 1.3

@@ -1,6 +1,8 @@
 """``fit --write``: the fitted values into a profile file, its comments and layout kept
 (through ``profile_edit``, which validates the result), with a comment above each block
-changed naming the data and the date; a later fit replaces that comment, not piles on."""
+changed naming the data and the date; a later fit replaces that comment, not piles on.
+A changed value's own comment (``tolerance: 0.75  # the paper's value``) described the
+value before: it is kept, saying which value that was."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from avoidctl.config.yamlfile import parse_yaml
 from avoidctl.step.names import RelationshipName
 
 NOTE = "# fitted by avoidctl fit"
+WAS = "was {} before avoidctl fit;"  # before a changed value's own comment
 
 
 def changes_for(
@@ -49,9 +52,14 @@ def changes_for(
 
 def write_fit(path: Path, changes: list[tuple[Location, Any]], note: str) -> None:
     """Write the values, then the note (``NOTE`` + ``note``) above each block changed."""
+    before = parse_yaml(path.read_text(encoding="utf-8"), str(path)).data
     text = edit_profile(path, changes)
     doc = parse_yaml(text, str(path))
     lines = text.splitlines(keepends=True)
+    for loc, _ in changes:
+        row = doc.line_of(loc)
+        if row is not None:
+            lines[row - 1] = _was(lines[row - 1], loc, before)
     blocks = {loc[:2] if loc[0] == "relationships" else loc[:1] for loc, _ in changes}
     rows = sorted({doc.line_of(block) or 1 for block in blocks}, reverse=True)
     for row in rows:  # from the bottom up, so that the lines above keep their numbers
@@ -67,3 +75,16 @@ def write_fit(path: Path, changes: list[tuple[Location, Any]], note: str) -> Non
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(noted, encoding="utf-8")
     tmp.replace(path)
+
+
+def _was(line: str, loc: Location, before: Any) -> str:
+    """``key: new  # comment`` as ``key: new  # was OLD before avoidctl fit; comment``.
+    A comment that says so already (an earlier fit) describes the value before that
+    fit, and stays; so does a line that is not the key's own (a flow mapping's)."""
+    head, mark, comment = line.partition(" #")
+    if not mark or not head.strip().startswith(f"{loc[-1]}:") or "before avoidctl fit;" in line:
+        return line
+    old = before
+    for part in loc:
+        old = old[part]
+    return f"{head}{mark} {WAS.format(old)}{comment}"
