@@ -133,35 +133,71 @@ def running(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
-@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
-@pytest.mark.parametrize("out", [False, True])
-def test_no_helper_outlives_a_replay_killed_outright(out: bool, tmp_path: Path) -> None:
-    """The replay stopped, then killed (no handler runs): its helper, the reader blocked
-    on a full queue (--json) or the frame log writer waiting for blocks (--out), sees its
-    parent gone and ends instead of waiting forever; the writer removes its partial file."""
-    log = session(tmp_path / "long.csv", 400_000)
-    assert log.stat().st_size > ahead.READ_AHEAD_BYTES
-    frames = tmp_path / "frames.csv"
+def start_replay(log: Path, *args: str) -> tuple[subprocess.Popen[str], int]:
+    """The replay as its own process, and its helper's pid once it has one."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "avoidctl", "replay", str(log)]
-        + (["--out", str(frames)] if out else ["--json"]),
+        [sys.executable, "-m", "avoidctl", "replay", str(log), *args],
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
     )
     deadline = time.monotonic() + 30
     while not (children := children_of(proc.pid)) and time.monotonic() < deadline:
         assert proc.poll() is None, "the replay ended before its helper was seen"
         time.sleep(0.005)
     assert len(children) == 1, children
-    os.kill(proc.pid, signal.SIGSTOP)  # the replay takes no more blocks, sends no more
+    return proc, children[0]
+
+
+def wait_gone(pid: int) -> bool:
+    deadline = time.monotonic() + 10
+    while running(pid) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    gone = not running(pid)
+    if not gone:
+        os.kill(pid, signal.SIGKILL)
+    return gone
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
+@pytest.mark.parametrize("out", [False, True])
+@pytest.mark.parametrize("when", ["at once", "mid-run"])
+def test_no_helper_outlives_a_replay_killed_outright(out: bool, when: str, tmp_path: Path) -> None:
+    """The replay killed (no handler runs), as its helper starts or once blocks flow
+    (then likely in the middle of one): the helper, the reader (--json) or the frame log
+    writer (--out), sees its parent gone and ends instead of waiting forever; the writer
+    removes its partial file."""
+    log = session(tmp_path / "long.csv", 400_000)
+    assert log.stat().st_size > ahead.READ_AHEAD_BYTES
+    frames = tmp_path / "frames.csv"
+    proc, helper = start_replay(log, *(["--out", str(frames)] if out else ["--json"]))
+    if when == "mid-run":
+        partial = tmp_path / "frames.csv.partial"
+        deadline = time.monotonic() + 20
+        while out and not (partial.exists() and partial.stat().st_size > 1 << 20):
+            assert time.monotonic() < deadline
+            time.sleep(0.005)
+        time.sleep(0.05)
+    else:
+        os.kill(proc.pid, signal.SIGSTOP)  # the replay takes no more blocks, sends none
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
-    deadline = time.monotonic() + 10
-    try:
-        while any(map(running, children)) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert not any(map(running, children))
-    finally:
-        for pid in filter(running, children):
-            os.kill(pid, signal.SIGKILL)
+    assert wait_gone(helper)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.csv"]
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
+def test_a_reader_killed_mid_block_ends_the_replay_with_a_message(tmp_path: Path) -> None:
+    """The reader killed while it sends a block (the replay stopped meanwhile, so that the
+    pipe is full): the replay, let go on, ends with a message (exit 2), not waiting for
+    the rest of the block forever."""
+    log = session(tmp_path / "long.csv", 400_000)
+    proc, reader = start_replay(log, "--json")
+    os.kill(proc.pid, signal.SIGSTOP)
+    time.sleep(0.3)  # the reader fills the pipe, and waits in the middle of a block
+    os.kill(reader, signal.SIGKILL)
+    os.kill(proc.pid, signal.SIGCONT)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 2, err
+    assert f"avoidctl: error: {log}: the log reader stopped before the end" in err
+    assert "Traceback" not in err

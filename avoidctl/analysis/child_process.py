@@ -1,25 +1,26 @@
-"""Work taken off a process into a second one, and the rule each such helper keeps: it
-never outlives the process that started it.
+"""Work taken off a process into a helper process, and how neither is left waiting on
+the other.
 
-A process killed outright (SIGKILL, the out-of-memory killer) runs no handler, and a
-helper blocked on a queue would wait for it forever: a forked helper holds both ends of
-the queue's pipe, so no end-of-file ever comes. So a helper waits in short turns, each
-time checking that its parent is still the one that started it (an orphan is given a
-new parent).
+Each direction is its own one-way pipe, and each process closes the end it does not use
+as soon as the helper has started: a process that dies, however (SIGKILL, the
+out-of-memory killer), then closes its ends, and the other side's next read ends (EOF)
+or write fails (EPIPE) at once, even in the middle of a message. A queue would not do:
+a forked helper holds both ends of its pipe, and its feeder thread can wait forever at
+exit. Ctrl-C is the parent's to handle (it stops the helper): it is held back while the
+helper is forked, so none reaches the helper before it starts ignoring it.
 """
 
 from __future__ import annotations
 
 import multiprocessing
-import os
-from multiprocessing.queues import Queue
-from multiprocessing.synchronize import Event
-from queue import Empty, Full
-from typing import TypeVar
+import signal
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+from typing import Any
 
-WAIT_S = 0.5  # how often a waiting helper looks whether its parent is still there
-
-T = TypeVar("T")
+HOLD = hasattr(signal, "pthread_sigmask")  # not on Windows
 
 
 def child_process_context() -> (
@@ -32,36 +33,48 @@ def child_process_context() -> (
     return multiprocessing.get_context("spawn")
 
 
-class ParentGone(Exception):
-    """The process that started this helper has ended without a word (it was killed)."""
+def one_way() -> tuple[Connection, Connection]:
+    """(the end that receives, the end that sends) of a new pipe."""
+    receive, send = child_process_context().Pipe(duplex=False)
+    return receive, send
 
 
-def get_from_parent(queue: Queue[T], parent: int) -> T:
-    """The next item the parent (pid ``parent``) put, however long it takes it, unless
-    it is gone: ParentGone."""
-    while True:
-        try:
-            return queue.get(timeout=WAIT_S)
-        except Empty:
-            if os.getppid() != parent:
-                raise ParentGone from None
+def start_helper(target: Callable[..., None], *args: Any) -> BaseProcess:
+    """``target(*args)`` in a daemon helper process, with Ctrl-C held back until the helper
+    ignores it (``helper_started``). A Ctrl-C that came meanwhile is raised here, after
+    the start: the caller stops the helper as for any other."""
+    process = child_process_context().Process(target=target, args=args, daemon=True)
+    with _sigint_held():
+        process.start()
+    return process
 
 
-def put_for_parent(queue: Queue[T], item: T, parent: int) -> None:
-    """Put ``item`` however long the parent (pid ``parent``) takes to make room, unless
-    it is gone: ParentGone (then ``queue.cancel_join_thread()``, or this process waits
-    at its exit to flush a queue no one reads)."""
-    while True:
-        try:
-            queue.put(item, timeout=WAIT_S)
-            return
-        except Full:
-            if os.getppid() != parent:
-                raise ParentGone from None
+def helper_started(*parents_ends: Connection) -> None:
+    """First thing in a helper: ignore Ctrl-C, let SIGTERM end it (whatever handler the
+    parent had: ``stop_helper`` sends it), and close the copies of the parent's pipe ends
+    that came with the fork, so that the parent's death is this one's EOF or EPIPE."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if HOLD:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    for end in parents_ends:
+        end.close()
 
 
-def wait_for_parent(event: Event, parent: int) -> None:
-    """Until the parent (pid ``parent``) sets ``event``, unless it is gone: ParentGone."""
-    while not event.wait(WAIT_S):
-        if os.getppid() != parent:
-            raise ParentGone
+def stop_helper(process: BaseProcess) -> None:
+    """Stop the helper now, if it was started, and wait for it to be gone."""
+    if process.pid is not None:
+        process.terminate()
+        process.join()
+
+
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    if not HOLD:
+        yield
+        return
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})

@@ -8,21 +8,14 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import errno
-import os
-import signal
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from multiprocessing.queues import Queue
 from operator import itemgetter
 from pathlib import Path
-from queue import Empty
-from typing import Any
 
 import numpy as np
 import orjson
 
-from avoidctl.analysis.child_process import ParentGone, child_process_context, get_from_parent
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import PHASES, Frames
@@ -235,107 +228,6 @@ class FrameWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-class BackgroundFrameWriter:
-    """A FrameWriter in a second process: a long replay computes its next blocks of
-    frames while the last ones are printed, which on two cores takes most of the printing
-    out of its time. The file is the same to the byte; a problem writing it is raised
-    here, at ``close``."""
-
-    QUEUED_BLOCKS = 4  # bounds the memory held by blocks on their way
-
-    def __init__(self, path: Path, sensors: int | None = None) -> None:
-        self.path = path
-        context = child_process_context()
-        self._blocks: Queue[Block | None] = context.Queue(self.QUEUED_BLOCKS)
-        self._outcome: Queue[Outcome] = context.Queue()
-        self._process = context.Process(
-            target=_write_blocks,
-            args=(path, sensors, self._blocks, self._outcome, os.getpid()),
-            daemon=True,
-        )
-        self._process.start()
-
-    def write(
-        self,
-        times_s: np.ndarray,
-        frames: Frames,
-        commands: Commands,
-        each: np.ndarray | None = None,
-    ) -> None:
-        self._blocks.put((times_s, frames, commands, each))
-
-    def close(self) -> None:
-        """Wait for every block to be written; raise what went wrong, if anything did."""
-        self._blocks.put(None)
-        self._process.join()
-        try:
-            problem = self._outcome.get(timeout=1.0)
-        except Empty:
-            problem = Problem("the frame log writer stopped before the end")
-        if problem is CLOSED_PIPE:
-            raise BrokenPipeError(errno.EPIPE, "the frame log's reader is gone")
-        if isinstance(problem, Problem):
-            raise InputError(problem)
-
-    def discard(self) -> None:
-        """Stop at once, keeping nothing (the replay itself failed or was interrupted)."""
-        self._blocks.cancel_join_thread()
-        self._process.terminate()
-        self._process.join()
-        partial_path(self.path).unlink(missing_ok=True)
-
-
-Block = tuple[np.ndarray, Frames, Commands, np.ndarray | None]
-CLOSED_PIPE = "closed pipe"  # the background writer's word for a reader that went away
-Outcome = Problem | str | None
-
-
-def _write_blocks(
-    path: Path,
-    sensors: int | None,
-    blocks: Queue[Block | None],
-    outcome: Queue[Outcome],
-    parent: int,
-) -> None:
-    """The background writer's process: blocks in, until None; then the first problem
-    met (or None) out. After a problem it still takes every block, so no put waits.
-    Ctrl-C is the replay's to handle (it stops this process); if the replay is gone
-    (killed), so is the point of writing: the partial file is removed."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    problem: Outcome = None
-    writer: FrameWriter | None = None
-    try:
-        writer = FrameWriter(path, sensors)
-    except InputError as exc:
-        problem = exc.problems[0]
-    while True:
-        try:
-            block = get_from_parent(blocks, parent)
-        except (ParentGone, EOFError, OSError):  # the replay died
-            if writer is not None:
-                writer.discard()
-            return
-        if block is None:
-            break
-        if writer is not None and problem is None:
-            problem = _outcome_of(writer.write, *block)
-    if writer is not None and problem is None:
-        problem = _outcome_of(writer.close)
-    if writer is not None and problem is not None:
-        writer.discard()
-    outcome.put(problem)
-
-
-def _outcome_of(call: Callable[..., None], *args: Any) -> Outcome:
-    try:
-        call(*args)
-    except InputError as exc:
-        return exc.problems[0]
-    except BrokenPipeError:
-        return CLOSED_PIPE
-    return None
 
 
 def read_frames(path: Path) -> Iterator[dict[str, str]]:

@@ -4,33 +4,25 @@ Reading is most of a long replay's time (a float() per cell), and the step canno
 block before it is read; on two cores the two overlap. The blocks are the very ones the
 log's ``blocks`` gives, in order, and a problem reading it is raised at the block where
 it was met, as reading inline raises it. A short log is read inline: starting a process
-costs more than the overlap gives.
+costs more than the overlap gives. The reader is at most a block ahead (the pipe holds
+one as it is sent), so memory stays bounded; neither process is left waiting on the
+other, however the other ends (avoidctl.analysis.child_process).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
-import signal
 from collections.abc import Iterator
-from multiprocessing.process import BaseProcess
-from multiprocessing.queues import Queue
-from multiprocessing.synchronize import Event
+from multiprocessing.connection import Connection
 from pathlib import Path
-from queue import Empty
 from typing import Protocol
 
-from avoidctl.analysis.child_process import (
-    WAIT_S,
-    ParentGone,
-    child_process_context,
-    put_for_parent,
-    wait_for_parent,
-)
+from avoidctl.analysis.child_process import helper_started, one_way, start_helper, stop_helper
 from avoidctl.analysis.distance_log import Block
 from avoidctl.errors import InputError, Problem
 
 READ_AHEAD_BYTES = 4 << 20  # about 300,000 rows of time_s,distance_cm: 0.1 s of reading
-QUEUED_BLOCKS = 4  # bounds the memory held by blocks on their way
 
 
 class BlockSource(Protocol):
@@ -51,49 +43,41 @@ def read_ahead(log: BlockSource, size: int) -> Iterator[Block]:
     if (os.cpu_count() or 1) < 2 or log.path.stat().st_size < READ_AHEAD_BYTES:
         yield from log.blocks(size)
         return
-    context = child_process_context()
-    items: Queue[Item] = context.Queue(QUEUED_BLOCKS)
-    done = context.Event()
-    reader = context.Process(target=_read, args=(log, size, items, done, os.getpid()), daemon=True)
-    reader.start()
+    receive, send = one_way()
+    reader = None
     try:
-        while (item := _next(items, reader, log.path)) is not None:
+        reader = start_helper(_read, log, size, send, receive)
+        send.close()
+        while (item := _next(receive, log.path)) is not None:
             if isinstance(item, Exception):
                 raise item
             yield item
     finally:
-        done.set()
-        items.cancel_join_thread()
-        reader.terminate()
-        reader.join()
-        items.close()
+        send.close()
+        receive.close()
+        if reader is not None:
+            stop_helper(reader)
 
 
-def _next(items: Queue[Item], reader: BaseProcess, path: Path) -> Item:
-    """The next item, waiting while the reader lives."""
-    while True:
-        try:
-            return items.get(timeout=WAIT_S)
-        except Empty:
-            if not reader.is_alive():
-                raise InputError(
-                    Problem("the log reader stopped before the end", source=str(path))
-                ) from None
-
-
-def _read(log: BlockSource, size: int, items: Queue[Item], done: Event, parent: int) -> None:
-    """The reader's process: every block in turn, then None (or what stopped it: an
-    InputError naming the line, an OSError reading the file), to be raised in the replay
-    as reading inline would raise it; then it waits until the replay has them all, as
-    its queue is flushed only while someone reads. Ctrl-C is the replay's to handle (it
-    stops this process); if the replay is gone (killed), so is the point of reading."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+def _next(receive: Connection, path: Path) -> Item:
     try:
+        item: Item = receive.recv()
+    except (EOFError, OSError):
+        raise InputError(
+            Problem("the log reader stopped before the end", source=str(path))
+        ) from None
+    return item
+
+
+def _read(log: BlockSource, size: int, send: Connection, parents_end: Connection) -> None:
+    """The reader's process: every block in turn, then None, or what stopped it (an
+    InputError naming the line, an OSError reading the file), to be raised in the replay
+    as reading inline would raise it. If the replay is gone (its end of the pipe closed),
+    so is the point of reading."""
+    helper_started(parents_end)
+    with contextlib.suppress(OSError):  # only a send fails so: _items keeps the rest
         for item in _items(log, size):
-            put_for_parent(items, item, parent)
-        wait_for_parent(done, parent)
-    except ParentGone:
-        items.cancel_join_thread()
+            send.send(item)
 
 
 def _items(log: BlockSource, size: int) -> Iterator[Item]:

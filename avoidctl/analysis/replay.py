@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from avoidctl.analysis.background_writer import BackgroundFrameWriter
 from avoidctl.analysis.distance_log import DistanceLog
-from avoidctl.analysis.frame_log import BackgroundFrameWriter, FrameWriter
+from avoidctl.analysis.frame_log import FrameWriter
 from avoidctl.analysis.plots import Trace
 from avoidctl.analysis.read_ahead import read_ahead
 from avoidctl.analysis.sensor_log import FusedLog, fused
@@ -60,8 +61,8 @@ def replay(
     writer: FrameWriter | BackgroundFrameWriter | None = None
     source = fused(log, fusion_of(pipeline.setup.loaded.profile.sensors))  # several sensors
     sensors = source.count if isinstance(source, FusedLog) else None
+    pieces = _pieces(pipeline, switches, source, ahead=out is None)
     try:
-        pieces = _pieces(pipeline, switches, source, ahead=out is None)
         for pipe, readings, times_s, watching, each in pieces:
             if audience is not None:
                 watching = np.full(len(readings), audience)
@@ -84,12 +85,14 @@ def replay(
                 writer.write(times, frames, commands, each)
         if check_length is not None:
             check_length(summary.frames)
+        if writer is not None:
+            writer.close()
     except BaseException:
         if writer is not None:
             writer.discard()
         raise
-    if writer is not None:
-        writer.close()
+    finally:
+        pieces.close()  # and with it a reader process, now (not when the frames are dropped)
     return summary
 
 
@@ -130,7 +133,7 @@ Piece = tuple[Pipeline, np.ndarray, np.ndarray | None, np.ndarray | None, np.nda
 
 def _pieces(
     pipeline: Pipeline, switches: Switches, log: DistanceLog | FusedLog, *, ahead: bool
-) -> Iterator[Piece]:
+) -> Generator[Piece, None, None]:
     """(pipeline, readings, times, audience, each sensor's) of each piece of the log in
     turn: its blocks of at most BLOCK_FRAMES, each cut again at every switch. ``ahead``:
     a long log read by a second process (not while one writes the frames: on two cores

@@ -10,12 +10,11 @@ reload is read (files over 1 MiB are refused unread), and only the finished pipe
 from __future__ import annotations
 
 import os
-import signal
 import time
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
-from avoidctl.analysis.child_process import child_process_context
+from avoidctl.analysis.child_process import helper_started, one_way, start_helper
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
 from avoidctl.step.names import Dominance, RelationshipChoice
@@ -25,6 +24,7 @@ RELOAD_TIMEOUT_S = 10.0
 
 def _reload(
     reply: Connection,
+    runs_end: Connection,
     path: str,
     overrides: list[str],
     relationship: RelationshipChoice,
@@ -33,8 +33,7 @@ def _reload(
 ) -> None:
     """The child: the new pipeline, or why there is none, sent back once. Signals are the
     run's to handle: the run ends this process if it ends first."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    helper_started(runs_end)
     try:
         result: Pipeline | InputError = Pipeline.build(
             load(path, overrides), relationship, dominance, calibration
@@ -70,22 +69,17 @@ class ProfileWatcher:
         if mtime == self._mtime or self._job is not None:
             return
         self._mtime = mtime
-        context = child_process_context()
-        mine, theirs = context.Pipe(duplex=False)
-        process = context.Process(
-            target=_reload,
-            args=(
-                theirs,
-                str(self.path),
-                self.overrides,
-                self.relationship,
-                self.dominance,
-                self.calibration,
-            ),
-            name="profile-reload",
-            daemon=True,
+        mine, theirs = one_way()
+        process = start_helper(
+            _reload,
+            theirs,
+            mine,
+            str(self.path),
+            self.overrides,
+            self.relationship,
+            self.dominance,
+            self.calibration,
         )
-        process.start()
         theirs.close()
         self._job = (process, mine, time.monotonic())
 
