@@ -186,6 +186,19 @@ def test_no_helper_outlives_a_replay_killed_outright(out: bool, when: str, tmp_p
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.csv"]
 
 
+@pytest.mark.skipif(sys.platform != "linux", reason="the kernel's parent-death signal")
+def test_a_reader_that_is_not_waiting_ends_with_the_replay(tmp_path: Path) -> None:
+    """A reader busy elsewhere than the pipe (here: stopped; in life, rescanning a long
+    log row by row to name an error's line) cannot see its replay gone: the kernel ends
+    it when the replay dies."""
+    log = session(tmp_path / "long.csv", 400_000)
+    proc, reader = start_replay(log, "--json")
+    os.kill(reader, signal.SIGSTOP)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    assert wait_gone(reader)
+
+
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc")
 def test_a_reader_killed_mid_block_ends_the_replay_with_a_message(tmp_path: Path) -> None:
     """The reader killed while it sends a block (the replay stopped meanwhile, so that the

@@ -13,7 +13,9 @@ helper is forked, so none reaches the helper before it starts ignoring it.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
+import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from multiprocessing.connection import Connection
@@ -21,6 +23,7 @@ from multiprocessing.process import BaseProcess
 from typing import Any
 
 HOLD = hasattr(signal, "pthread_sigmask")  # not on Windows
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal this process gets when its parent dies
 
 
 def child_process_context() -> (
@@ -59,6 +62,20 @@ def helper_started(*parents_ends: Connection) -> None:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     for end in parents_ends:
         end.close()
+
+
+def die_with_parent(parent: int) -> None:
+    """For a helper that keeps no file: on Linux, have the kernel end it the moment its
+    parent (pid ``parent``) dies, even while it computes and touches no pipe (a reader
+    rescanning a long log to name an error's line). Elsewhere the pipes alone end it,
+    at its next read or write."""
+    if sys.platform != "linux":
+        return
+    import ctypes
+
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # it died before that took hold
+        os._exit(0)
 
 
 def stop_helper(process: BaseProcess) -> None:

@@ -18,7 +18,13 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Protocol
 
-from avoidctl.analysis.child_process import helper_started, one_way, start_helper, stop_helper
+from avoidctl.analysis.child_process import (
+    die_with_parent,
+    helper_started,
+    one_way,
+    start_helper,
+    stop_helper,
+)
 from avoidctl.analysis.distance_log import Block
 from avoidctl.errors import InputError, Problem
 
@@ -46,7 +52,7 @@ def read_ahead(log: BlockSource, size: int) -> Iterator[Block]:
     receive, send = one_way()
     reader = None
     try:
-        reader = start_helper(_read, log, size, send, receive)
+        reader = start_helper(_read, log, size, send, receive, os.getpid())
         send.close()
         while (item := _next(receive, log.path)) is not None:
             if isinstance(item, Exception):
@@ -69,12 +75,15 @@ def _next(receive: Connection, path: Path) -> Item:
     return item
 
 
-def _read(log: BlockSource, size: int, send: Connection, parents_end: Connection) -> None:
+def _read(
+    log: BlockSource, size: int, send: Connection, parents_end: Connection, parent: int
+) -> None:
     """The reader's process: every block in turn, then None, or what stopped it (an
     InputError naming the line, an OSError reading the file), to be raised in the replay
-    as reading inline would raise it. If the replay is gone (its end of the pipe closed),
-    so is the point of reading."""
+    as reading inline would raise it. If the replay is gone, so is the point of reading:
+    it ends with it."""
     helper_started(parents_end)
+    die_with_parent(parent)
     with contextlib.suppress(OSError):  # only a send fails so: _items keeps the rest
         for item in _items(log, size):
             send.send(item)
