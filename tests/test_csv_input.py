@@ -50,6 +50,14 @@ def test_a_bom_before_a_row_by_row_problem_keeps_the_time_column_and_lines(
     assert problem(log) == f"{log}:4: time_s: time_s must increase: 0.2 after 0.2"
 
 
+def test_a_time_going_back_is_said_with_its_digits(tmp_path: Path) -> None:
+    """Not rounded to six digits, which would read 199999 after 199999."""
+    log = write(
+        tmp_path / "t.csv", "time_s,distance_cm", "199998.8,30", "199999.1,30", "199998.9,30"
+    )
+    assert problem(log) == f"{log}:4: time_s: time_s must increase: 199998.9 after 199999.1"
+
+
 @pytest.mark.parametrize(
     "lines",
     [

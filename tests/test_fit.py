@@ -122,6 +122,7 @@ def test_write_refuses_a_shipped_profile(tmp_path: Path) -> None:
     write_table(tmp_path / "trials.csv", make_trials(tmp_path, 3, [], seed=5))
     refused = run_cli("fit", "trials.csv", "--params", "decay", "--write", "default", cwd=tmp_path)
     assert refused.returncode == 2 and "shipped with avoidctl" in refused.stderr
+    assert "`avoidctl profiles new NAME` and give --write NAME" in refused.stderr
     assert "Traceback" not in refused.stderr
     missing = run_cli("fit", "trials.csv", "--params", "decay", "--write", "nosuch", cwd=tmp_path)
     assert missing.returncode == 2 and "--write nosuch: no such profile" in missing.stderr

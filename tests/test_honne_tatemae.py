@@ -275,6 +275,7 @@ def test_the_figure_draws_the_public_threshold_the_audience_raised(tmp_path: Pat
     figure = dislike_figure(drawn, "watched")
     line = next(x for x in figure.axes[2].get_lines() if x.get_label() == label)
     assert list(line.get_ydata()) == drawn.tolerance_public
+    assert figure.axes[2].get_ylim()[1] > max(drawn.tolerance_public)  # on the plot
     alone = tmp_path / "alone.csv"
     alone.write_text("distance_cm\n" + "".join(f"{d}\n" for d in CLOSE))
     _, unwatched = trace(pipe, read_distance_log(alone), "alone")

@@ -149,6 +149,15 @@ def start_replay(log: Path, *args: str) -> tuple[subprocess.Popen[str], int]:
     return proc, children[0]
 
 
+def reading(pid: int, log: Path) -> bool:
+    """The process has ``log`` open."""
+    try:
+        links = [os.readlink(fd) for fd in Path(f"/proc/{pid}/fd").iterdir()]
+    except OSError:
+        return False
+    return str(log) in links
+
+
 def wait_gone(pid: int) -> bool:
     deadline = time.monotonic() + 10
     while running(pid) and time.monotonic() < deadline:
@@ -193,6 +202,9 @@ def test_a_reader_that_is_not_waiting_ends_with_the_replay(tmp_path: Path) -> No
     it when the replay dies."""
     log = session(tmp_path / "long.csv", 400_000)
     proc, reader = start_replay(log, "--json")
+    deadline = time.monotonic() + 20
+    while not reading(reader, log) and time.monotonic() < deadline:  # set up to die first
+        time.sleep(0.002)
     os.kill(reader, signal.SIGSTOP)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)

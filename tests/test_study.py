@@ -240,6 +240,6 @@ def test_validate_notes_an_audience_the_profile_ignores(tmp_path: Path) -> None:
     assert done.stdout == f"{path}: ok\n"
     assert done.stderr == (
         f"avoidctl: note: {path}:5: conditions.1.audience: condition 'seen' sets audience 3, "
-        "but its profile has expression off: the audience changes nothing "
-        "(expression.enabled: true in set: turns it on)\n"
+        "but expression is off for it: the audience changes nothing (the condition's "
+        "set: {expression.enabled: true} turns it on)\n"
     )

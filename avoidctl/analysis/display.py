@@ -39,10 +39,10 @@ def print_summary(
         console.print(
             f"felt {len(summary.felt)} avoidance{'s' * (len(summary.felt) != 1)}, shown "
             f"{len(summary.avoidances)}; {len(summary.masked)} held back behind the "
-            f"masked motion (audience); long-term strain at the end {summary.end_strain:.1f} s",
+            "masked motion (audience)",
             soft_wrap=True,
         )
-    elif summary.end_strain:
+    if summary.end_strain:
         console.print(f"long-term strain at the end {summary.end_strain:.1f} s", soft_wrap=True)
     if summary.avoidances:
         table = Table("frame", "time s", "motion", "intensity", "s", title="avoidances")

@@ -180,7 +180,7 @@ def _row_by_row(handle: TextIO, path: Path, column: str, layout: Layout) -> None
             if last is not None and t <= last:
                 raise InputError(
                     Problem(
-                        f"time_s must increase: {t:g} after {last:g}",
+                        f"time_s must increase: {t:.15g} after {last:.15g}",
                         source=source,
                         line=line,
                         field="time_s",

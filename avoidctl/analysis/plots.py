@@ -188,7 +188,7 @@ def dislike_figure(trace: Trace, title: str) -> Any:
     ax_n.plot(t, trace.n, color="tab:purple", label="momentary dislike $n_t$")
     ax_n.set(ylabel="$n_t$")
     ax_n.legend(loc="upper right", fontsize="small")
-    top = max(max(trace.s, default=0.0), trace.max_dislike) * 1.15
+    top = max(max(trace.s, default=0.0), trace.max_dislike, *trace.tolerance_public) * 1.15
     if any(p == "endurance" for p in trace.phases):
         import numpy as np
 

@@ -366,15 +366,16 @@ def calibrate_curve(
         print(f"written to {setup.loaded.path}")
 
 
-def writable_profile(setup: "Setup") -> Path:
-    """The profile file to write into: never one shipped with avoidctl."""
+def writable_profile(setup: "Setup", option: str = "--profile") -> Path:
+    """The profile file to write into: never one shipped with avoidctl (``option``: the
+    option that names the profile, for the message)."""
     from avoidctl.config import library
 
     path = setup.loaded.path.resolve()
     if path.is_relative_to(library.packaged_dir("personalities").resolve()):
         raise usage_error(
             f"{path} is a profile shipped with avoidctl: copy it first with "
-            "`avoidctl profiles new NAME` and give --profile NAME"
+            f"`avoidctl profiles new NAME` and give {option} NAME"
         )
     return setup.loaded.path
 

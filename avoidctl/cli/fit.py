@@ -230,7 +230,7 @@ def _writable(name: str) -> "Setup":
         raise usage_error(
             f"--write {name}: no such profile; make one with `avoidctl profiles new {name}`"
         ) from None
-    writable_profile(setup)
+    writable_profile(setup, "--write")
     return setup
 
 

@@ -220,9 +220,9 @@ class LoadedStudy:
         return [
             self.doc.problem(
                 ("conditions", index, "audience"),
-                f"condition {condition.name!r} sets audience {condition.audience}, but its "
-                "profile has expression off: the audience changes nothing "
-                "(expression.enabled: true in set: turns it on)",
+                f"condition {condition.name!r} sets audience {condition.audience}, but "
+                "expression is off for it: the audience changes nothing (the condition's "
+                "set: {expression.enabled: true} turns it on)",
             )
             for index, condition in enumerate(self.study.conditions)
             if condition.audience
