@@ -282,3 +282,27 @@ def test_the_figure_draws_the_public_threshold_the_audience_raised(tmp_path: Pat
     assert unwatched.tolerance_public == []
     labels = [x.get_label() for x in dislike_figure(unwatched, "alone").axes[2].get_lines()]
     assert label not in labels
+
+
+def test_replay_says_when_an_audience_changes_nothing(tmp_path: Path) -> None:
+    """Someone watching, from --audience or the log's own column, with the expression off:
+    a note on stderr (the output as without). Nobody watching (a run's log has the column,
+    all 0), or the expression on: no note."""
+    note = "the audience changes nothing: profile default has expression off"
+    watched = tmp_path / "watched.csv"
+    watched.write_text("distance_cm,audience\n" + "".join(f"{d},2\n" for d in CLOSE))
+    alone = tmp_path / "alone.csv"
+    alone.write_text("distance_cm,audience\n" + "".join(f"{d},0\n" for d in CLOSE))
+    plain = run_cli("replay", str(alone), "-r", "stranger", "--json")
+    cases = [
+        (["replay", str(alone), "--audience", "3"], True),
+        (["replay", str(watched)], True),
+        (["replay", str(alone)], False),
+        (["replay", str(watched), "--set", "expression.enabled=true"], False),
+    ]
+    for args, said in cases:
+        done = run_cli(*args, "-r", "stranger", "--json")
+        assert done.returncode == 0, done.stderr
+        assert (note in done.stderr) == said, (args, done.stderr)
+        if said:
+            assert done.stdout == plain.stdout

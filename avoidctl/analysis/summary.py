@@ -41,6 +41,7 @@ class Summary:
     felt: list[Avoidance] = field(default_factory=list)  # felt, shown or not
     masked: list[Avoidance] = field(default_factory=list)  # felt, held back, masked
     end_strain: float = 0.0  # the long-term strain after the last frame
+    watched: bool = False  # someone watched at some frame
     phase_frames: dict[Phase, int] = field(default_factory=lambda: dict.fromkeys(Phase, 0))
 
     def add(self, times_s: np.ndarray, frames: Frames) -> None:
@@ -53,6 +54,7 @@ class Summary:
         self.last_time_s = float(times_s[-1])
         self.max_s = max(self.max_s, float(frames.s.max()))
         self.end_strain = float(frames.strain[-1])
+        self.watched = self.watched or bool(frames.audience.any())
         counts = np.bincount(frames.phase, minlength=len(PHASES)).tolist()
         for phase, count in zip(PHASES, counts, strict=True):
             self.phase_frames[phase] += count

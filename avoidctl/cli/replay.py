@@ -161,7 +161,6 @@ def replay(
         found = load_calibration(calibration)
         scale_offset = (found.scale, found.offset_cm)
     pipeline, switches = with_reloads(setup, reloads, relationship, dominance, scale_offset)
-    note_idle_audience(pipeline, bool(audience))
     start = 0.0 if run is None else run.start_strain  # a run with --person began there
     if plot is not None:
         from avoidctl.analysis.plots import dislike_figure, save
@@ -176,6 +175,7 @@ def replay(
         save(dislike_figure(frames, title), plot)
     else:
         summary = run_replay(pipeline, distance_log, out, None, switches, fits, audience, start)
+    note_idle_audience(pipeline, summary.watched)  # --audience, or the log's own column
     if as_json:
         head = {
             "profile": pipeline.setup.loaded.profile.name,
