@@ -243,3 +243,22 @@ def test_validate_notes_an_audience_the_profile_ignores(tmp_path: Path) -> None:
         "but expression is off for it: the audience changes nothing (the condition's "
         "set: {expression.enabled: true} turns it on)\n"
     )
+
+
+def test_a_word_yaml_reads_as_a_boolean_is_told_to_be_quoted(tmp_path: Path) -> None:
+    path = tmp_path / "study.yaml"
+    path.write_text(
+        "title: t\nprofile: default\nconditions:\n  - {name: off}\n  - {name: on}\n"
+        "trial: {duration_s: 10}\n"
+    )
+    done = run_cli("study", "validate", str(path))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    hint = "(YAML reads yes, no, on, off as true or false, ~ and null as nothing: quote it)"
+    assert f"{path}:4: conditions.0.name: Input should be a valid string, got False {hint}" in (
+        done.stderr
+    )
+    assert f"{path}:5: conditions.1.name: Input should be a valid string, got True {hint}" in (
+        done.stderr
+    )
+    path.write_text(path.read_text().replace("off", "'off'").replace("{name: on}", "{name: 'on'}"))
+    assert run_cli("study", "validate", str(path)).returncode == 0

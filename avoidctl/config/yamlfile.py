@@ -270,4 +270,9 @@ def _describe(error: Any) -> str:
         got = error["input"]
         if isinstance(got, (int, float, str, bool)) or got is None:
             message = f"{message}, got {got!r}"
+        if kind == "string_type" and (isinstance(got, bool) or got is None):
+            # YAML 1.1: yes/no/on/off are booleans, ~ and null nothing
+            message += (
+                " (YAML reads yes, no, on, off as true or false, ~ and null as nothing: quote it)"
+            )
     return message
