@@ -18,7 +18,7 @@ from avoidctl.analysis.sidecar import RunSettings
 from avoidctl.analysis.summary import Summary
 from avoidctl.config.pipeline import Pipeline, Setup
 from avoidctl.config.sensors import fusion_of
-from avoidctl.step.expression import audience_weight
+from avoidctl.step.expression import audience_weight, public_threshold
 from avoidctl.step.model import PHASES, Frames
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
@@ -179,11 +179,11 @@ def trace(
     )
     p = pipeline.params
     public: list[float] = []
-    if p.expression is not None and any(f.audience.any() for _, f in blocks):
+    if p.expression is not None and summary.watched:
         ex = p.expression
         for _, f in blocks:
-            raised = f.tolerance_eff * (1.0 + ex.threshold_raise * audience_weight(ex, f.audience))
-            public.extend(raised.tolist())
+            weight = audience_weight(ex, f.audience)
+            public.extend(public_threshold(ex, f.tolerance_eff, weight).tolist())
     return summary, Trace(
         label=label,
         times_s=[t for times, _ in blocks for t in times.tolist()],

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from avoidctl.analysis.distance_log import Block, DistanceLog
+from avoidctl.analysis.log_blocks import MISSING
 from avoidctl.config.csvfile import opened
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.fusion import Fusion
@@ -80,7 +81,7 @@ class FusedLog:
 
 
 def _cell(text: str) -> float:
-    value = math.nan if text.strip().lower() in ("", "none") else float(text)
+    value = math.nan if text.strip().lower() in MISSING else float(text)
     if math.isinf(value) or value < 0:
         raise ValueError(text)
     return value

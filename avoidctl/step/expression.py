@@ -60,6 +60,13 @@ def audience_weight(ex: Expression, audience: np.ndarray) -> np.ndarray:
     return weight
 
 
+def public_threshold(ex: Expression, tolerance: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """What s must pass for an avoidance to show: e_th_eff raised by the audience's
+    weight (``audience_weight``), e_th_eff (1 + threshold_raise w)."""
+    raised: np.ndarray = tolerance * (1.0 + ex.threshold_raise * weight)
+    return raised
+
+
 @dataclass(frozen=True, slots=True)
 class Public:
     phase: np.ndarray
@@ -85,7 +92,7 @@ def express(
     s = felt.s.copy()  # s as each avoidance felt it, before any discharge
     for f in felt.fires:
         s[f.at] = f.s
-    threshold = felt.tolerance * (1.0 + ex.threshold_raise * weight)
+    threshold = public_threshold(ex, felt.tolerance, weight)
     public: list[Window] = []
 
     def show(i: int) -> int:
