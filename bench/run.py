@@ -10,7 +10,7 @@ anything; avoidctl may print more figures), so a ratio compares like with like:
 
 - replay --json, 1M frames: the plainest stdlib loop (csv, then one for loop: clamp, hold,
   n, s, the phases and avoidance windows, the summary), each as a whole process;
-- replay in process: ``avoidctl.analysis.replay.replay`` against the same loop's function;
+- replay in process: ``avoidctl.analysis.replay.stepping.replay`` against the same loop's function;
 - replay --json and --out, 10M frames: a compiled loop (numba) reading the bytes, with
   pyarrow's CSV writer for --out (only when numba and pyarrow are installed; ``--big``);
 - sweep 100 x 100 over an hour: one numpy loop over the frames with every combination as
@@ -252,11 +252,11 @@ def compiled(folder: Path, quick: bool, before: Path | None) -> list[dict[str, A
 
 def in_process(folder: Path, quick: bool) -> list[dict[str, Any]]:
     """The work alone, in this process: no start-up on either side."""
-    from avoidctl.analysis.distance_log import read_distance_log
-    from avoidctl.analysis.grid import build_grid, parse_param
-    from avoidctl.analysis.replay import replay
-    from avoidctl.analysis.sweep import run_sweep
+    from avoidctl.analysis.replay.stepping import replay
+    from avoidctl.analysis.sweep.grid import build_grid, parse_param
+    from avoidctl.analysis.sweep.simulate import run_sweep
     from avoidctl.config.pipeline import Pipeline, load
+    from avoidctl.records.distance_log import read_distance_log
     from avoidctl.step.names import RelationshipName
 
     config = json.dumps(settings())

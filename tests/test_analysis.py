@@ -14,11 +14,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import DistanceLog, read_distance_log
-from avoidctl.analysis.grid import Grid, SweepParam, build_grid, parse_param
-from avoidctl.analysis.replay import replay, trace
-from avoidctl.analysis.sweep import CHUNK_BYTES, STATE_BYTES, avoidance_frames, run_sweep
+from avoidctl.analysis.replay.stepping import replay, trace
+from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid, parse_param
+from avoidctl.analysis.sweep.simulate import CHUNK_BYTES, STATE_BYTES, avoidance_frames, run_sweep
 from avoidctl.config.pipeline import Pipeline, load
+from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.names import Dominance, RelationshipName
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
 
@@ -216,7 +216,7 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
         str(tmp_path / "h.png"),
     )
     assert one.returncode == 2 and "exactly two --param" in one.stderr
-    from avoidctl.analysis.plots import heatmap_figure
+    from avoidctl.analysis.figures.heatmap import heatmap_figure
 
     setup = load(str(DEFAULT_PROFILE))
     logs = [read_distance_log(Path(log))]
@@ -258,7 +258,7 @@ def test_sweep_heatmap_needs_two_params_and_draws_the_grid(tmp_path: Path) -> No
 
 
 def test_dislike_figure_has_the_papers_artists() -> None:
-    from avoidctl.analysis.plots import dislike_figure
+    from avoidctl.analysis.figures.dislike import dislike_figure
 
     log = read_distance_log(EXAMPLES / "friend_hand_stays.csv")
     summary, frames = trace(pipeline("friend", "high"), log, "x")
@@ -284,7 +284,7 @@ def test_curves_figure_shows_zones_cutoffs_and_range(tmp_path: Path) -> None:
     result = run_cli("profiles", "curves", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert b"<svg" in out.read_bytes()[:2000]
-    from avoidctl.analysis.plots import curves_figure
+    from avoidctl.analysis.figures.curves import curves_figure
 
     fig = curves_figure(
         [("friend", 0.5, -0.02, 76.0), ("partner", 0.4, -0.06, 46.0)], (2, 450), "t"
@@ -336,7 +336,7 @@ def test_compare_profiles(tmp_path: Path) -> None:
 
 
 def test_compare_figure_overlays_each_setting() -> None:
-    from avoidctl.analysis.plots import compare_figure
+    from avoidctl.analysis.figures.dislike import compare_figure
 
     log = read_distance_log(EXAMPLES / "friend_hand_stays.csv")
     traces = [trace(pipeline(r, "high"), log, r)[1] for r in ("friend", "acquaintance")]
@@ -360,7 +360,7 @@ def test_sweep_in_small_blocks_and_chunks_gives_the_same_rows(
 ) -> None:
     """The log read 64 rows at a time and the combinations computed a few at a time (a
     tight memory budget) give every row as one block and one chunk do."""
-    import avoidctl.analysis.distance_log as distance_log
+    import avoidctl.records.distance_log as distance_log
 
     logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
     setup = load(str(DEFAULT_PROFILE))
@@ -395,7 +395,7 @@ def test_sweep_with_the_approach_term_and_a_discharge_agrees_exactly_with_replay
 ) -> None:
     """n times the approach factor, s discharged where an avoidance fires: the same
     figures as replay, bit for bit, and the same in small blocks and chunks."""
-    import avoidctl.analysis.distance_log as distance_log
+    import avoidctl.records.distance_log as distance_log
 
     logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
     profile = tmp_path / "profile.yaml"

@@ -19,14 +19,14 @@ from pathlib import Path
 import pytest
 
 import avoidctl.config.closeness as closeness
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.grid import build_grid, parse_param
-from avoidctl.analysis.replay import replay
-from avoidctl.analysis.sweep import run_sweep
+from avoidctl.analysis.replay.stepping import replay
+from avoidctl.analysis.sweep.grid import build_grid, parse_param
+from avoidctl.analysis.sweep.simulate import run_sweep
 from avoidctl.config.closeness import relationship_at
 from avoidctl.config.pipeline import Pipeline, Setup, load
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.records.distance_log import read_distance_log
 from avoidctl.step.model import momentary_dislike
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from conftest import DEFAULT_PROFILE, EXAMPLES, NEVER, first_avoidance, run_cli
@@ -357,7 +357,7 @@ def test_profiles_curves_draws_the_family(tmp_path: Path) -> None:
     result = run_cli("profiles", "curves", "--closeness-steps", "3", "--out", str(out))
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    from avoidctl.analysis.plots import curves_figure
+    from avoidctl.analysis.figures.curves import curves_figure
 
     family = [(0.5, 0.6, -0.015, 99.0), (0.9, 0.4, -0.02, 50.0)]
     fig = curves_figure([("friend", 0.5, -0.02, 76.0)], (2, 450), "t", family)

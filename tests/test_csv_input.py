@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.frame_log import FRAME_COLUMNS
-from avoidctl.config.calibration import stations_from_csv
 from avoidctl.errors import InputError
+from avoidctl.records.calibration_tables import stations_from_csv
+from avoidctl.records.distance_log import read_distance_log
+from avoidctl.records.frame_log import FRAME_COLUMNS
 from conftest import EXAMPLES, run_cli
 
 BOM = b"\xef\xbb\xbf"

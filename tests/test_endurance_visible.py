@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from avoidctl.analysis.frame_log import read_frames
+from avoidctl.records.frame_log import read_frames
 from avoidctl.step.model import AVOIDANCE, ENDURANCE
 from conftest import DEFAULT_PROFILE, pipeline, run_cli
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from avoidctl.analysis.fit_trials import read_trials
+from avoidctl.analysis.fit.trials import read_trials
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
 from conftest import DEFAULT_PROFILE, pipeline, run_cli
@@ -257,7 +257,7 @@ def test_write_says_which_value_a_changed_values_comment_described(tmp_path: Pat
     """``tolerance: 0.75  # the paper's value`` becomes ``tolerance: 1.1  # was 0.75 before
     avoidctl fit; the paper's value``; a second fit keeps that (it is still true); values
     not fitted keep their comments untouched."""
-    from avoidctl.analysis.fit_write import write_fit
+    from avoidctl.analysis.fit.write import write_fit
 
     mine = tmp_path / "mine.yaml"
     shutil.copy(DEFAULT_PROFILE, mine)

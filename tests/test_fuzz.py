@@ -9,10 +9,10 @@ from pathlib import Path
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import read_distance_log
 from avoidctl.config.motion import load_motion
 from avoidctl.config.pipeline import load
 from avoidctl.errors import InputError
+from avoidctl.records.distance_log import read_distance_log
 from conftest import DEFAULT_PROFILE, REPO, run_cli
 
 NASTY = [

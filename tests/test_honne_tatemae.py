@@ -13,8 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import read_distance_log
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.records.distance_log import read_distance_log
 from avoidctl.step.model import AVOIDANCE, MASKED, Frames
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
 from harness import assert_arm_safe, finish, hand_at, rows, start_run
@@ -258,8 +258,8 @@ def test_the_figure_draws_the_public_threshold_the_audience_raised(tmp_path: Pat
     is e_th_eff x (1 + threshold_raise) while they watch and e_th_eff after; nobody
     watching at all, the line is not drawn."""
     pytest.importorskip("matplotlib")
-    from avoidctl.analysis.plots import dislike_figure
-    from avoidctl.analysis.replay import trace
+    from avoidctl.analysis.figures.dislike import dislike_figure
+    from avoidctl.analysis.replay.stepping import trace
 
     log = tmp_path / "log.csv"
     watched = [3] * 60 + [0] * (len(CLOSE) - 60)

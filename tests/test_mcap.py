@@ -22,7 +22,7 @@ pytest.importorskip("mcap_ros2")
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from avoidctl.analysis.mcap_export import DISTROS, FrameValues, messages
+from avoidctl.records.ros2_topics import DISTROS, FrameValues, messages
 from conftest import EXAMPLES, run_cli
 from harness import rows
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from avoidctl.analysis.frame_log import ADDED_COLUMNS
+from avoidctl.records.frame_log import ADDED_COLUMNS
 from avoidctl.step.model import Frames, Params, State, advance
 from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, params, run_cli
 
@@ -38,8 +38,12 @@ def frames_of(p: Params, readings: list[float | None]) -> Frames:
 REPLAY_ALL = """
 import json, sys
 from pathlib import Path
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.replay import replay
+try:
+    from avoidctl.records.distance_log import read_distance_log
+    from avoidctl.analysis.replay.stepping import replay
+except ModuleNotFoundError:  # the commit's layout, before records/ and analysis/replay/
+    from avoidctl.analysis.distance_log import read_distance_log
+    from avoidctl.analysis.replay import replay
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.step.names import Dominance, RelationshipName
 setup, out = load(sys.argv[1]), Path(sys.argv[2])
@@ -127,7 +131,7 @@ def test_the_new_keys_at_their_defaults_change_nothing() -> None:
 
 
 def read_log(path: Path) -> list[float | None]:
-    from avoidctl.analysis.distance_log import read_distance_log
+    from avoidctl.records.distance_log import read_distance_log
 
     return read_distance_log(path).readings
 

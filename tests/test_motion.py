@@ -470,7 +470,7 @@ def test_replay_fills_targets_and_speed(tmp_path: Path) -> None:
         ).returncode
         == 0
     )
-    from avoidctl.analysis.frame_log import read_frames
+    from avoidctl.records.frame_log import read_frames
 
     rows = list(read_frames(out))
     neutral = [0.0, -10.0, -50.0, -30.0, 0.0, 0.0]
@@ -513,7 +513,7 @@ def test_preview_writes_a_valid_image(tmp_path: Path, suffix: str) -> None:
 
 
 def test_preview_figure_has_joint_lines_and_stick_figures() -> None:
-    from avoidctl.analysis.plots import motion_figure
+    from avoidctl.analysis.figures.motion import motion_figure
 
     pipe = pipeline("friend", "high")
     commands = sample(pipe.animator, "avoidance", 1.0, 1.0)

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from avoidctl.analysis import read_ahead as ahead
-from avoidctl.analysis.distance_log import Block, read_distance_log
-from avoidctl.analysis.sensor_log import fused
 from avoidctl.errors import InputError
+from avoidctl.records import read_ahead as ahead
+from avoidctl.records.distance_log import Block, read_distance_log
+from avoidctl.records.sensor_log import fused
 from avoidctl.step.fusion import Fusion
 
 

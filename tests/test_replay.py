@@ -18,17 +18,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.frame_log import (
+from avoidctl.analysis.replay.stepping import BLOCK_FRAMES
+from avoidctl.config.pipeline import Pipeline
+from avoidctl.errors import InputError
+from avoidctl.records.distance_log import read_distance_log
+from avoidctl.records.frame_log import (
     ADDED_COLUMNS,
     FRAME_COLUMNS,
     FrameWriter,
     partial_path,
     read_frames,
 )
-from avoidctl.analysis.replay import BLOCK_FRAMES
-from avoidctl.config.pipeline import Pipeline
-from avoidctl.errors import InputError
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import Frames
 from conftest import EXAMPLES, pipeline, run_cli, step_one

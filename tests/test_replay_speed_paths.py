@@ -16,9 +16,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from avoidctl.analysis.distance_log import DistanceLog, read_distance_log
-from avoidctl.analysis.replay import replay
+from avoidctl.analysis.replay.stepping import replay
 from avoidctl.errors import InputError
+from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.model import Frames
 from avoidctl.step.recurrence import MIN_RUN, decayed_sum
 from conftest import pipeline

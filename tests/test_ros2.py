@@ -33,11 +33,11 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 
-from avoidctl.analysis.mcap_export import JOINT_NAMES
 from avoidctl.devices.ros2 import messages as msg
 from avoidctl.devices.ros2.dds import LOOPBACK_URI, participant
 from avoidctl.devices.ros2.source import RangeReader
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.records.ros2_topics import JOINT_NAMES
 from conftest import run_cli
 from harness import assert_arm_safe, finish, rows, start_run
 
@@ -95,8 +95,8 @@ def test_range_messages_as_readings() -> None:
 def test_a_range_source_reads_its_releases_layout_only(domain: int) -> None:
     """A Humble node's Range (no variance) and a Jazzy node's on one topic: the source of
     each release reads its own and nothing of the other's (DDS does not match them)."""
-    from avoidctl.analysis.mcap_export import DISTROS
     from avoidctl.devices.ros2.source import Ros2Range
+    from avoidctl.records.ros2_topics import DISTROS
 
     dds = participant(domain)
     qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))

@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 import serial
 
-from avoidctl.analysis.frame_log import FRAME_COLUMNS
 from avoidctl.devices.atom import STOP
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.records.frame_log import FRAME_COLUMNS
 from conftest import DEFAULT_PROFILE, run_cli
 from harness import MAX_STEP, NEUTRAL, assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from avoidctl.analysis.frame_log import FRAME_COLUMNS
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.records.frame_log import FRAME_COLUMNS
 from conftest import run_cli
 from harness import assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
 

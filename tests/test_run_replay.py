@@ -16,11 +16,11 @@ from pathlib import Path
 
 import pytest
 
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.replay import replay, trace
+from avoidctl.analysis.replay.stepping import replay, trace
 from avoidctl.config.pipeline import Pipeline, Sources, load, setup_from_sources
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.records.distance_log import read_distance_log
 from avoidctl.step.names import Dominance, RelationshipName
 from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, pipeline, run_cli, step_one
 from harness import finish, hand_at, rows, start_run, wait_rows
@@ -357,7 +357,7 @@ def test_replay_switches_pipeline_after_the_frame_as_the_live_loop(
     """replay(switches=[(N, new)]) gives the frames of stepping one frame at a time and
     swapping the pipeline after frame N, as the live loop does, inside a block as at its
     edge; trace() too."""
-    import avoidctl.analysis.replay as replay_module
+    import avoidctl.analysis.replay.stepping as replay_module
 
     first = pipeline("friend", "high")
     second = pipeline("friend", "high", ["friend.tolerance=0.3", "robot.neutral_speed_pct=30"])

@@ -14,10 +14,8 @@ import numpy as np
 import pytest
 import serial
 
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.frame_log import FRAME_COLUMNS
-from avoidctl.analysis.replay import replay
-from avoidctl.config.ir_curve import fit_ir, pairs_from_csv
+from avoidctl.analysis.replay.stepping import replay
+from avoidctl.config.ir_curve import fit_ir
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.config.profile import load_profile
 from avoidctl.devices.sensor import NO_ECHO, LineReader, parse_line, parse_values
@@ -25,6 +23,9 @@ from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.devices.virtual.scenes import WALL_CM, side
 from avoidctl.errors import InputError
+from avoidctl.records.calibration_tables import pairs_from_csv
+from avoidctl.records.distance_log import read_distance_log
+from avoidctl.records.frame_log import FRAME_COLUMNS
 from avoidctl.step.fusion import Fusion
 from avoidctl.step.names import Dominance, RelationshipName
 from conftest import DEFAULT_PROFILE, REPO, run_cli

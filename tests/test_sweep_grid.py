@@ -125,11 +125,11 @@ def test_a_progress_bar_with_the_time_left_shows_on_a_terminal_only() -> None:
 
 
 def test_metric_is_a_choice_of_the_rows_figures(tmp_path: Path) -> None:
-    from avoidctl.analysis.distance_log import read_distance_log
-    from avoidctl.analysis.grid import build_grid, parse_param
-    from avoidctl.analysis.sweep import run_sweep
+    from avoidctl.analysis.sweep.grid import build_grid, parse_param
+    from avoidctl.analysis.sweep.simulate import run_sweep
     from avoidctl.cli.sweep import Metric
     from avoidctl.config.pipeline import load
+    from avoidctl.records.distance_log import read_distance_log
     from avoidctl.step.names import RelationshipName
 
     grid = build_grid(load("default"), [parse_param("decay=0.7")], RelationshipName.friend, None)
@@ -218,7 +218,7 @@ def test_a_grid_holds_the_numbers_each_combination_built_alone_has(
 ) -> None:
     """Merged from its values (or built, where merging is not exact), every combination's
     numbers are those of its own profile built with its values as --set."""
-    from avoidctl.analysis.grid import build_grid, combinations, parse_param
+    from avoidctl.analysis.sweep.grid import build_grid, combinations, parse_param
     from avoidctl.config.pipeline import Pipeline, load, with_overrides
     from avoidctl.step.names import Dominance, RelationshipName
 

@@ -101,6 +101,7 @@ def calibrate_sensor(
     unlike any HC-SR04's is shown and not saved, unless --force."""
     from avoidctl.config import calibration as cal
     from avoidctl.errors import InputError, Problem
+    from avoidctl.records.calibration_tables import stations_from_csv
 
     if ir:
         from avoidctl.cli.calibrate_ir import calibrate_ir
@@ -114,7 +115,7 @@ def calibrate_sensor(
                 "--from-csv: say which sensor the readings are from with --sensor PORT, or "
                 "where to save the fit with --out FILE"
             )
-        stations = cal.stations_from_csv(from_csv)
+        stations = stations_from_csv(from_csv)
         if sensor is not None:
             port, serial_number = sensor, cal.serial_number_of(sensor)
     else:
@@ -313,7 +314,7 @@ def calibrate_curve(
     """Fit n = a*exp(b*d) exactly through two points; show frames to avoidance at 10, 20,
     30, 50 and 100 cm with the relationship's tolerance and decay; --write stores it,
     keeping the file's comments and layout."""
-    from avoidctl.config.profile import Anchor, Relationship
+    from avoidctl.config.relationship import Anchor, Relationship
     from avoidctl.live.briefing import frames_to_avoidance
 
     if zone is not None:

@@ -9,7 +9,8 @@ from avoidctl.cli.options import usage_error
 
 def calibrate_ir(from_csv: Path | None, as_json: bool) -> None:
     """Fit distance = k * volts^p and print it, with the sketch's two lines to change."""
-    from avoidctl.config.ir_curve import fit_ir, pairs_from_csv
+    from avoidctl.config.ir_curve import fit_ir
+    from avoidctl.records.calibration_tables import pairs_from_csv
 
     if from_csv is None:
         raise usage_error(

@@ -47,14 +47,15 @@ def export(
     (sensor_msgs/JointState, radians), stamped with the frame's time: a run's wall-clock
     time from its sidecar, else seconds from the log's start.
     """
-    from avoidctl.analysis import mcap_export
+    from avoidctl.analysis.export.writers import write_csv, write_mcap
     from avoidctl.errors import check_output_path
+    from avoidctl.records.ros2_topics import ros2_distro as distro_of
 
     if format_ is Format.csv and ros2_distro is not None:
         raise usage_error("--ros2-distro is for --format mcap; a CSV has no ROS 2 layout")
     check_output_path(out, "--out", not_same_as=log)
     if format_ is Format.mcap:
-        frames = mcap_export.write_mcap(log, out, mcap_export.ros2_distro(ros2_distro))
+        frames = write_mcap(log, out, distro_of(ros2_distro))
     else:
-        frames = mcap_export.write_csv(log, out)
+        frames = write_csv(log, out)
     print(f"{out}: {frames} frames as {format_.value}")

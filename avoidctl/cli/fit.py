@@ -21,9 +21,9 @@ from avoidctl.cli.options import (
 from avoidctl.step.names import RelationshipName
 
 if TYPE_CHECKING:
-    from avoidctl.analysis.fit import Fit
-    from avoidctl.analysis.fit_pooling import ParticipantFit
-    from avoidctl.analysis.fit_trials import Trial
+    from avoidctl.analysis.fit.pooling import ParticipantFit
+    from avoidctl.analysis.fit.search import Fit
+    from avoidctl.analysis.fit.trials import Trial
     from avoidctl.config.pipeline import Setup
 
 
@@ -141,12 +141,12 @@ def fit(
     """Fit profile values to people's trials: the model's first avoidance against the
     observed time of each, a coarse vectorized grid then a local search, a bootstrap over
     trials for 95 % intervals. A progress bar shows on a terminal (not with --json)."""
-    from avoidctl.analysis.fit import as_json as fit_json
-    from avoidctl.analysis.fit import fit_group
-    from avoidctl.analysis.fit_pooling import fit_participants, participants_of
-    from avoidctl.analysis.fit_space import axes_of, parse_bounds
-    from avoidctl.analysis.fit_table import FitTask
-    from avoidctl.analysis.fit_trials import select
+    from avoidctl.analysis.fit.pooling import fit_participants, participants_of
+    from avoidctl.analysis.fit.search import as_json as fit_json
+    from avoidctl.analysis.fit.search import fit_group
+    from avoidctl.analysis.fit.space import axes_of, parse_bounds
+    from avoidctl.analysis.fit.table import FitTask
+    from avoidctl.analysis.fit.trials import select
 
     if (trials is None) == (study is None):
         raise usage_error("give a trials table, or --study NAME (one of the two)")
@@ -156,7 +156,7 @@ def fit(
         raise usage_error(f"--params {params}: give each key once, comma-separated")
     limits = parse_bounds(bounds or [])
     if plot is not None:
-        from avoidctl.analysis.plots import check_output
+        from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
     target = _writable(write) if write is not None else None
@@ -178,7 +178,7 @@ def fit(
         result = fit_group(task, grid, bootstrap, seed, progress)
         people = fit_participants(result, bootstrap, seed, progress) if per_participant else []
     if plot is not None:
-        from avoidctl.analysis.fit_plot import save_fit_figure
+        from avoidctl.analysis.fit.figure import save_fit_figure
 
         save_fit_figure(plot, result, people)
         print(f"figure written to {plot}", file=sys.stderr)
@@ -204,11 +204,11 @@ def _trials(
 ) -> "tuple[str, list[Trial], str]":
     """(where the trials come from, the trials, the profile they default to)."""
     if study is None:
-        from avoidctl.analysis.fit_trials import read_trials
+        from avoidctl.analysis.fit.trials import read_trials
 
         assert table is not None
         return str(table), read_trials(table), "default"
-    from avoidctl.analysis.fit_study import study_trials
+    from avoidctl.analysis.fit.study import study_trials
 
     loaded, found, left_out = study_trials(study, mark_index)
     for line in left_out:
@@ -237,7 +237,7 @@ def _writable(name: str) -> "Setup":
 def _write(target: "Setup", result: "Fit", trials: str) -> None:
     import datetime
 
-    from avoidctl.analysis.fit_write import changes_for, write_fit
+    from avoidctl.analysis.fit.write import changes_for, write_fit
 
     values = {axis.override: result.params[axis.key].value for axis in result.task.axes}
     changes = changes_for(target.loaded.doc.data, values, result.task.relationship)

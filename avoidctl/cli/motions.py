@@ -95,7 +95,7 @@ def motions_show(
             )
         )
         return
-    from avoidctl.analysis.display import print_motion
+    from avoidctl.cli.display import print_motion
 
     print_motion(console(), motion, loaded.path)
 
@@ -195,7 +195,8 @@ def motions_preview(
 ) -> None:
     """Draw a motion as the arm would play it: joint angles over time, and side and top
     views of the myCobot 280 at its keyframes, the sensor side marked (needs the plot extra)."""
-    from avoidctl.analysis.plots import check_output, save_motion_preview
+    from avoidctl.analysis.figures.motion import save_motion_preview
+    from avoidctl.analysis.figures.output import check_output
     from avoidctl.config.motion import check_in_envelope, load_motion
     from avoidctl.config.pipeline import animator_for
     from avoidctl.step.animate import sample

@@ -56,7 +56,7 @@ def profiles_show(
     if as_json:
         print(json.dumps(data))
         return
-    from avoidctl.analysis.display import print_profile
+    from avoidctl.cli.display import print_profile
 
     print_profile(console(), data)
 
@@ -94,8 +94,10 @@ def profiles_curves(
     """Draw the paper's Fig. 1: momentary dislike against distance for each relationship,
     with Hall's zones, the sensor's range and each personal-space cut-off (plot extra);
     with --closeness-steps, the blends between them (n geometric, cut-off linear)."""
-    from avoidctl.analysis.plots import check_output, curves_figure, save
-    from avoidctl.config.closeness import relationship_at, scale
+    from avoidctl.analysis.figures.curves import curves_figure
+    from avoidctl.analysis.figures.output import check_output, save
+    from avoidctl.config.closeness import relationship_at
+    from avoidctl.config.relationship import scale
 
     check_output(out)
     p = load_setup(name, set_).loaded.profile

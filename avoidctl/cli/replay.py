@@ -3,7 +3,6 @@ or compared across relationships, Dominances or profiles."""
 
 import json
 import sys
-from collections.abc import Callable
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -28,9 +27,7 @@ from avoidctl.cli.options import (
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
 if TYPE_CHECKING:
-    from avoidctl.analysis.sidecar import RunSettings
-    from avoidctl.config.pipeline import Pipeline, Setup
-    from avoidctl.errors import InputError
+    from avoidctl.config.pipeline import Pipeline
 
 SIDECAR_HINT = (
     "the sidecar is what replays the run as it ran; to replay the log without it, give "
@@ -117,11 +114,11 @@ def replay(
     come from the log's `audience` column (a run logs it every frame), unless --audience
     gives one number for the whole log.
     """
-    from avoidctl.analysis.distance_log import read_distance_log
     from avoidctl.errors import check_output_path
+    from avoidctl.records.distance_log import read_distance_log
 
     if plot is not None:
-        from avoidctl.analysis.plots import check_output
+        from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
     if out is not None:
@@ -145,36 +142,27 @@ def replay(
             audience,
         )
         return
-    from avoidctl.analysis.replay import replay as run_replay
-    from avoidctl.analysis.replay import trace, with_reloads
+    from avoidctl.analysis.replay.settings import ReplayOptions, settings_for
 
-    run = None if ignore_sidecar else _read_sidecar(log)
-    fits = None if run is None else _fits_its_log(run)
-    setup, reloads = _setups(run, profile, set_)
-    scale_offset = (1.0, 0.0) if run is None else run.calibration
-    if run is not None:
-        relationship = relationship or run.relationship
-        dominance = dominance or run.dominance
-    if calibration is not None:
-        from avoidctl.config.calibration import load as load_calibration
-
-        found = load_calibration(calibration)
-        scale_offset = (found.scale, found.offset_cm)
-    pipeline, switches = with_reloads(setup, reloads, relationship, dominance, scale_offset)
-    start = 0.0 if run is None else run.start_strain  # a run with --person began there
+    given = ReplayOptions(
+        profile, set_, relationship, dominance, calibration, ignore_sidecar, SIDECAR_HINT
+    )
+    settings = settings_for(log, given, _warn)
+    pipeline = settings.pipeline
     if plot is not None:
-        from avoidctl.analysis.plots import dislike_figure, save
+        from avoidctl.analysis.figures.dislike import dislike_figure
+        from avoidctl.analysis.figures.output import save
 
-        summary, frames = trace(pipeline, distance_log, log.name, switches, fits, audience, start)
+        summary, frames = settings.trace(distance_log, log.name, audience)
         if out is not None:
-            run_replay(pipeline, distance_log, out, None, switches, fits, audience, start)
+            settings.replay(distance_log, out, audience)
         title = (
             f"{log.name}: profile {pipeline.setup.loaded.profile.name}, "
             f"{pipeline.relationship}, Dominance {pipeline.dominance.value}"
         )
         save(dislike_figure(frames, title), plot)
     else:
-        summary = run_replay(pipeline, distance_log, out, None, switches, fits, audience, start)
+        summary = settings.replay(distance_log, out, audience)
     note_idle_audience(pipeline, summary.watched)  # --audience, or the log's own column
     if as_json:
         head = {
@@ -184,81 +172,15 @@ def replay(
         }
         print(json.dumps({**head, **summary.as_json()}))
         return
-    from avoidctl.analysis.display import print_summary
+    from avoidctl.cli.display import print_summary
 
     print_summary(console(), pipeline, summary, log, out)
-    if switches:
-        frames_at = ", ".join(str(frame) for frame, _ in switches)
-        plural = "s" if len(switches) > 1 else ""
+    if settings.switches:
+        frames_at = ", ".join(str(frame) for frame, _ in settings.switches)
+        plural = "s" if len(settings.switches) > 1 else ""
         console().print(f"the profile reloaded after frame{plural} {frames_at}, as in the run")
     if plot is not None:
         console().print(f"figure written to {plot}")
-
-
-def _read_sidecar(log: Path) -> "RunSettings | None":
-    """The run's settings from the sidecar beside the log, None if it has none."""
-    from avoidctl.analysis.sidecar import read_sidecar
-    from avoidctl.errors import InputError
-
-    try:
-        return read_sidecar(log)
-    except InputError as exc:
-        raise _with_hint(exc) from None
-
-
-def _fits_its_log(run: "RunSettings") -> Callable[[int], None]:
-    """The check, once the log is read to its end, that the sidecar is this log's."""
-    from avoidctl.errors import InputError
-
-    def check(frames: int) -> None:
-        try:
-            run.check_length(frames)
-        except InputError as exc:
-            raise _with_hint(exc) from None
-
-    return check
-
-
-def _with_hint(exc: "InputError") -> "InputError":
-    from avoidctl.errors import InputError, Problem
-
-    return InputError([*exc.problems, Problem(SIDECAR_HINT)])
-
-
-def _setups(
-    run: "RunSettings | None", profile: str | None, sets: list[str] | None
-) -> tuple["Setup", list[tuple[int, "Setup"]]]:
-    """The setup to replay with and the run's reloads to switch to: the run's own files as
-    stored, unless --profile names another (then no reloads); either way under the run's
-    --set values, then those given here (which win)."""
-    if run is None or profile is not None:
-        overrides = [*(run.overrides if run is not None else []), *(sets or [])]
-        return load_setup(profile or "default", overrides), []
-    from avoidctl.errors import InputError
-
-    try:
-        setups = run.setups(sets)
-    except InputError as exc:  # a stored file that does not validate: the sidecar's fault
-        if any(str(run.sidecar) in (p.source or "") for p in exc.problems):
-            raise _with_hint(exc) from None
-        raise
-    changed = run.changed_files()
-    if changed:
-        _warn(
-            f"{', '.join(changed)} changed since the run; replaying with the files as the "
-            f"run read them (stored in {run.sidecar})"
-        )
-    if run.recorded_log != run.log_name:
-        _warn(
-            f"{run.sidecar} says it was written for {run.recorded_log}, not {run.log_name}: "
-            "if the two were not renamed together, it is another run's"
-        )
-    if not run.finished:
-        _warn(
-            f"{run.sidecar} was never finished (the run was killed?): it has the run's "
-            "settings and reloads, but not how the run ended"
-        )
-    return setups
 
 
 def _warn(message: str) -> None:
@@ -278,7 +200,7 @@ def _compare(
     audience: int | None,
 ) -> None:
     """The same log through each setting: a table (and JSON, and overlaid s traces)."""
-    from avoidctl.analysis.replay import trace
+    from avoidctl.analysis.replay.settings import ReplaySettings
 
     settings: list[tuple[str, Pipeline]] = []
     audiences: list[int | None] = []
@@ -307,7 +229,7 @@ def _compare(
     rows, traces = [], []
     for k, (label, pipe) in enumerate(settings):
         watching = audiences[k] if audiences else audience
-        summary, frames = trace(pipe, distance_log, label, audience=watching)
+        summary, frames = ReplaySettings(pipe).trace(distance_log, label, watching)
         rows.append(
             {
                 "setting": label,
@@ -321,7 +243,8 @@ def _compare(
         )
         traces.append(frames)
     if plot is not None:
-        from avoidctl.analysis.plots import compare_figure, save
+        from avoidctl.analysis.figures.dislike import compare_figure
+        from avoidctl.analysis.figures.output import save
 
         save(
             compare_figure(traces, f"{distance_log.path.name}: accumulated dislike by setting"),
@@ -330,7 +253,7 @@ def _compare(
     if as_json:
         print(json.dumps(rows))
         return
-    from avoidctl.analysis.display import print_comparison
+    from avoidctl.cli.display import print_comparison
 
     print_comparison(console(), rows)
     if plot is not None:

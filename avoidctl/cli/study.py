@@ -160,8 +160,8 @@ def study_run(
 def study_status(name: StudyArg, as_json: JsonOpt = False) -> None:
     """Each participant's trials: done, unanswered (ran; questions to ask), incomplete (to
     redo), to do."""
-    from avoidctl.analysis.study_trials import participants, trials
     from avoidctl.config.study import load_study
+    from avoidctl.records.study_trials import participants, trials
 
     loaded = load_study(name, check_conditions=False)
     table = {p: [t.state.value for t in trials(loaded, p)] for p in participants(loaded)}
@@ -198,7 +198,7 @@ def study_export(
 ) -> None:
     """Write one row per trial attempt: participant, position, condition, its settings,
     the figures `replay --json` gives for its log, marks, answers, and the log's path."""
-    from avoidctl.analysis import study_export as export
+    from avoidctl.analysis.study import export as export
     from avoidctl.config.study import load_study
     from avoidctl.errors import check_output_path
 
@@ -206,7 +206,7 @@ def study_export(
     if frames is not None:
         check_output_path(frames, "--frames")
     if plot is not None:
-        from avoidctl.analysis.plots import check_output
+        from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
     loaded = load_study(name, check_conditions=False)
@@ -219,7 +219,7 @@ def study_export(
         export.write_frames(loaded, table, frames)
         print(f"wrote {frames}")
     if plot is not None:
-        from avoidctl.analysis.plots import save
+        from avoidctl.analysis.figures.output import save
 
         save(export.figure(loaded, table), plot)
         print(f"wrote {plot}")

@@ -91,14 +91,14 @@ def sweep(
     Every combination is checked before any is computed. Rows are written as each log is
     done; a progress bar with the time left shows on a terminal (not with --json).
     """
-    from avoidctl.analysis.distance_log import read_distance_log
-    from avoidctl.analysis.grid import (
+    from avoidctl.analysis.sweep.grid import (
         CLOSENESS_KEY,
         build_grid,
         count_combinations,
         parse_param,
     )
-    from avoidctl.analysis.sweep import check_budget, estimated_frames, run_sweep
+    from avoidctl.analysis.sweep.simulate import check_budget, estimated_frames, run_sweep
+    from avoidctl.records.distance_log import read_distance_log
 
     params = [parse_param(spec) for spec in param]
     keys = [p.key for p in params]
@@ -120,7 +120,7 @@ def sweep(
         for path in logs:
             check_output_path(out, "--out", not_same_as=path)
     if plot is not None:
-        from avoidctl.analysis.plots import check_output
+        from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
         if len(params) != 2:
@@ -148,7 +148,7 @@ def sweep(
         sweeping = bar.add_task(f"sweeping {count:,} combinations", total=total)
         rows = run_sweep(grid, distance_logs, memory_budget, lambda n: bar.advance(sweeping, n))
         if plot is not None:
-            from avoidctl.analysis.plots import save_heatmap
+            from avoidctl.analysis.figures.heatmap import save_heatmap
 
             kept = list(rows)
             save_heatmap(plot, kept, params[0].key, params[1].key, metric.value)
@@ -176,7 +176,7 @@ def _write_rows(rows: Iterator[dict[str, Any]], out: Path | None) -> None:
     sweep that fails leaves no file that passes for a whole one) or to stdout."""
     import csv
 
-    from avoidctl.analysis.frame_log import writing_path
+    from avoidctl.records.frame_log import writing_path
 
     first = next(rows, None)
     if first is None:

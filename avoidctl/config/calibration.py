@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 from avoidctl.config import library
-from avoidctl.config.csvfile import named_cells
 from avoidctl.errors import InputError, Problem
 
 SENSOR_MIN_CM = 2.0
@@ -188,21 +187,6 @@ def fit(stations: list[Station], sensor: str | None = None, port: str | None = N
     samples = sum(len(s.raw) for s in stations)
     dropouts = sum(s.dropouts for s in stations)
     return Calibration(scale, offset, residual, samples, dropouts, sensor, port)
-
-
-def stations_from_csv(path: Path) -> list[Station]:
-    """Recorded pairs: columns true_cm and raw_cm (a blank raw_cm is a dropout)."""
-    stations: dict[float, Station] = {}
-    for line, (true_cell, raw_cell) in named_cells(path, ("true_cm", "raw_cm")):
-        try:
-            true = float(true_cell)
-            raw = float(raw_cell) if raw_cell else None
-        except ValueError:
-            raise InputError(
-                Problem("expected numbers", source=str(path), line=line, field="true_cm, raw_cm")
-            ) from None
-        stations.setdefault(true, Station(true)).raw.append(raw)
-    return list(stations.values())
 
 
 def folder() -> Path:

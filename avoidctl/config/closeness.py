@@ -35,53 +35,11 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import TYPE_CHECKING, Any
 
+from avoidctl.config.profile import Profile
+from avoidctl.config.relationship import Relationship, scale
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.names import RelationshipChoice, RelationshipName
-
-if TYPE_CHECKING:
-    from avoidctl.config.profile import Profile, Relationship, Relationships
-
-# least close first: the paper's own list
-ORDER = tuple(RelationshipName)
-DEFAULT_CLOSENESS = {
-    RelationshipName.stranger: 0.0,
-    RelationshipName.acquaintance: 1 / 3,
-    RelationshipName.friend: 2 / 3,
-    RelationshipName.partner: 1.0,
-}
-
-
-def own_closeness(rel: Relationship, name: RelationshipName) -> float:
-    return DEFAULT_CLOSENESS[name] if rel.closeness is None else rel.closeness
-
-
-def closeness_of(rels: Relationships, name: RelationshipName) -> float:
-    """The closeness of a named relationship: as its profile sets it, else the default."""
-    return own_closeness(rels.get(name), name)
-
-
-def check_closer(rel: Relationship, name: RelationshipName, before: dict[str, Any]) -> Relationship:
-    """``rel`` (``name``'s) when it is closer than the relationship before it in ORDER
-    (skipped when that one did not validate): the scale rises strictly."""
-    previous = ORDER[ORDER.index(name) - 1]
-    other = before.get(previous.value)
-    if other is None:
-        return rel
-    mine, theirs = own_closeness(rel, name), own_closeness(other, previous)
-    if not mine > theirs:
-        given = "" if rel.closeness is not None else " (its default)"
-        raise ValueError(
-            f"closeness {mine:.4g}{given} must be greater than the {previous.value}'s "
-            f"{theirs:.4g}: it rises stranger < acquaintance < friend < partner"
-        )
-    return rel
-
-
-def scale(rels: Relationships) -> list[tuple[float, RelationshipName]]:
-    """The named relationships' closeness, least close first."""
-    return [(closeness_of(rels, name), name) for name in ORDER]
 
 
 def relationship_at(p: Profile, given: RelationshipName | RelationshipChoice) -> Relationship:
@@ -126,8 +84,6 @@ def _log_line(x0: float, x1: float, t: float) -> float:
 
 def blend(p: Profile, r0: Relationship, r1: Relationship, t: float, c: float) -> Relationship:
     """The relationship at ``t`` in (0, 1) from ``r0`` to ``r1``, with closeness ``c``."""
-    from avoidctl.config.profile import Relationship
-
     (a0, b0), (a1, b1) = r0.curve(), r1.curve()
     decay0 = p.decay if r0.decay is None else r0.decay
     decay1 = p.decay if r1.decay is None else r1.decay

@@ -11,26 +11,21 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Annotated
+from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
+from avoidctl.config.fields import StrictModel
+from avoidctl.config.relationship import Relationships, scale
 from avoidctl.step.expression import Expression
 from avoidctl.step.names import RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FRAME_S
 from avoidctl.step.windows import LongTerm
 
-if TYPE_CHECKING:
-    from avoidctl.config.profile import Profile
-
 Share = Annotated[float, Field(ge=0, le=1)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
-
-
-class Masking(_Strict):
+class Masking(StrictModel):
     """How much an audience hides of what the robot feels toward one relationship."""
 
     shown: Share = Field(
@@ -49,7 +44,7 @@ class Masking(_Strict):
     )
 
 
-class ExpressionSection(_Strict):
+class ExpressionSection(StrictModel):
     """Honne and tatemae: the public face given the audience (people watching)."""
 
     enabled: bool = Field(False, description="off: what is shown is what is felt")
@@ -74,7 +69,7 @@ class ExpressionSection(_Strict):
         return sorted({self.get(name).masked_motion for name in RelationshipName})
 
 
-class LongTermSection(_Strict):
+class LongTermSection(StrictModel):
     """Strain: repeated near-threshold dislike lowers the tolerance, rest restores it."""
 
     enabled: bool = Field(False, description="off: e_th stays the relationship's")
@@ -96,23 +91,22 @@ class LongTermSection(_Strict):
         return float(0.5 ** (FRAME_S / self.half_life_s))
 
 
-def long_term_of(p: Profile) -> LongTerm | None:
-    lt = p.long_term
+def long_term_of(lt: LongTermSection) -> LongTerm | None:
     if not lt.enabled:
         return None
     return LongTerm(lt.near_fraction, lt.gain_per_s, lt.retain(), lt.floor)
 
 
-def masking_at(p: Profile, choice: RelationshipChoice) -> Masking:
-    """The masking for a named relationship, or blended at a closeness between two."""
-    from avoidctl.config.closeness import scale
-
-    section = p.expression
+def masking_at(
+    section: ExpressionSection, rels: Relationships, choice: RelationshipChoice
+) -> Masking:
+    """The masking for a named relationship, or blended at a closeness between two on the
+    scale of ``rels``."""
     if choice.name is not None:
         return section.get(choice.name)
     assert choice.closeness is not None
     c = choice.closeness
-    points = scale(p.relationships)
+    points = scale(rels)
     for (at0, name0), (at1, name1) in itertools.pairwise(points):
         if at0 <= c <= at1:
             m0, m1 = section.get(name0), section.get(name1)
@@ -126,13 +120,15 @@ def masking_at(p: Profile, choice: RelationshipChoice) -> Masking:
 
 
 def expression_of(
-    p: Profile, choice: RelationshipChoice, masked_frames: Callable[[float], int]
+    section: ExpressionSection,
+    rels: Relationships,
+    choice: RelationshipChoice,
+    masked_frames: Callable[[float], int],
 ) -> Expression | None:
     """The step's expression parameters, or None when the section is off."""
-    if not p.expression.enabled:
+    if not section.enabled:
         return None
-    m = masking_at(p, choice)
-    section = p.expression
+    m = masking_at(section, rels, choice)
     return Expression(
         m.shown,
         m.threshold_raise,

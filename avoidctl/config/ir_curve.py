@@ -13,9 +13,7 @@ from __future__ import annotations
 import math
 import statistics
 from dataclasses import dataclass
-from pathlib import Path
 
-from avoidctl.config.csvfile import named_cells
 from avoidctl.errors import InputError, Problem
 
 IR_FLOOR_V = 0.1  # below: the output of a Sharp that sees nothing, or not wired
@@ -77,25 +75,3 @@ def fit_ir(pairs: list[tuple[float, float]], source: str | None = None) -> IrCur
             )
         )
     return curve
-
-
-def pairs_from_csv(path: Path) -> list[tuple[float, float]]:
-    """Recorded pairs: columns true_cm and volts (the sketch's output after 'v')."""
-    pairs = []
-    for line, (true_cell, volts_cell) in named_cells(path, ("true_cm", "volts")):
-        try:
-            true_cm, volts = float(true_cell), float(volts_cell)
-        except ValueError:
-            true_cm = volts = math.nan
-        if not (math.isfinite(true_cm) and true_cm > 0 and 0 <= volts <= MAX_V):
-            raise InputError(
-                Problem(
-                    f"expected a true distance > 0 cm and a voltage of 0-{MAX_V:g} V "
-                    "(are the columns swapped?)",
-                    source=str(path),
-                    line=line,
-                    field="true_cm, volts",
-                )
-            )
-        pairs.append((true_cm, volts))
-    return pairs

@@ -17,7 +17,8 @@ from typing import Annotated, Literal
 from pydantic import Field, field_validator, model_validator
 
 from avoidctl.config import library
-from avoidctl.config.profile import Profile, StrictModel
+from avoidctl.config.fields import StrictModel
+from avoidctl.config.profile import Profile
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.curve import Curve, Joints

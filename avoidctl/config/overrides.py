@@ -6,7 +6,7 @@ from __future__ import annotations
 import functools
 from typing import Any
 
-from avoidctl.config.profile import Relationship
+from avoidctl.config.relationship import Relationship
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.names import RelationshipName
 

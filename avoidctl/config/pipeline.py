@@ -243,8 +243,10 @@ def params_of(
         approach_ref_cm_s=rel.approach_ref_cm_s,
         approach_max_cm_s=p.approach_max_cm_s,
         discharge=1.0 if p.after_avoidance.factor is None else p.after_avoidance.factor,
-        long_term=long_term_of(p),
-        expression=None if masked_frames is None else expression_of(p, choice, masked_frames),
+        long_term=long_term_of(p.long_term),
+        expression=None
+        if masked_frames is None
+        else expression_of(p.expression, p.relationships, choice, masked_frames),
     )
 
 
@@ -357,7 +359,9 @@ class Pipeline:
         pair = p.motions.get(dom)
         masked = None
         if p.expression.enabled:
-            masked = setup.motions[masking_at(p, rel).masked_motion].motion
+            masked = setup.motions[
+                masking_at(p.expression, p.relationships, rel).masked_motion
+            ].motion
         motions = setup.motions
         endurance, avoidance = motions[pair.endurance].motion, motions[pair.avoidance].motion
         animator = make_animator(p, rel, endurance, avoidance, masked)

@@ -17,8 +17,8 @@ from pydantic import Field, field_validator, model_validator
 
 from avoidctl.config import library
 from avoidctl.config.counterbalance import Scheme, order
+from avoidctl.config.fields import StrictModel
 from avoidctl.config.pipeline import Pipeline, load
-from avoidctl.config.profile import StrictModel
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, validate
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName

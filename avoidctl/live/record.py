@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.frame_log import FRAME_COLUMNS, frame_lines
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.frame_log import FRAME_COLUMNS, frame_lines
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import Frames
 

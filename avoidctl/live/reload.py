@@ -14,9 +14,9 @@ import time
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
-from avoidctl.analysis.child_process import helper_started, one_way, start_helper
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
+from avoidctl.records.child_process import helper_started, one_way, start_helper
 from avoidctl.step.names import Dominance, RelationshipChoice
 
 RELOAD_TIMEOUT_S = 10.0

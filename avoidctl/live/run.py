@@ -17,8 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.frame_log import frame_columns
-from avoidctl.analysis.summary import Summary
+from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
@@ -45,6 +44,7 @@ from avoidctl.live.setup import (
 )
 from avoidctl.live.stop_signals import Stop
 from avoidctl.live.timing import Ticker, Timing
+from avoidctl.records.frame_log import frame_columns
 from avoidctl.step.animate import Animator, Pose, hold_neutral
 from avoidctl.step.envelope import Commands
 from avoidctl.step.stages import StepState

@@ -11,8 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from avoidctl.analysis.mcap_export import Distro, ros2_distro
-from avoidctl.analysis.summary import Summary
+from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.ros2.audience import Ros2Audience
@@ -21,6 +20,7 @@ from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.ros2.source import Ros2Range, is_ros2
 from avoidctl.devices.sensor import Sensor, detect_port
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.ros2_topics import Distro, ros2_distro
 from avoidctl.step.fusion import Fusion
 from avoidctl.step.names import PI_ARM_PORT
 

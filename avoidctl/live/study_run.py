@@ -22,7 +22,12 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from avoidctl.analysis.study_trials import (
+from avoidctl.analysis.replay.summary import Summary
+from avoidctl.config.study import Answers, Condition, Item, LoadedStudy, TrialEnd
+from avoidctl.errors import InputError
+from avoidctl.live.run import run
+from avoidctl.live.setup import RunOptions
+from avoidctl.records.study_trials import (
     END_FILE,
     Trial,
     TrialState,
@@ -30,11 +35,6 @@ from avoidctl.analysis.study_trials import (
     read_json,
     trials,
 )
-from avoidctl.analysis.summary import Summary
-from avoidctl.config.study import Answers, Condition, Item, LoadedStudy, TrialEnd
-from avoidctl.errors import InputError
-from avoidctl.live.run import run
-from avoidctl.live.setup import RunOptions
 
 CONSENT_FILE = "consent.json"
 EXIT_STOPPED = 130

@@ -5,15 +5,12 @@ the approach speed, and n for each distinct distance."""
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from avoidctl.step.params import Params, State
 from avoidctl.step.rate import FPS
-
-if TYPE_CHECKING:
-    from avoidctl.step.model import Params, State
 
 
 def clamp(measured_cm: np.ndarray, p: Params) -> np.ndarray:

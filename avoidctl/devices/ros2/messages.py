@@ -1,7 +1,7 @@
 """The ROS 2 messages avoidctl reads and writes, as DDS types: ROS 2's names
 (``sensor_msgs::msg::dds_::Range_``) and layouts, so a ROS 2 node on the same domain reads
 and writes them as its own. Field for field these are the ros2msg definitions of
-``avoidctl.analysis.mcap_export`` (the tests check that both encode to the same bytes).
+``avoidctl.records.ros2_topics`` (the tests check that both encode to the same bytes).
 
 Range comes in two layouts, one DDS type name: Jazzy's and later, with ``variance`` last,
 and Humble's and Iron's without it; ``ros_types`` gives a release's.
@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32
 
-from avoidctl.analysis.mcap_export import Distro
+from avoidctl.records.ros2_topics import Distro
 
 if TYPE_CHECKING:  # what the sequences hold, for mypy (cyclonedds types them loosely)
     Strings = list[str]

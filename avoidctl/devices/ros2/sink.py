@@ -1,5 +1,5 @@
 """``avoidctl run --ros2``: each frame published on ROS 2 topics once it is in the log,
-the names, types and values an MCAP export of the log has (avoidctl.analysis.mcap_export
+the names, types and values an MCAP export of the log has (avoidctl.records.ros2_topics
 maps a frame to its messages for both), in the layouts of the run's ROS 2 release. Stamps
 are the frame's measured start on the wall clock."""
 
@@ -8,8 +8,8 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from avoidctl.analysis.mcap_export import Distro, FrameValues, messages
 from avoidctl.devices.ros2.dds import Publisher, require_cyclonedds
+from avoidctl.records.ros2_topics import Distro, FrameValues, messages
 from avoidctl.step.envelope import Command
 from avoidctl.step.model import Frame
 

@@ -22,8 +22,8 @@ from avoidctl.devices.ros2.dds import Subscription, require_cyclonedds, topic_na
 from avoidctl.devices.sensor import NO_ECHO, LineStats, NoEcho
 
 if TYPE_CHECKING:
-    from avoidctl.analysis.mcap_export import Distro
     from avoidctl.devices.ros2.messages import AnyRange
+    from avoidctl.records.ros2_topics import Distro
 
 SCHEME = "ros2:"
 

@@ -83,6 +83,6 @@ def load_scene(
         raise InputError(
             Problem(f"expected a scene name ({names}) or a .csv distance log", field="--scenario")
         )
-    from avoidctl.analysis.distance_log import read_distance_log
+    from avoidctl.records.distance_log import read_distance_log
 
     return read_distance_log(path).readings

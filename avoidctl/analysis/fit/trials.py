@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from avoidctl.analysis.distance_log import DistanceLog, read_distance_log
-from avoidctl.config.csvfile import check_width, opened
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.csvfile import check_width, opened
+from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.names import RelationshipName
 from avoidctl.step.rate import FPS
 

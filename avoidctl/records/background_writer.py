@@ -2,7 +2,7 @@
 frames while the last ones are printed, which on two cores takes most of the printing
 out of its time. The file is the same to the byte; a problem writing it is raised in
 the replay, at ``close``. Neither process is left waiting on the other, however the
-other ends (avoidctl.analysis.child_process)."""
+other ends (avoidctl.records.child_process)."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.child_process import helper_started, one_way, start_helper, stop_helper
-from avoidctl.analysis.frame_log import FrameWriter, partial_path
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.child_process import helper_started, one_way, start_helper, stop_helper
+from avoidctl.records.frame_log import FrameWriter, partial_path
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import Frames
 

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit_table import (
+from avoidctl.analysis.fit.table import (
     FitTask,
     LossTable,
     Progress,

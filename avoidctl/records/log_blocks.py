@@ -1,7 +1,7 @@
 """A distance log's rows parsed a block at a time at C speed: the cells of many rows
 split and converted at once, into the arrays the step takes. A block in which anything
 is off (a torn row, a cell that is no number) comes out as None rather than an error:
-avoidctl.analysis.distance_log then reads the file row by row to say which line it is,
+avoidctl.records.distance_log then reads the file row by row to say which line it is,
 so the quick path never has to know how to word a problem."""
 
 from __future__ import annotations

@@ -22,10 +22,10 @@ from typing import NoReturn, TextIO
 
 import numpy as np
 
-from avoidctl.analysis.frame_log import is_frame_log
-from avoidctl.analysis.log_blocks import MAX_FIELD, Layout, audience_counts, parsed_blocks
-from avoidctl.config.csvfile import check_width, opened
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.csvfile import check_width, opened
+from avoidctl.records.frame_log import is_frame_log
+from avoidctl.records.log_blocks import MAX_FIELD, Layout, audience_counts, parsed_blocks
 from avoidctl.step.names import MAX_AUDIENCE
 
 BLOCK_ROWS = 1 << 16  # rows read at a time: memory bounded however long the log
@@ -35,7 +35,7 @@ BLOCK_ROWS = 1 << 16  # rows read at a time: memory bounded however long the log
 class Block:
     """Consecutive readings of a log (NaN where missing), and their times and audience
     when it has them; ``each``: each sensor's raw reading (rows x sensors, NaN missing)
-    when the readings are several sensors' fused (avoidctl.analysis.sensor_log). Arrays,
+    when the readings are several sensors' fused (avoidctl.records.sensor_log). Arrays,
     as the step takes them: a block is converted once, where it is parsed."""
 
     readings: np.ndarray

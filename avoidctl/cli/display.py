@@ -8,7 +8,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from avoidctl.analysis.summary import Summary
+from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.motion import Motion
 from avoidctl.config.pipeline import Pipeline
 

@@ -17,13 +17,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-from avoidctl.analysis.distance_log import read_distance_log
-from avoidctl.analysis.replay import replay_as_run
-from avoidctl.analysis.sidecar import read_sidecar
-from avoidctl.analysis.study_trials import Attempt, Trial, end_answers, participants, trials
-from avoidctl.analysis.summary import Summary
+from avoidctl.analysis.replay.settings import as_run
+from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.study import LoadedStudy
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.distance_log import read_distance_log
+from avoidctl.records.sidecar import read_sidecar
+from avoidctl.records.study_trials import Attempt, Trial, end_answers, participants, trials
 
 
 def replayed(log: Path) -> Summary:
@@ -31,7 +31,7 @@ def replayed(log: Path) -> Summary:
     run = read_sidecar(log)
     if run is None:
         raise InputError(Problem("has no sidecar .json: not a trial avoidctl ran", str(log)))
-    return replay_as_run(read_distance_log(log), run)
+    return as_run(run).replay(read_distance_log(log))
 
 
 def setting_columns(loaded: LoadedStudy) -> list[str]:
@@ -163,7 +163,7 @@ def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) ->
 def figure(loaded: LoadedStudy, table: list[dict[str, Any]]) -> Any:
     """First-avoidance time and each rated item by condition, one panel each: every
     complete trial a dot, the condition's mean a bar."""
-    from avoidctl.analysis.plots import pyplot
+    from avoidctl.analysis.figures.output import pyplot
 
     plt = pyplot()
     q = loaded.study.questionnaire

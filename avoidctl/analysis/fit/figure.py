@@ -10,12 +10,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from avoidctl.analysis.fit_table import misses
-from avoidctl.analysis.plots import cell_edges, pyplot, save
+from avoidctl.analysis.figures.heatmap import cell_edges
+from avoidctl.analysis.figures.output import pyplot, save
+from avoidctl.analysis.fit.table import misses
 
 if TYPE_CHECKING:
-    from avoidctl.analysis.fit import Fit
-    from avoidctl.analysis.fit_pooling import ParticipantFit
+    from avoidctl.analysis.fit.pooling import ParticipantFit
+    from avoidctl.analysis.fit.search import Fit
 
 
 def save_fit_figure(out: Path, fit: Fit, people: list[ParticipantFit]) -> None:

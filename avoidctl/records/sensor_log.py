@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from avoidctl.analysis.distance_log import Block, DistanceLog
-from avoidctl.analysis.log_blocks import MISSING
-from avoidctl.config.csvfile import opened
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.csvfile import opened
+from avoidctl.records.distance_log import Block, DistanceLog
+from avoidctl.records.log_blocks import MISSING
 from avoidctl.step.fusion import Fusion
 
 EACH = "distance_raw_cm_"

@@ -6,7 +6,7 @@ log's ``blocks`` gives, in order, and a problem reading it is raised at the bloc
 it was met, as reading inline raises it. A short log is read inline: starting a process
 costs more than the overlap gives. The reader is at most a block ahead (the pipe holds
 one as it is sent), so memory stays bounded; neither process is left waiting on the
-other, however the other ends (avoidctl.analysis.child_process).
+other, however the other ends (avoidctl.records.child_process).
 """
 
 from __future__ import annotations
@@ -18,15 +18,15 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Protocol
 
-from avoidctl.analysis.child_process import (
+from avoidctl.errors import InputError, Problem
+from avoidctl.records.child_process import (
     die_with_parent,
     helper_started,
     one_way,
     start_helper,
     stop_helper,
 )
-from avoidctl.analysis.distance_log import Block
-from avoidctl.errors import InputError, Problem
+from avoidctl.records.distance_log import Block
 
 READ_AHEAD_BYTES = 4 << 20  # about 300,000 rows of time_s,distance_cm: 0.1 s of reading
 

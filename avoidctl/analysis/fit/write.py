@@ -38,7 +38,7 @@ def changes_for(
         else:
             changes.append((tuple(parts), value))
     if curve:
-        from avoidctl.config.profile import Relationship
+        from avoidctl.config.relationship import Relationship
 
         name = relationship.value
         given = Relationship.model_validate(data["relationships"][name])

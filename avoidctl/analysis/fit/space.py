@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from avoidctl.config.pipeline import Setup, with_overrides
-from avoidctl.config.profile import Relationship
+from avoidctl.config.relationship import Relationship
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.names import RelationshipName
 

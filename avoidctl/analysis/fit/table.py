@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from avoidctl.analysis.fit_space import Axis, overrides
-from avoidctl.analysis.fit_trials import Trial, TrialLog
-from avoidctl.analysis.grid import Grid, SweepParam, build_grid
-from avoidctl.analysis.sweep import run_sweep
+from avoidctl.analysis.fit.space import Axis, overrides
+from avoidctl.analysis.fit.trials import Trial, TrialLog
+from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid
+from avoidctl.analysis.sweep.simulate import run_sweep
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError
 from avoidctl.step.model import Params, State, advance

@@ -1,16 +1,14 @@
 """What the Future Work adds to the paper's Fig. 2: where the public face hid what was
 felt (honne and tatemae) and the raised threshold it showed avoidances at, and the
 long-term strain with the tolerance it lowered.
-Called by ``plots.dislike_figure``, with matplotlib already imported."""
+Called by ``dislike.dislike_figure``, with matplotlib already imported."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from avoidctl.analysis.figures.trace import Trace
 from avoidctl.step.rate import FRAME_S
-
-if TYPE_CHECKING:
-    from avoidctl.analysis.plots import Trace
 
 
 def strained(trace: Trace) -> bool:

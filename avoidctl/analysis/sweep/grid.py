@@ -5,7 +5,7 @@ Each value is first built on its own the ordinary way (overrides applied to the 
 validated, its Pipeline built), so a value out of range is reported at once. Each
 combination's numbers are then those replay would use: merged from its values' pipelines
 where that is exact, with the combinations invalid together found in one check
-(``grid_merge``), else built the ordinary way too. Only those numbers are kept (a few
+(``sweep.merge``), else built the ordinary way too. Only those numbers are kept (a few
 dozen bytes a combination), so a million combinations fit in memory. The key
 ``closeness`` is not a profile value but the relationship's place on the closeness scale
 (``avoidctl.config.closeness``): each combination's pipeline is built at it, as
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from avoidctl.analysis.grid_merge import merged_combinations
+from avoidctl.analysis.sweep.merge import merged_combinations
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.animate import Avoidance
@@ -239,7 +239,7 @@ def _combinations_built(
     build: Callable[[list[str]], Pipeline],
 ) -> Iterator[tuple[Params, Avoidance]]:
     """Each combination's (Params, Avoidance): merged from its values' pipelines where
-    that is exact (``grid_merge``), with the combinations invalid together found by one
+    that is exact (``sweep.merge``), with the combinations invalid together found by one
     check; else each built the ordinary way."""
     keys = [p.key for p in params]
 

@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit import EVALUATIONS_PER_KEY, Estimate, Fit, interval, refine
-from avoidctl.analysis.fit_table import (
+from avoidctl.analysis.fit.search import EVALUATIONS_PER_KEY, Estimate, Fit, interval, refine
+from avoidctl.analysis.fit.table import (
     LossTable,
     Progress,
     Replayer,
@@ -33,7 +33,7 @@ from avoidctl.analysis.fit_table import (
     resampled,
     rmse_s,
 )
-from avoidctl.analysis.fit_trials import Trial
+from avoidctl.analysis.fit.trials import Trial
 from avoidctl.errors import InputError, Problem
 
 TAU_MIN = 0.02  # in unit coordinates: 2 % of a key's bounds

@@ -10,11 +10,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from avoidctl.analysis.fit_trials import Trial, read_trial_log
-from avoidctl.analysis.sidecar import read_sidecar
-from avoidctl.analysis.study_trials import participants, trials
+from avoidctl.analysis.fit.trials import Trial, read_trial_log
 from avoidctl.config.study import LoadedStudy, load_study
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.sidecar import read_sidecar
+from avoidctl.records.study_trials import participants, trials
 
 
 def study_trials(name: Path, mark_index: int) -> tuple[LoadedStudy, list[Trial], list[str]]:

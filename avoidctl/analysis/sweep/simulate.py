@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.distance_log import DistanceLog
-from avoidctl.analysis.grid import Grid, combinations
+from avoidctl.analysis.sweep.grid import Grid, combinations
 from avoidctl.errors import InputError
+from avoidctl.records.distance_log import DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
 from avoidctl.step.rate import FPS
 

@@ -8,19 +8,17 @@ from pathlib import Path
 
 import numpy as np
 
-from avoidctl.analysis.background_writer import BackgroundFrameWriter
-from avoidctl.analysis.distance_log import DistanceLog
-from avoidctl.analysis.frame_log import FrameWriter
-from avoidctl.analysis.plots import Trace
-from avoidctl.analysis.read_ahead import read_ahead
-from avoidctl.analysis.sensor_log import FusedLog, fused
-from avoidctl.analysis.sidecar import RunSettings
-from avoidctl.analysis.summary import Summary
-from avoidctl.config.pipeline import Pipeline, Setup
+from avoidctl.analysis.figures.trace import Trace
+from avoidctl.analysis.replay.summary import Summary
+from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
+from avoidctl.records.background_writer import BackgroundFrameWriter
+from avoidctl.records.distance_log import DistanceLog
+from avoidctl.records.frame_log import FrameWriter
+from avoidctl.records.read_ahead import read_ahead
+from avoidctl.records.sensor_log import FusedLog, fused
 from avoidctl.step.expression import audience_weight, public_threshold
 from avoidctl.step.model import PHASES, Frames
-from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 from avoidctl.step.rate import FPS
 
 BLOCK_FRAMES = 1 << 16  # frames stepped and written at a time: bounded memory
@@ -94,38 +92,6 @@ def replay(
     finally:
         pieces.close()  # and with it a reader process, now (not when the frames are dropped)
     return summary
-
-
-def with_reloads(
-    setup: Setup,
-    reloads: Sequence[tuple[int, Setup]],
-    relationship: RelationshipName | RelationshipChoice | None,
-    dominance: Dominance | None,
-    calibration: tuple[float, float],
-) -> tuple[Pipeline, Switches]:
-    """The pipeline a replay starts with, and the switch to each reloaded setup at its
-    frame, all under the same relationship, Dominance and calibration (a live reload
-    keeps them)."""
-    pipeline = Pipeline.build(setup, relationship, dominance, calibration)
-    rel, dom = pipeline.relationship, pipeline.dominance
-    return pipeline, [(frame, Pipeline.build(s, rel, dom, calibration)) for frame, s in reloads]
-
-
-def replay_as_run(log: DistanceLog, run: RunSettings) -> Summary:
-    """A run's log replayed as ``avoidctl replay LOG`` replays it, under its sidecar's
-    settings alone: the stored files and reloads, relationship, Dominance, calibration
-    and the strain it started from, checked against the log's length."""
-    setup, reloads = run.setups()
-    pipeline, switches = with_reloads(
-        setup, reloads, run.relationship, run.dominance, run.calibration
-    )
-    return replay(
-        pipeline,
-        log,
-        switches=switches,
-        check_length=run.check_length,
-        start_strain=run.start_strain,
-    )
 
 
 Piece = tuple[Pipeline, np.ndarray, np.ndarray | None, np.ndarray | None, np.ndarray | None]
