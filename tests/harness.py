@@ -33,6 +33,23 @@ def start_run(
     )
 
 
+def start_study_run(
+    study: Path, participant: str, sensor: str, *args: str
+) -> subprocess.Popen[str]:
+    """`avoidctl study run` of one participant, unattended, with no arm."""
+    command = [sys.executable, "-m", "avoidctl", "study", "run", str(study), "-P", participant]
+    command += ["--sensor", sensor, "--arm", "none", "--no-live", "--yes", *args]
+    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(study.parent / "config")}
+    return subprocess.Popen(
+        command,
+        cwd=study.parent,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
 def rows(log: Path) -> list[dict[str, str]]:
     if not log.exists():
         return []

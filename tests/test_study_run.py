@@ -8,7 +8,6 @@ import csv
 import hashlib
 import itertools
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -17,7 +16,7 @@ from pathlib import Path
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from conftest import DEFAULT_PROFILE, run_cli
-from harness import rows, wait_rows
+from harness import rows, start_study_run, wait_rows
 
 CONDITIONS = ["friend-high", "friend-medium", "acq-medium", "acq-low"]
 STUDY = """\
@@ -64,18 +63,7 @@ def answers_for(folder: Path, number: int) -> Path:
 
 
 def start(study: Path, participant: str, sensor: str, answers: Path) -> subprocess.Popen[str]:
-    command = [sys.executable, "-m", "avoidctl", "study", "run", str(study), "-P", participant]
-    command += ["--sensor", sensor, "--arm", "none", "--no-live", "--yes"]
-    command += ["--answers", str(answers)]
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(study.parent / "config")}
-    return subprocess.Popen(
-        command,
-        cwd=study.parent,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    return start_study_run(study, participant, sensor, "--answers", str(answers))
 
 
 def test_four_participants_interrupted_resumed_and_exported(tmp_path: Path) -> None:

@@ -55,10 +55,16 @@ def study_validate(
     names: Annotated[list[Path], typer.Argument(metavar="NAME", help="Study folders or files.")],
 ) -> None:
     """Check study files and build every condition's pipeline (exit 2 if any fails). A
-    condition's audience that its profile ignores (expression off) is noted."""
+    condition's audience that its profile ignores (expression off) is noted, and so is
+    every trial that ran under another design than the file's now."""
     from avoidctl.config.study import load_study
 
-    validate_each(names, lambda name: _note_idle_audiences(load_study(name)))
+    def check(name: Path) -> None:
+        loaded = load_study(name)
+        _note_idle_audiences(loaded)
+        _note_outside_design(loaded)
+
+    validate_each(names, check)
 
 
 @study_app.command("schema", short_help="Print the JSON Schema of study files.")
@@ -122,6 +128,14 @@ def study_run(
         Path | None,
         typer.Option(metavar="FILE", help="Questionnaire answers from a YAML or JSON file."),
     ] = None,
+    accept_changes: Annotated[
+        bool,
+        typer.Option(
+            "--accept-changes",
+            help="Go on with a participant whose earlier trials ran under another design "
+            "(study.yaml's conditions or order changed since); each new trial records it.",
+        ),
+    ] = False,
     **devices: Any,
 ) -> None:
     """Run what is left of one participant's trials, each through `avoidctl run`'s loop
@@ -152,7 +166,9 @@ def study_run(
     # an option not given (None) is RunOptions' default, as `avoidctl run` has it
     devices["audience"], devices["audience_topic"] = split_audience(devices["audience"])
     options = RunOptions(**{key: value for key, value in devices.items() if value is not None})
-    session = Session(loaded, participant, options, unattended=yes, answers=given)
+    session = Session(
+        loaded, participant, options, unattended=yes, answers=given, accept_changes=accept_changes
+    )
     raise typer.Exit(run_participant(session))
 
 
@@ -164,6 +180,7 @@ def study_status(name: StudyArg, as_json: JsonOpt = False) -> None:
     from avoidctl.records.study_trials import participants, trials
 
     loaded = load_study(name, check_conditions=False)
+    _note_outside_design(loaded)
     table = {p: [t.state.value for t in trials(loaded, p)] for p in participants(loaded)}
     if as_json:
         print(json.dumps({"participants": [{"id": p, "trials": s} for p, s in table.items()]}))
@@ -175,9 +192,10 @@ def study_status(name: StudyArg, as_json: JsonOpt = False) -> None:
 
     from avoidctl.cli.options import console
 
-    out = Table("participant", *(str(i) for i in range(1, len(next(iter(table.values()))) + 1)))
+    places = max(len(states) for states in table.values())
+    out = Table("participant", *(str(i) for i in range(1, places + 1)))
     for participant, states in table.items():
-        out.add_row(participant, *states)
+        out.add_row(participant, *states, *([""] * (places - len(states))))
     console().print(out)
 
 
@@ -210,9 +228,9 @@ def study_export(
 
         check_output(plot, "--plot")
     loaded = load_study(name, check_conditions=False)
-    table, left_out = export.rows(loaded)
-    for log in left_out:
-        print(f"avoidctl: left out {log}: its run has not written its sidecar", file=sys.stderr)
+    table, notes = export.rows(loaded)
+    for note in notes:
+        print(f"avoidctl: {note}", file=sys.stderr)
     export.write_csv(loaded, table, out)
     print(f"wrote {out}: {len(table)} trials")
     if frames is not None:
@@ -223,6 +241,22 @@ def study_export(
 
         save(export.figure(loaded, table), plot)
         print(f"wrote {plot}")
+
+
+def _note_outside_design(loaded: "LoadedStudy") -> None:
+    """Say which trials ran under another design than study.yaml's now: each keeps what it
+    ran as, and the experimenter should know the data holds two designs."""
+    from avoidctl.records.study_trials import outside_design, participants, trials
+
+    for participant in participants(loaded):
+        for trial in trials(loaded, participant):
+            for attempt in trial.attempts:
+                why = outside_design(loaded, trial, attempt)
+                if why is not None:
+                    print(
+                        f"avoidctl: note: {attempt.log}: outside today's design: {why}",
+                        file=sys.stderr,
+                    )
 
 
 def _note_idle_audiences(loaded: "LoadedStudy") -> None:

@@ -6,6 +6,7 @@ run will build it, so a condition that would fail on the day fails ``study valid
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import shutil
@@ -46,6 +47,9 @@ EXPORT_COLUMNS = (
     "marks",
     "mark_times_s",
     "notes",
+    "design",
+    "in_design",
+    "problem",
     "log",
 )
 Scalar = str | int | float | bool
@@ -194,6 +198,27 @@ class LoadedStudy:
     @property
     def data_dir(self) -> Path:
         return self.folder / "data"
+
+    def design(self) -> dict[str, Any]:
+        """What decides the plan and what each trial is: the conditions (each with what it
+        sets), the study's own --set values, how many trials of each, and the order. Every
+        trial's sidecar keeps it, so a trial is known for what it was after study.yaml
+        changes."""
+        design = self._design()
+        return {
+            "version": hashlib.sha256(json.dumps(design, sort_keys=True).encode()).hexdigest()[:12],
+            **design,
+        }
+
+    def _design(self) -> dict[str, Any]:
+        s = self.study
+        return {
+            "conditions": {c.name: c.settings() for c in s.conditions},
+            "set": s.set,
+            "trials_per_condition": s.trials_per_condition,
+            "counterbalance": s.counterbalance,
+            "seed": s.seed,
+        }
 
     def profile_ref(self) -> str:
         """The profile as ``load`` takes it: a path relative to the study folder, or a name."""

@@ -24,13 +24,15 @@ from typing import Any
 
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.study import Answers, Condition, Item, LoadedStudy, TrialEnd
-from avoidctl.errors import InputError
+from avoidctl.errors import InputError, Problem
 from avoidctl.live.run import run
 from avoidctl.live.setup import RunOptions
+from avoidctl.records.participant_lock import participant_lock, spelled_otherwise
 from avoidctl.records.study_trials import (
     END_FILE,
     Trial,
     TrialState,
+    outside_design,
     participant_dir,
     read_json,
     trials,
@@ -45,7 +47,9 @@ EXIT_NO_INPUT = 2  # the waits need a terminal: a usage error, as for any missin
 class Session:
     """One sitting with one participant. ``devices`` are the options as ``avoidctl run``
     takes them (ports, --sim, live view, ...); the study sets the rest per trial.
-    ``unattended`` (``--yes``): no waits, and answers from ``answers`` or left empty."""
+    ``unattended`` (``--yes``): no waits, and answers from ``answers`` or left empty;
+    ``accept_changes``: continue a participant whose earlier trials ran under another
+    design (recorded in each new trial's sidecar)."""
 
     loaded: LoadedStudy
     participant: str
@@ -53,6 +57,7 @@ class Session:
     unattended: bool = False
     answers: Answers | None = None
     ask: Callable[[str], str] = input
+    accept_changes: bool = False  # go on under a design changed since earlier trials
 
 
 class _Stopped(Exception):
@@ -61,8 +66,62 @@ class _Stopped(Exception):
 
 
 def run_participant(session: Session) -> int:
-    """Run what is left of the participant's trials; the exit status (that of the trial
-    that stopped the session, or 130 when it was stopped between trials)."""
+    """Run what is left of the participant's trials, holding the participant's lock (one
+    runner per participant); the exit status (that of the trial that stopped the session,
+    or 130 when it was stopped between trials)."""
+    data_dir, participant = session.loaded.data_dir, session.participant
+    with participant_lock(data_dir, participant) as dead:
+        if dead is not None:
+            _say(
+                f"taking over the lock of an earlier `study run` of {participant} (PID "
+                f"{dead.pid}, started {dead.started_at}), which is no longer running"
+            )
+        known = spelled_otherwise(data_dir, participant)
+        if known is not None:
+            raise InputError(
+                Problem(
+                    f"{participant!r} is the study's {known} under another spelling (IDs that "
+                    f"differ only in case or leading zeros are one participant): did you mean "
+                    f"{known}?",
+                    source=str(data_dir),
+                    field="--participant",
+                )
+            )
+        _check_design(session)
+        return _stoppable(session)
+
+
+def _check_design(session: Session) -> None:
+    """Refuse to go on with a participant part way under a design that has changed since
+    their earlier trials, unless told to: one participant's data under two designs is a
+    decision for the experimenter, not a default."""
+    loaded = session.loaded
+    changed = [
+        f"trial {trial.position} ({attempt.log.name}): {why}"
+        for trial in trials(loaded, session.participant)
+        for attempt in trial.attempts
+        if (why := outside_design(loaded, trial, attempt)) is not None
+    ]
+    if not changed:
+        return
+    if session.accept_changes:
+        _say(f"{session.participant}: going on under today's design (--accept-changes):")
+        _say("\n".join(f"  {line}" for line in changed))
+        return
+    raise InputError(
+        [
+            Problem(
+                f"{session.participant}'s earlier trials ran under another design than "
+                "study.yaml's now; restore it, or give --accept-changes to go on under "
+                "today's (the new trials record it)",
+                source=loaded.doc.source,
+            ),
+            *(Problem(line) for line in changed),
+        ]
+    )
+
+
+def _stoppable(session: Session) -> int:
     previous = signal.signal(signal.SIGTERM, _stop)
     try:
         return _session(session)
@@ -89,18 +148,26 @@ def _session(session: Session) -> int:
     if not any(t.attempts for t in sequence):
         _brief(session, folder)
     by_name = {c.name: c for c in loaded.study.conditions}
+    planned = sum(t.planned is not None for t in sequence)
     for trial in left:
-        condition = by_name[trial.condition]
         if trial.state is TrialState.unanswered:
             ran = next(a for a in trial.attempts if a.complete)
-            _say(f"trial {trial.position} ({trial.condition}) ran to its end: its questions")
-            _amend(ran.log, answers=_questionnaire(session, condition))
+            _say(f"trial {trial.position} ({ran.condition}) ran to its end: its questions")
+            _amend(ran.log, answers=_questionnaire(session, ran.condition))
             continue
-        code = _trial(session, trial, condition, len(sequence), folder)
+        if trial.planned is None:  # a place today's design no longer has: nothing to run
+            continue
+        condition = by_name[trial.planned]
+        code, recorded = _trial(session, trial, condition, planned, folder)
         if code != 0:
+            kept = (
+                "it is kept, marked incomplete, and redone"
+                if recorded
+                else "it stopped before its first frame: nothing was recorded, and it runs"
+            )
             _say(
-                f"trial {trial.position} ({trial.condition}) did not run to its end (exit "
-                f"{code}); it is kept, marked incomplete, and redone when you continue"
+                f"trial {trial.position} ({condition.name}) did not run to its end (exit "
+                f"{code}); {kept} when you continue"
             )
             return code
     end = folder / END_FILE
@@ -109,7 +176,7 @@ def _session(session: Session) -> int:
         items = loaded.study.questionnaire.at_end
         given = session.answers.at_end if session.answers else {}
         _create_json(end, {"participant": participant, "answers": _ask(session, items, given)})
-    _say(f"{participant}: all {len(sequence)} trials done")
+    _say(f"{participant}: all {planned} trials done")
     return 0
 
 
@@ -128,7 +195,10 @@ def _brief(session: Session, folder: Path) -> None:
         _create_json(folder / CONSENT_FILE, {"consent": study.consent, "confirmed_by": by})
 
 
-def _trial(session: Session, trial: Trial, condition: Condition, total: int, folder: Path) -> int:
+def _trial(
+    session: Session, trial: Trial, condition: Condition, total: int, folder: Path
+) -> tuple[int, bool]:
+    """Run the trial: its exit status, and whether it recorded a frame (its files kept)."""
     loaded = session.loaded
     study = loaded.study
     settings = ", ".join(f"{k} {v}" for k, v in condition.settings().items()) or "the profile's"
@@ -147,7 +217,10 @@ def _trial(session: Session, trial: Trial, condition: Condition, total: int, fol
         "counterbalance": study.counterbalance,
         "seed": study.seed,
         "order": [c.name for c in loaded.sequence(session.participant)],
+        "design": loaded.design(),
     }
+    if session.accept_changes:
+        block["accepted_changes"] = True
     options = dataclasses.replace(
         session.devices,
         log=log,
@@ -159,11 +232,11 @@ def _trial(session: Session, trial: Trial, condition: Condition, total: int, fol
     )
     code = run(pipeline, options)
     if not log.exists():  # it ended before its first frame: nothing to keep
-        return code
+        return code, False
     _amend(log, complete=code == 0)
     if code == 0:
-        _amend(log, answers=_questionnaire(session, condition))
-    return code
+        _amend(log, answers=_questionnaire(session, condition.name))
+    return code, True
 
 
 def trial_end(end: TrialEnd) -> Callable[[float, Summary, bool], str | None]:
@@ -180,8 +253,8 @@ def trial_end(end: TrialEnd) -> Callable[[float, Summary, bool], str | None]:
     return ends
 
 
-def _questionnaire(session: Session, condition: Condition) -> dict[str, Any]:
-    given = session.answers.for_condition(condition.name) if session.answers else {}
+def _questionnaire(session: Session, condition: str) -> dict[str, Any]:
+    given = session.answers.for_condition(condition) if session.answers else {}
     return _ask(session, session.loaded.study.questionnaire.after_trial, given)
 
 

@@ -11,34 +11,66 @@ silently left out.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import io
+import itertools
 import math
+import tempfile
 from pathlib import Path
 from typing import Any
 
 from avoidctl.analysis.replay.settings import as_run
 from avoidctl.analysis.replay.summary import Summary
-from avoidctl.config.study import LoadedStudy
+from avoidctl.config.study import EXPORT_COLUMNS, LoadedStudy
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.distance_log import read_distance_log
 from avoidctl.records.sidecar import read_sidecar
-from avoidctl.records.study_trials import Attempt, Trial, end_answers, participants, trials
+from avoidctl.records.study_trials import (
+    Attempt,
+    Trial,
+    end_answers,
+    outside_design,
+    participants,
+    trials,
+    without_sidecar,
+)
 
 
-def replayed(log: Path) -> Summary:
-    """The trial's log replayed as ``avoidctl replay LOG`` replays it, from its sidecar."""
+def replayed(log: Path) -> tuple[Summary, str | None]:
+    """The trial's log replayed as ``avoidctl replay LOG`` replays it, from its sidecar;
+    and what of it could not be used. A row of the log that is torn or cut (a trial
+    interrupted as it wrote, a copy cut short) ends it: the whole rows before it are
+    replayed, and the problem is said in the row, so that one damaged trial neither stops
+    the export nor drops out of it."""
     run = read_sidecar(log)
     if run is None:
         raise InputError(Problem("has no sidecar .json: not a trial avoidctl ran", str(log)))
-    return as_run(run).replay(read_distance_log(log))
+    settings = as_run(run)
+    try:
+        return settings.replay(read_distance_log(log)), None
+    except InputError as exc:
+        torn = next((p for p in exc.problems if p.source == str(log) and p.line), None)
+        if torn is None or torn.line is None or torn.line <= 2:
+            raise
+    with tempfile.TemporaryDirectory() as folder:
+        whole = Path(folder) / log.name
+        with log.open("rb") as source, whole.open("wb") as rows_before:
+            rows_before.writelines(itertools.islice(source, torn.line - 1))
+        unchecked = dataclasses.replace(settings, check_length=None)  # it has fewer frames
+        summary = unchecked.replay(read_distance_log(whole))
+    return summary, f"line {torn.line}: {torn.message}; the {torn.line - 2} rows before it used"
 
 
-def setting_columns(loaded: LoadedStudy) -> list[str]:
-    """One column per setting any condition varies, in the order they first appear."""
+def setting_columns(loaded: LoadedStudy, table: list[dict[str, Any]]) -> list[str]:
+    """One column per setting any condition varies, today's or a trial's own (a condition
+    edited or removed since), in the order they first appear."""
     seen: dict[str, None] = {}
     for condition in loaded.study.conditions:
         seen.update(dict.fromkeys(condition.settings()))
+    known = {*EXPORT_COLUMNS, *item_columns(loaded)}
+    for row in table:
+        seen.update(dict.fromkeys(key for key in row if key not in known))
     return list(seen)
 
 
@@ -47,30 +79,54 @@ def item_columns(loaded: LoadedStudy) -> list[str]:
     return [item.id for item in [*q.after_trial, *q.at_end]]
 
 
-def columns(loaded: LoadedStudy) -> list[str]:
+def columns(loaded: LoadedStudy, table: list[dict[str, Any]]) -> list[str]:
     head = ["participant", "position", "condition", "attempt"]
     figures = ["profile_sha256", "started_at", "duration_s", "complete", "end_reason"]
     figures += ["first_avoid_time_s", "avoid_count", "mean_intensity", "endurance_share"]
-    tail = ["marks", "mark_times_s", "notes"]
-    return [*head, *setting_columns(loaded), *figures, *tail, *item_columns(loaded), "log"]
+    tail = ["marks", "mark_times_s", "notes", "design", "in_design", "problem"]
+    settings = setting_columns(loaded, table)
+    return [*head, *settings, *figures, *tail, *item_columns(loaded), "log"]
 
 
-def rows(loaded: LoadedStudy) -> tuple[list[dict[str, Any]], list[Path]]:
-    """Every attempt of every participant's trials, in participant and position order; and
-    the logs left out, whose run never wrote its sidecar (it is running now, or was
-    killed before its first frame)."""
+def rows(loaded: LoadedStudy) -> tuple[list[dict[str, Any]], list[str]]:
+    """Every attempt of every participant's trials, in participant and position order,
+    each as it ran (its condition and settings from its own sidecar); and a note for each
+    log the table cannot hold whole: left out, as its run has not written its sidecar yet
+    (it is running now, or was killed before its first frame); a row without figures, as
+    it has no sidecar at all; a row from the whole rows before one torn."""
     by_name = {c.name: c for c in loaded.study.conditions}
-    out, left_out = [], []
+    out: list[dict[str, Any]] = []
+    notes: list[str] = []
     for participant in participants(loaded):
         at_end = end_answers(loaded, participant) or {}
         for trial in trials(loaded, participant):
-            settings = by_name[trial.condition].settings()
             for attempt in trial.attempts:
                 if not attempt.recorded:
-                    left_out.append(attempt.log)
+                    notes.append(f"left out {attempt.log}: its run has not written its sidecar")
                     continue
-                out.append(_row(loaded, trial, attempt, settings, at_end))
-    return out, left_out
+                settings = attempt.settings
+                if settings is None:  # a sidecar of before settings were recorded
+                    today = by_name.get(attempt.condition)
+                    settings = {} if today is None else today.settings()
+                outside = outside_design(loaded, trial, attempt)
+                out.append(_row(loaded, trial, attempt, settings, at_end, outside))
+                if out[-1]["problem"] is not None:
+                    notes.append(f"{attempt.log}: {out[-1]['problem']}")
+        for position, condition, attempt_number, log in without_sidecar(loaded, participant):
+            notes.append(f"{log}: has no sidecar: listed without figures (settings unknown)")
+            out.append(
+                {
+                    "participant": participant,
+                    "position": position,
+                    "condition": condition,
+                    "attempt": attempt_number,
+                    "complete": False,
+                    "problem": "no sidecar: its settings are unknown, so it is not replayed",
+                    "log": log.relative_to(loaded.folder).as_posix(),
+                }
+            )
+    out.sort(key=lambda row: (row["participant"], row["position"], row["attempt"]))
+    return out, notes
 
 
 def _row(
@@ -79,8 +135,9 @@ def _row(
     attempt: Attempt,
     settings: dict[str, Any],
     at_end: dict[str, Any],
+    outside: str | None,
 ) -> dict[str, Any]:
-    summary = replayed(attempt.log)
+    summary, problem = replayed(attempt.log)
     side = attempt.sidecar
     profile_text = side.get("source", {}).get("profile", {}).get("text", "")
     marks = [m.get("time_s") for m in side.get("marks", []) if isinstance(m, dict)]
@@ -90,9 +147,9 @@ def _row(
     return {
         "participant": trial.participant,
         "position": trial.position,
-        "condition": trial.condition,
+        "condition": attempt.condition,
         "attempt": attempt.attempt,
-        **{key: settings.get(key) for key in setting_columns(loaded)},
+        **settings,
         "profile_sha256": hashlib.sha256(profile_text.encode()).hexdigest(),
         "started_at": side.get("started_at"),
         "duration_s": summary.duration_s,
@@ -105,6 +162,9 @@ def _row(
         "marks": len(marks),
         "mark_times_s": ";".join(repr(t) for t in marks),
         "notes": " | ".join(notes),
+        "design": attempt.design_version,
+        "in_design": outside is None,
+        "problem": problem,
         **{item: answers.get(item, at_end.get(item)) for item in item_columns(loaded)},
         "log": attempt.log.relative_to(loaded.folder).as_posix(),
     }
@@ -123,10 +183,10 @@ def write_csv(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> No
     """The CSV written whole to ``OUT.partial`` and renamed: no half export passes for one."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    names = columns(loaded)
+    names = columns(loaded, table)
     writer.writerow(names)
     for row in table:
-        writer.writerow([_cell(row[name]) for name in names])
+        writer.writerow([_cell(row.get(name)) for name in names])
     partial = out.with_name(out.name + ".partial")
     partial.write_text(buffer.getvalue(), encoding="utf-8")
     partial.replace(out)
@@ -134,7 +194,8 @@ def write_csv(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> No
 
 def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
     """Every logged frame of every attempt in one long parquet table, keyed by participant,
-    position, condition and attempt (pyarrow, from the ``study`` extra)."""
+    position, condition and attempt (pyarrow, from the ``study`` extra). A torn row is
+    not a frame: the whole rows of its log are (the table's ``problem`` says which)."""
     try:
         import pyarrow as pa
         import pyarrow.csv as pacsv
@@ -147,6 +208,7 @@ def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) ->
     for row in table:
         frames = pacsv.read_csv(
             loaded.folder / row["log"],
+            parse_options=pacsv.ParseOptions(invalid_row_handler=lambda _: "skip"),
             convert_options=pacsv.ConvertOptions(strings_can_be_null=True),
         )
         keys = {k: row[k] for k in ("participant", "position", "condition", "attempt")}
@@ -180,7 +242,7 @@ def figure(loaded: LoadedStudy, table: list[dict[str, Any]]) -> Any:
     for ax, (key, label, item) in zip(axes[:, 0], panels, strict=True):
         means = []
         for x, name in enumerate(names):
-            values = [r[key] for r in done if r["condition"] == name and r[key] is not None]
+            values = [r[key] for r in done if r["condition"] == name and r.get(key) is not None]
             ax.plot([x] * len(values), values, "o", color="tab:blue", alpha=0.6)
             means.append(sum(values) / len(values) if values else float("nan"))
         ax.bar(range(len(names)), means, color="tab:gray", alpha=0.3)
