@@ -188,12 +188,11 @@ def test_a_bad_header_or_row_is_named(tmp_path: Path, text: str, expected: str) 
     assert f"{table}:{expected}" in str(caught.value)
 
 
-def test_study_trials_are_observed_at_their_marks_under_their_runs_calibration(
-    tmp_path: Path,
-) -> None:
-    """A study's complete trials, as `study run` leaves them (a log and its sidecar with
-    the run's settings, calibration and marks): the fit replays each under its own
-    sensor calibration and recovers the tolerance the marks were made with."""
+def make_study_trials(tmp_path: Path) -> Path:
+    """A study's trials as `study run` leaves them (a log and its sidecar with the run's
+    settings, sensor calibration and marks, each mark where a robot with tolerance 1.1
+    first avoids, give or take a reaction's noise), the second place incomplete; trials
+    whose robot never avoids have no mark."""
     from avoidctl.config.study import load_study, new_study
 
     folder = tmp_path / "st"
@@ -239,9 +238,19 @@ def test_study_trials_are_observed_at_their_marks_under_their_runs_calibration(
                 "study": {"complete": position != 2, "answers": {}},
             }
             log.with_suffix(".json").write_text(json.dumps(sidecar))
-    result = run_cli(
-        "fit", "--study", "st", "--params", "tolerance", "--grid", "128", "--json", cwd=tmp_path
-    )
+    return folder
+
+
+def test_study_trials_are_observed_at_their_marks_under_their_runs_calibration(
+    tmp_path: Path,
+) -> None:
+    """A study's complete trials: the fit replays each under its own sensor calibration
+    and recovers the tolerance the marks were made with; the incomplete trial is left out
+    and said, and so are the unmarked ones unless --unmarked no-avoid counts them as no
+    avoidance wanted."""
+    make_study_trials(tmp_path)
+    fit = ("fit", "--study", "st", "--params", "tolerance", "--grid", "128", "--json")
+    result = run_cli(*fit, "--unmarked", "no-avoid", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
     lo, hi = out["params"]["tolerance"]["ci"]
@@ -251,6 +260,29 @@ def test_study_trials_are_observed_at_their_marks_under_their_runs_calibration(
     assert "left out: " in result.stderr and "02-friend-medium.csv: did not run to its end" in (
         result.stderr
     )
+    marked = run_cli(*fit, cwd=tmp_path)
+    assert marked.returncode == 0, marked.stderr
+    unmarked = marked.stderr.count("no mark 1 (an unmarked trial is left out")
+    assert unmarked > 0 and json.loads(marked.stdout)["trials"] == 11 - unmarked
+    assert f"left out {unmarked + 1} trial(s); {11 - unmarked} fitted" in marked.stderr
+
+
+def test_fit_reads_the_study_export_as_it_is(tmp_path: Path) -> None:
+    """`study export --out trials.csv`, then `fit trials.csv`: the export's log paths are
+    relative to the table, its other columns are read as a study's, and the fit is the
+    one `fit --study` gives, whichever folder either runs in."""
+    make_study_trials(tmp_path)
+    (tmp_path / "out").mkdir()
+    done = run_cli("study", "export", "st", "--out", "out/trials.csv", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    fit = ("--params", "tolerance", "--grid", "128", "--json")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    table = run_cli("fit", str(tmp_path / "out" / "trials.csv"), *fit, cwd=elsewhere)
+    study = run_cli("fit", "--study", "st", *fit, cwd=tmp_path)
+    assert table.returncode == 0 and study.returncode == 0, table.stderr + study.stderr
+    assert json.loads(table.stdout) == json.loads(study.stdout)
+    assert "did not run to its end" in table.stderr and "no mark 1" in table.stderr
 
 
 def test_write_says_which_value_a_changed_values_comment_described(tmp_path: Path) -> None:

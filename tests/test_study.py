@@ -175,7 +175,7 @@ def test_export_frames_and_figure(tmp_path: Path) -> None:
     assert [(r["condition"], r["alive"]) for r in table] == [("a", "2"), ("b", "3")]
     long = pq.read_table(frames).to_pylist()
     for row in table:
-        with (study / row["log"]).open(newline="") as handle:
+        with (out.parent / row["log"]).open(newline="") as handle:
             logged = list(csv.DictReader(handle))
         mine = [f for f in long if f["position"] == int(row["position"])]
         assert len(mine) == len(logged) and {f["condition"] for f in mine} == {row["condition"]}

@@ -112,13 +112,14 @@ def test_four_participants_interrupted_resumed_and_exported(tmp_path: Path) -> N
     with (tmp_path / "trials.csv").open(newline="") as handle:
         table = list(csv.DictReader(handle))
     assert len(table) == 17  # 16 trials and the interrupted attempt
-    check_rows(study, table, order)
+    check_rows(tmp_path, table, order)
 
 
-def check_rows(study: Path, table: list[dict[str, str]], order: dict[str, list[str]]) -> None:
+def check_rows(here: Path, table: list[dict[str, str]], order: dict[str, list[str]]) -> None:
     """Each row against its trial: the plan, the condition's settings, the answers given,
-    and the figures of `avoidctl replay LOG --json` for its log (run side by side)."""
-    replays = dict(zip([row["log"] for row in table], replay_json(study, table), strict=True))
+    and the figures of `avoidctl replay LOG --json` for its log (run side by side; each
+    log's path is relative to the table's folder, ``here``)."""
+    replays = dict(zip([row["log"] for row in table], replay_json(here, table), strict=True))
     sha = hashlib.sha256(DEFAULT_PROFILE.read_text().encode()).hexdigest()
     settings = {
         "friend-high": ("friend", "high", "", ""),
@@ -162,8 +163,8 @@ for log in sys.argv[1:]:
 """
 
 
-def replay_json(study: Path, table: list[dict[str, str]]) -> list[dict[str, object]]:
-    logs = [str(study / row["log"]) for row in table]
+def replay_json(here: Path, table: list[dict[str, str]]) -> list[dict[str, object]]:
+    logs = [str(here / row["log"]) for row in table]
     done = subprocess.run(
         [sys.executable, "-c", REPLAY_EACH, *logs], capture_output=True, text=True, timeout=60
     )

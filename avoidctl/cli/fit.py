@@ -2,9 +2,11 @@
 from a trials table, with bootstrap intervals, per participant if asked, as text or JSON,
 a figure, or written into a profile."""
 
+import csv
 import json
 import sys
 from collections.abc import Callable
+from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -27,6 +29,11 @@ if TYPE_CHECKING:
     from avoidctl.config.pipeline import Setup
 
 
+class Unmarked(StrEnum):
+    leave_out = "leave-out"
+    no_avoid = "no-avoid"
+
+
 def fit(
     params: Annotated[
         str,
@@ -43,7 +50,8 @@ def fit(
         typer.Argument(
             metavar="TRIALS.csv",
             help="The trials table: columns log, observed_avoid_s (empty: no avoidance "
-            "wanted), optional participant and relationship.",
+            "wanted), optional participant and relationship; or the table study export "
+            "writes, read as it is.",
         ),
     ] = None,
     bounds: Annotated[
@@ -73,15 +81,24 @@ def fit(
             help="Instead of a table: a study's complete trials, each observed at its mark.",
         ),
     ] = None,
-    mark_index: Annotated[
-        int,
+    observed: Annotated[
+        str,
         typer.Option(
-            "--mark-index",
-            metavar="N",
-            min=1,
-            help="With --study: which mark of a trial (1: the first).",
+            "--observed",
+            metavar="first_mark|mark:K|COLUMN",
+            help="With --study or a study export: when the person wanted the avoidance, a "
+            "trial's first mark, its K-th, or (an export) a column of times.",
         ),
-    ] = 1,
+    ] = "first_mark",
+    unmarked: Annotated[
+        Unmarked,
+        choice_option(
+            Unmarked,
+            "--unmarked",
+            help="With --study or a study export: a trial without that observation is left "
+            "out (said), or one where no avoidance was wanted (no-avoid).",
+        ),
+    ] = Unmarked.leave_out,
     profile: Annotated[
         str | None,
         profile_option(
@@ -140,7 +157,11 @@ def fit(
 ) -> None:
     """Fit profile values to people's trials: the model's first avoidance against the
     observed time of each, a coarse vectorized grid then a local search, a bootstrap over
-    trials for 95 % intervals. A progress bar shows on a terminal (not with --json)."""
+    trials for 95 % intervals. A progress bar shows on a terminal (not with --json).
+
+    A study's trials (--study, or the table `study export` writes) replay as they ran;
+    each is observed at --observed, and one without that observation is left out and
+    said (unless --unmarked no-avoid)."""
     from avoidctl.analysis.fit.pooling import fit_participants, participants_of
     from avoidctl.analysis.fit.search import as_json as fit_json
     from avoidctl.analysis.fit.search import fit_group
@@ -160,7 +181,7 @@ def fit(
 
         check_output(plot, "--plot")
     target = _writable(write) if write is not None else None
-    source, given, profile_ref = _trials(trials, study, mark_index)
+    source, given, profile_ref = _trials(trials, study, observed, unmarked)
     setup = load_setup(profile or profile_ref, set_)
     rel, kept = select(given, relationship, setup.loaded.profile.relationship, source)
     if all(trial.observed_s is None for trial in kept):
@@ -200,20 +221,32 @@ def fit(
 
 
 def _trials(
-    table: Path | None, study: Path | None, mark_index: int
+    table: Path | None, study: Path | None, observed: str, unmarked: "Unmarked"
 ) -> "tuple[str, list[Trial], str]":
-    """(where the trials come from, the trials, the profile they default to)."""
+    """(where the trials come from, the trials, the profile they default to); each trial
+    left out of a study's is said, and how many."""
+    from avoidctl.analysis.fit.study import Observed, export_trials, is_export, study_trials
+    from avoidctl.records.csvfile import opened
+
+    choice = Observed.parse(observed, unmarked.value)
     if study is None:
         from avoidctl.analysis.fit.trials import read_trials
 
         assert table is not None
-        return str(table), read_trials(table), "default"
-    from avoidctl.analysis.fit.study import study_trials
-
-    loaded, found, left_out = study_trials(study, mark_index)
+        with opened(table) as handle:
+            export = is_export(next(csv.reader(handle), []))
+        if not export:
+            return str(table), read_trials(table), "default"
+        found, left_out = export_trials(table, choice)
+        profile_ref = "default"
+    else:
+        loaded, found, left_out = study_trials(study, choice)
+        profile_ref = loaded.profile_ref()
     for line in left_out:
         print(f"left out: {line}", file=sys.stderr)
-    return str(study), found, loaded.profile_ref()
+    if left_out:
+        print(f"left out {len(left_out)} trial(s); {len(found)} fitted", file=sys.stderr)
+    return str(study or table), found, profile_ref
 
 
 def _writable(name: str) -> "Setup":

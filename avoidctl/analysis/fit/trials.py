@@ -174,7 +174,8 @@ def read_trial_log(path: Path, where: Problem) -> TrialLog:
         raise InputError([said, *exc.problems]) from None
 
 
-def _observed(text: str, log: TrialLog, source: str, line: int) -> float | None:
+def time_cell(text: str, source: str, line: int, field: str, empty: str) -> float | None:
+    """A cell of seconds (>= 0), None when empty; ``empty`` says what an empty one means."""
     if not text:
         return None
     try:
@@ -184,13 +185,19 @@ def _observed(text: str, log: TrialLog, source: str, line: int) -> float | None:
     if not math.isfinite(value) or value < 0:
         raise InputError(
             Problem(
-                f"{text!r} is not a time: expected seconds (a number >= 0), or empty when no "
-                "avoidance was wanted",
+                f"{text!r} is not a time: expected seconds (a number >= 0), or empty {empty}",
                 source,
                 line,
-                OBSERVED,
+                field,
             )
         )
+    return value
+
+
+def _observed(text: str, log: TrialLog, source: str, line: int) -> float | None:
+    value = time_cell(text, source, line, OBSERVED, "when no avoidance was wanted")
+    if value is None:
+        return None
     if value > log.end_s:
         raise InputError(
             Problem(

@@ -16,6 +16,7 @@ import hashlib
 import io
 import itertools
 import math
+import os
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -180,13 +181,17 @@ def _cell(value: Any) -> str:
 
 
 def write_csv(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
-    """The CSV written whole to ``OUT.partial`` and renamed: no half export passes for one."""
+    """The CSV written whole to ``OUT.partial`` and renamed: no half export passes for one.
+    Each ``log`` is relative to the CSV's own folder, as a trials table's are (``avoidctl
+    fit`` reads the export as it is)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     names = columns(loaded, table)
     writer.writerow(names)
+    here = out.absolute().parent
     for row in table:
-        writer.writerow([_cell(row.get(name)) for name in names])
+        log = os.path.relpath((loaded.folder / row["log"]).absolute(), here)
+        writer.writerow([_cell({**row, "log": Path(log).as_posix()}.get(name)) for name in names])
     partial = out.with_name(out.name + ".partial")
     partial.write_text(buffer.getvalue(), encoding="utf-8")
     partial.replace(out)
