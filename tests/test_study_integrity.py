@@ -7,7 +7,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
@@ -212,3 +215,50 @@ def test_a_torn_trial_and_one_without_its_sidecar_are_exported_not_dropped(
     assert code == 0, err
     assert (folder / "01-near-2.csv").exists() and (folder / "02-far-2.csv").exists()
     assert stray.read_text() == stray_text and not stray.with_suffix(".json").exists()
+
+
+def test_a_simulated_participant_marks_where_its_robot_would_avoid(tmp_path: Path) -> None:
+    """`study run --participants P01-P02 --sim --sim-participant ...` runs both, and each
+    complete trial gets the mark of a robot with the participant's tolerance: its first
+    avoidance on the trial's own log, replayed under that tolerance, plus the reaction time
+    and the seeded noise, both recorded; then the export carries the marks into the fit."""
+    import random
+
+    study = make_study(tmp_path)
+    (study / "study.yaml").write_text(
+        STUDY.replace("{duration_s: 30, settle_s: 0.2}", "{duration_s: 8}").replace(
+            "relationship: acquaintance", "relationship: friend"
+        )
+    )
+    spec = "tolerance=0.9,reaction_s=0.3,noise_s=0.05"
+    command = ["study", "run", str(study), "--participants", "P01-P02", "--sim", "--yes"]
+    done = subprocess.run(  # four trials of 8 s: longer than run_cli waits
+        [sys.executable, "-m", "avoidctl", *command, "--no-live", "--sim-participant", spec],
+        cwd=tmp_path,
+        env={**os.environ, "AVOIDCTL_CONFIG_DIR": str(tmp_path / "config")},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    logs = sorted((study / "data").glob("P0*/*.csv"))
+    assert [p.parent.name for p in logs] == ["P01", "P01", "P02", "P02"]
+    for log in logs:
+        side = json.loads(log.with_suffix(".json").read_text())
+        record = side["study"]["sim_participant"]
+        assert record["values"] == {"tolerance": 0.9} and record["reaction_s"] == 0.3
+        assert record["seed"] == f"{log.parent.name}/{side['study']['position']}/1"
+        replayed = run_cli(
+            "replay", str(log), "--set", "friend.tolerance=0.9", "--json", cwd=tmp_path
+        )
+        first = json.loads(replayed.stdout)["avoidances"][0]
+        late = 0.3 + random.Random(record["seed"]).gauss(0.0, 0.05)
+        assert side["marks"] == [
+            {"frame": first["frame"] + round(late * 10), "time_s": first["time_s"] + late,
+             "by": "sim-participant"},
+        ]  # fmt: skip
+    table = tmp_path / "trials.csv"
+    assert run_cli("study", "export", str(study), "--out", str(table)).returncode == 0
+    fit = run_cli("fit", str(table), "--params", "tolerance", "--grid", "128", "--json")
+    assert fit.returncode == 0, fit.stderr
+    assert json.loads(fit.stdout)["trials"] == 4

@@ -16,6 +16,7 @@ from avoidctl.cli.run import run as run_command
 
 if TYPE_CHECKING:
     from avoidctl.config.study import LoadedStudy
+    from avoidctl.live.sim_participant import SimParticipant
 
 study_app = typer.Typer(
     help="Run a user study: conditions, counterbalancing, trials, questionnaires, export.",
@@ -118,8 +119,16 @@ def study_plan(
 def study_run(
     name: StudyArg,
     participant: Annotated[
-        str, typer.Option("--participant", "-P", metavar="ID", help="e.g. P03.")
-    ],
+        str | None, typer.Option("--participant", "-P", metavar="ID", help="e.g. P03.")
+    ] = None,
+    participants: Annotated[
+        str | None,
+        typer.Option(
+            "--participants",
+            metavar="FIRST-LAST",
+            help="Several participants in turn, e.g. P01-P04 (instead of --participant).",
+        ),
+    ] = None,
     yes: Annotated[
         bool,
         typer.Option("--yes", help="No waits, consent taken as confirmed, answers left empty."),
@@ -127,6 +136,17 @@ def study_run(
     answers: Annotated[
         Path | None,
         typer.Option(metavar="FILE", help="Questionnaire answers from a YAML or JSON file."),
+    ] = None,
+    sim_participant: Annotated[
+        str | None,
+        typer.Option(
+            "--sim-participant",
+            metavar="KEY=V,...",
+            help="With --sim: a simulated participant marks each trial where a robot with "
+            "these constants would first avoid (keys as --set; a relationship's key is the "
+            "trial's own), plus reaction_s and a normal noise_s, seeded and recorded; e.g. "
+            "tolerance=0.9,reaction_s=0.3,noise_s=0.05.",
+        ),
     ] = None,
     accept_changes: Annotated[
         bool,
@@ -148,28 +168,77 @@ def study_run(
     Exit status: 0 when every trial is done; else that of the trial that stopped (as
     `avoidctl run`'s), or 130 when stopped between trials.
     """
-    import re
-
-    from avoidctl.config.study import NAME_PATTERN, load_answers, load_study
+    from avoidctl.config.study import load_answers, load_study
     from avoidctl.live.setup import RunOptions
     from avoidctl.live.study_run import Session, run_participant
 
-    if not re.fullmatch(NAME_PATTERN, participant):
-        raise usage_error(f"--participant {participant!r}: use letters, digits, '-', '_', '.'")
+    ids = _participant_ids(participant, participants)
     if devices["sim"] and (devices["sensor"] is not None or devices["arm"] is not None):
         raise usage_error(
             "--sim brings its own virtual sensor and arm: leave out --sensor and --arm"
         )
     loaded = load_study(name)
     _note_idle_audiences(loaded)
+    simulated = _sim_participant(loaded, sim_participant, devices["sim"])
     given = load_answers(answers, loaded.study) if answers is not None else None
     # an option not given (None) is RunOptions' default, as `avoidctl run` has it
     devices["audience"], devices["audience_topic"] = split_audience(devices["audience"])
     options = RunOptions(**{key: value for key, value in devices.items() if value is not None})
-    session = Session(
-        loaded, participant, options, unattended=yes, answers=given, accept_changes=accept_changes
-    )
-    raise typer.Exit(run_participant(session))
+    for one in ids:
+        session = Session(
+            loaded,
+            one,
+            options,
+            unattended=yes,
+            answers=given,
+            accept_changes=accept_changes,
+            sim_participant=simulated,
+        )
+        code = run_participant(session)
+        if code != 0:
+            raise typer.Exit(code)
+
+
+def _participant_ids(one: str | None, several: str | None) -> list[str]:
+    """--participant ID, or --participants FIRST-LAST (P01-P04: P01, P02, P03, P04)."""
+    import re
+
+    from avoidctl.config.study import NAME_PATTERN
+
+    if (one is None) == (several is None):
+        raise usage_error("give --participant ID, or --participants FIRST-LAST (one of the two)")
+    if one is not None:
+        ids = [one]
+    else:
+        assert several is not None
+        found = re.fullmatch(r"(\D*)(\d+)-(\D*)(\d+)", several)
+        if found is None or found[1] != found[3] or int(found[2]) > int(found[4]):
+            raise usage_error(
+                f"--participants {several!r}: expected FIRST-LAST with one prefix, e.g. P01-P04"
+            )
+        width = len(found[2])
+        ids = [f"{found[1]}{n:0{width}d}" for n in range(int(found[2]), int(found[4]) + 1)]
+    for pid in ids:
+        if not re.fullmatch(NAME_PATTERN, pid):
+            raise usage_error(f"--participant {pid!r}: use letters, digits, '-', '_', '.'")
+    return ids
+
+
+def _sim_participant(loaded: "LoadedStudy", spec: str | None, sim: bool) -> "SimParticipant | None":
+    """--sim-participant, checked against every condition before any trial runs."""
+    if spec is None:
+        return None
+    if not sim:
+        raise usage_error("--sim-participant marks trials on the virtual devices: add --sim")
+    from avoidctl.config.pipeline import load
+    from avoidctl.live.sim_participant import SimParticipant
+
+    simulated = SimParticipant.parse(spec)
+    for condition in loaded.study.conditions:
+        relationship = loaded.pipeline(condition).relationship
+        overrides = [*loaded.study.set, *condition.overrides(), *simulated.overrides(relationship)]
+        load(loaded.profile_ref(), overrides)
+    return simulated
 
 
 @study_app.command("status", short_help="A table of participants x trials.")

@@ -27,6 +27,7 @@ from avoidctl.config.study import Answers, Condition, Item, LoadedStudy, TrialEn
 from avoidctl.errors import InputError, Problem
 from avoidctl.live.run import run
 from avoidctl.live.setup import RunOptions
+from avoidctl.live.sim_participant import SimParticipant
 from avoidctl.records.participant_lock import participant_lock, spelled_otherwise
 from avoidctl.records.study_trials import (
     END_FILE,
@@ -58,6 +59,7 @@ class Session:
     answers: Answers | None = None
     ask: Callable[[str], str] = input
     accept_changes: bool = False  # go on under a design changed since earlier trials
+    sim_participant: SimParticipant | None = None  # marks each trial (--sim-participant)
 
 
 class _Stopped(Exception):
@@ -234,6 +236,11 @@ def _trial(
     if not log.exists():  # it ended before its first frame: nothing to keep
         return code, False
     _amend(log, complete=code == 0)
+    if code == 0 and session.sim_participant is not None:
+        seed = f"{session.participant}/{trial.position}/{block['attempt']}"
+        mark = session.sim_participant.mark(log, pipeline.relationship, seed)
+        record = session.sim_participant.as_record(seed)
+        _amend(log, marks=[] if mark is None else [mark], sim_participant=record)
     if code == 0:
         _amend(log, answers=_questionnaire(session, condition.name))
     return code, True
@@ -302,11 +309,14 @@ def _say(text: str) -> None:
     print(text, flush=True)
 
 
-def _amend(log: Path, **fields: Any) -> None:
-    """Set fields of the trial's ``study`` block in its sidecar, replaced whole."""
+def _amend(log: Path, marks: list[dict[str, Any]] | None = None, **fields: Any) -> None:
+    """Set fields of the trial's ``study`` block in its sidecar (and add ``marks`` to the
+    run's own), replaced whole."""
     sidecar = log.with_suffix(".json")
     data = read_json(sidecar)
     data["study"] = {**data.get("study", {}), **fields}
+    if marks:
+        data["marks"] = [*data.get("marks", []), *marks]
     with _replacing(sidecar) as tmp:
         tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
 
