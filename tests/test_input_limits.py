@@ -21,7 +21,7 @@ EXAMPLE = REPO / "examples" / "friend_hand_stays.csv"
 def test_a_special_file_is_refused_unread(command: list[str]) -> None:
     result = run_cli(*command, "/dev/zero")
     assert result.returncode == 2
-    assert "/dev/zero: is not a regular file" in result.stderr
+    assert "/dev/zero: is a device, not a regular file" in result.stderr
 
 
 def test_a_folder_and_a_file_over_a_mebibyte_are_refused(tmp_path: Path) -> None:

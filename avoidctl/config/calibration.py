@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from avoidctl.config import library
+from avoidctl.config.input_files import read_input
 from avoidctl.errors import InputError, Problem
 
 SENSOR_MIN_CM = 2.0
@@ -251,7 +252,7 @@ def load(path: Path) -> Calibration:
     the file and the field (a file written by hand, or damaged)."""
     source = str(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_input(path, "record"))
     except FileNotFoundError:
         raise InputError(Problem("file not found", source=source, field="--calibration")) from None
     except (OSError, ValueError) as exc:  # UnicodeDecodeError and JSON errors too

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from avoidctl.config.input_files import read_input
 from avoidctl.errors import InputError, Problem
 
 ID_PATTERN = re.compile(r"[A-Za-z0-9_-]{1,64}")
@@ -72,7 +73,7 @@ def find(person_id: str) -> Person | None:
     if not path.exists():
         return None
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_input(path, "record"))
         person = Person(**data)
         datetime.fromisoformat(person.updated_at)
         if not (math.isfinite(person.strain) and person.strain >= 0 and person.half_life_s > 0):

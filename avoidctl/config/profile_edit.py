@@ -7,6 +7,7 @@ import io
 from pathlib import Path
 from typing import Any
 
+from avoidctl.config.input_files import read_input
 from avoidctl.config.pipeline import Setup, with_overrides
 from avoidctl.config.profile import LoadedProfile, Profile
 from avoidctl.config.yamlfile import parse_yaml, validate
@@ -30,7 +31,7 @@ def edit_profile(path: Path, changes: list[tuple[Location, Any]]) -> str:
     included); then replace the file atomically. Returns the new text."""
     rt = _yaml()
     try:
-        data = rt.load(path.read_text(encoding="utf-8"))
+        data = rt.load(read_input(path, "yaml"))
         for loc, value in changes:
             node = data
             for part in loc[:-1]:

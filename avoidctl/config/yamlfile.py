@@ -7,14 +7,13 @@ numbers) and constructed from that same tree, so a pydantic error location such 
 
 from __future__ import annotations
 
-import os
-import stat
 from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
 from pydantic import BaseModel, ValidationError
 
+from avoidctl.config.input_files import read_input
 from avoidctl.errors import InputError, Problem
 
 M = TypeVar("M", bound=BaseModel)
@@ -127,9 +126,6 @@ def parse_yaml(text: str, source: str) -> YamlDocument:
     return YamlDocument(source, data, root, text)
 
 
-MAX_YAML_BYTES = 1 << 20  # a profile is ~7 KB: anything near 1 MiB is not one
-
-
 def read_yaml(path: Path) -> YamlDocument:
     """Read and parse a YAML file; a missing, unreadable, special (``/dev/zero``, a pipe)
     or oversized file is the user's error, refused before it is read."""
@@ -139,24 +135,9 @@ def read_yaml(path: Path) -> YamlDocument:
 def read_text(path: Path) -> str:
     """A YAML file's text as ``read_yaml`` parses it (the same refusals)."""
     try:
-        with path.open("rb") as handle:
-            info = os.fstat(handle.fileno())
-            if not stat.S_ISREG(info.st_mode):
-                raise InputError(Problem("is not a regular file", source=str(path)))
-            raw = handle.read(MAX_YAML_BYTES + 1)
-        if len(raw) > MAX_YAML_BYTES:
-            raise InputError(
-                Problem(
-                    f"is {max(info.st_size, len(raw)):,} bytes; a YAML file here is at most "
-                    f"{MAX_YAML_BYTES:,} (1 MiB)",
-                    source=str(path),
-                )
-            )
-        text = raw.decode("utf-8")
+        text = read_input(path, "yaml")
     except FileNotFoundError:
         raise InputError(Problem("file not found", source=str(path))) from None
-    except IsADirectoryError:
-        raise InputError(Problem("is a folder, not a YAML file", source=str(path))) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(Problem(f"cannot read: {exc}", source=str(path))) from None
     # as text mode reads it: \r\n and \r are line ends

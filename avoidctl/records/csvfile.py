@@ -10,14 +10,17 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
+from avoidctl.config.input_files import Kind, check_input
 from avoidctl.errors import InputError, Problem
 
 
 @contextlib.contextmanager
-def opened(path: Path) -> Iterator[TextIO]:
-    """The file as text without its BOM; a file that cannot be read or decoded, or that
-    the csv module cannot parse, is the user's input to fix."""
+def opened(path: Path, kind: Kind = "table") -> Iterator[TextIO]:
+    """The file as text without its BOM; a file that is not a regular one of its kind's
+    size (``check_input``), cannot be read or decoded, or that the csv module cannot
+    parse, is the user's input to fix."""
     source = str(path)
+    check_input(path, kind)
     try:
         handle = path.open(newline="", encoding="utf-8-sig")
     except FileNotFoundError:

@@ -62,7 +62,7 @@ class DistanceLog:
         layout = self._layout
         last_time: float | None = None
         empty = True
-        with opened(self.path) as handle:
+        with opened(self.path, "log") as handle:
             next(csv.reader(handle))  # the header, checked before
             for quick in parsed_blocks(handle, size, layout):
                 if quick is None:
@@ -102,7 +102,7 @@ class DistanceLog:
     def _raise_first_problem(self) -> NoReturn:
         """Something in a block is off: go again row by row from the top, to say which
         line it is on (slow, and only ever on the way to an error)."""
-        with opened(self.path) as handle:
+        with opened(self.path, "log") as handle:
             _row_by_row(handle, self.path, self.column, self._layout)
         raise AssertionError(f"{self.path}: a block was refused, yet every row reads")
 
@@ -110,7 +110,7 @@ class DistanceLog:
 def read_distance_log(path: Path) -> DistanceLog:
     """The log at ``path`` with its header checked; its rows are read as they are used."""
     csv.field_size_limit(MAX_FIELD)
-    with opened(path) as handle:
+    with opened(path, "log") as handle:
         return _header(handle, path)
 
 

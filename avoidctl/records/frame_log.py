@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import orjson
 
+from avoidctl.config.input_files import check_input
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import PHASES, Frames
@@ -232,5 +233,6 @@ class FrameWriter:
 
 def read_frames(path: Path) -> Iterator[dict[str, str]]:
     """The rows of a frame CSV as dicts (for tools and tests that compare logs)."""
+    check_input(path, "log")
     with path.open(newline="", encoding="utf-8") as handle:
         yield from csv.DictReader(handle)

@@ -57,7 +57,7 @@ class FusedLog:
 
     def _each(self, size: int) -> Iterator[np.ndarray]:
         """The per-sensor cells, ``size`` rows at a time (as the log's blocks are cut)."""
-        with opened(self.log.path) as handle:
+        with opened(self.log.path, "log") as handle:
             rows = csv.reader(handle)
             next(rows)
             chunk: list[list[float]] = []
@@ -93,7 +93,7 @@ def fused(log: DistanceLog, fusion: Fusion | None) -> DistanceLog | FusedLog:
     another number of sensors than the profile's is an error."""
     if fusion is None:
         return log
-    with opened(log.path) as handle:
+    with opened(log.path, "log") as handle:
         names = [name.strip().lower() for name in next(csv.reader(handle))]
     count = sensor_count(names)
     if count is None:

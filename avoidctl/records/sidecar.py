@@ -16,6 +16,7 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from avoidctl.config.input_files import read_input
 from avoidctl.config.pipeline import Setup, Sources, setup_from_sources
 from avoidctl.config.yamlfile import read_text
 from avoidctl.errors import InputError, Problem
@@ -146,7 +147,7 @@ def read_sidecar(log: Path) -> RunSettings | None:
         return None
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_input(path, "sidecar")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(Problem(f"cannot read the run's sidecar: {exc}", source=source)) from None
     try:

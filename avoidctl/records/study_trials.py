@@ -22,6 +22,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
+from avoidctl.config.input_files import read_input
 from avoidctl.config.study import LoadedStudy
 from avoidctl.errors import InputError, Problem
 
@@ -245,7 +246,7 @@ def _sidecar(path: Path) -> dict[str, Any]:
 def read_json(path: Path) -> dict[str, Any]:
     """A sidecar (or end file) as a mapping; one that is not is the user's error."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_input(path, "sidecar"))
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise InputError(Problem(f"cannot read: {exc}", source=str(path))) from None
     if not isinstance(data, dict):

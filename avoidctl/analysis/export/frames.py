@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from avoidctl.config.input_files import check_input, read_input
 from avoidctl.config.profile import Clamp
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.csvfile import check_width
@@ -32,7 +33,7 @@ def log_clock(log: Path) -> LogClock:
     if not sidecar.is_file():
         return LogClock(0, (default.min_cm, default.max_cm))
     try:
-        data = json.loads(sidecar.read_text(encoding="utf-8"))
+        data = json.loads(read_input(sidecar, "sidecar"))
     except (OSError, UnicodeDecodeError, ValueError) as exc:
         raise InputError(Problem(f"cannot read the run's sidecar: {exc}", str(sidecar))) from None
 
@@ -91,6 +92,7 @@ def frame_values(log: Path, clock: LogClock) -> Iterator[FrameValues]:
 
 def check_frame_log(log: Path) -> list[str]:
     """The columns of a frame log; anything else is the user's error, saying what to do."""
+    check_input(log, "log")
     try:
         with log.open(encoding="utf-8") as handle:
             header = handle.readline().strip().split(",")

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from avoidctl.config.profile_edit import Location, edit_profile
-from avoidctl.config.yamlfile import parse_yaml
+from avoidctl.config.yamlfile import parse_yaml, read_text
 from avoidctl.step.names import RelationshipName
 
 NOTE = "# fitted by avoidctl fit"
@@ -52,7 +52,7 @@ def changes_for(
 
 def write_fit(path: Path, changes: list[tuple[Location, Any]], note: str) -> None:
     """Write the values, then the note (``NOTE`` + ``note``) above each block changed."""
-    before = parse_yaml(path.read_text(encoding="utf-8"), str(path)).data
+    before = parse_yaml(read_text(path), str(path)).data
     text = edit_profile(path, changes)
     doc = parse_yaml(text, str(path))
     lines = text.splitlines(keepends=True)

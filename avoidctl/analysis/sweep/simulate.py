@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from avoidctl.analysis.sweep.grid import Grid, combinations
+from avoidctl.config.input_files import check_input
 from avoidctl.errors import InputError
 from avoidctl.records.distance_log import DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
@@ -55,6 +56,7 @@ def estimated_frames(path: Path) -> int:
     """About how many rows a log has (its lines, counted in its bytes): for a progress
     bar's total only, so a quoted or blank line counted wrong does no harm."""
     lines = 0
+    check_input(path, "log")
     with path.open("rb") as handle:
         while chunk := handle.read(1 << 20):
             lines += chunk.count(b"\n")

@@ -1,0 +1,79 @@
+"""Every file avoidctl reads is checked here first: a regular file, of at most the size a
+file of its kind can be. ``/dev/zero`` given as a log never ends and a FIFO never opens
+until someone writes to it, so anything that is not a regular file (a device, a FIFO, a
+socket, a folder, or a symlink to one) is refused by name before it is opened, and so is
+a file far larger than any of its kind (a run log of a month is some 250 MB). A file
+that is missing is left to the reader, which says so in its own words.
+"""
+
+from __future__ import annotations
+
+import stat
+from pathlib import Path
+from typing import Literal
+
+from avoidctl.errors import InputError, Problem
+
+Kind = Literal["log", "table", "sidecar", "record", "yaml"]
+
+_MIB = 1 << 20
+LIMITS: dict[Kind, int] = {
+    "log": 8 << 30,  # a distance or frame log: 8 GiB, some 100M frames
+    "table": 256 * _MIB,  # a trials table, a calibration's measurements
+    "sidecar": 64 * _MIB,  # a run's settings, its files, its reloads and marks
+    "record": _MIB,  # a saved calibration, a person's strain
+    "yaml": _MIB,  # a profile is ~7 KB, a motion ~2 KB
+}
+_NAMES: dict[Kind, str] = {
+    "log": "log",
+    "table": "table",
+    "sidecar": "sidecar",
+    "record": "record",
+    "yaml": "YAML file",
+}
+_WHAT = {
+    stat.S_IFDIR: "a folder",
+    stat.S_IFCHR: "a device",
+    stat.S_IFBLK: "a device",
+    stat.S_IFIFO: "a FIFO (named pipe)",
+    stat.S_IFSOCK: "a socket",
+}
+
+
+def check_input(path: Path, kind: Kind) -> None:
+    """``path`` may be read as a file of ``kind``: the user's error naming it if it is not
+    a regular file or is larger than LIMITS[kind]; nothing is said of a missing one."""
+    try:
+        info = path.stat()  # follows a symlink to what it names
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise InputError(Problem(f"cannot read: {exc.strerror}", source=str(path))) from None
+    if not stat.S_ISREG(info.st_mode):
+        what = _WHAT.get(stat.S_IFMT(info.st_mode), "not a file")
+        raise InputError(
+            Problem(f"is {what}, not a regular file: avoidctl reads files only", str(path))
+        )
+    if info.st_size > LIMITS[kind]:
+        raise _too_large(path, info.st_size, kind)
+
+
+def read_input(path: Path, kind: Kind) -> str:
+    """The text of a file of ``kind``, checked first (a missing or undecodable one raises
+    as reading it does: FileNotFoundError, UnicodeDecodeError)."""
+    check_input(path, kind)
+    with path.open("rb") as handle:
+        raw = handle.read(LIMITS[kind] + 1)  # it may have grown since it was checked
+    if len(raw) > LIMITS[kind]:
+        raise _too_large(path, len(raw), kind)
+    return raw.decode("utf-8")
+
+
+def _too_large(path: Path, size: int, kind: Kind) -> InputError:
+    limit = LIMITS[kind]
+    return InputError(
+        Problem(
+            f"is {size:,} bytes; a {_NAMES[kind]} here is at most {limit:,} ({limit / _MIB:g} MiB)",
+            source=str(path),
+        )
+    )

@@ -1,0 +1,72 @@
+"""Every command that reads a file refuses what is not one: `/dev/zero` (directly or by a
+symlink), a FIFO, as any input of any command (a log, a table, a table's log, a
+calibration, a sidecar, a scenario, a study file, a person's record, a profile), exits 2
+at once naming the file, and reads none of it (a read of /dev/zero never ends; a FIFO
+never opens). Each command runs as a real process with a time limit: one that read on
+would be stopped and fail."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO, run_cli
+
+EXAMPLE = REPO / "examples" / "friend_hand_stays.csv"
+ZERO = "z.csv"  # symlinks to /dev/zero in each test's folder
+ZERO_YAML = "z.yaml"
+
+
+def folder_with_traps(tmp_path: Path) -> Path:
+    """A folder with a symlink to /dev/zero, a FIFO, a good log, and files whose own
+    inputs are /dev/zero: a trials table, a study, a log's sidecar, a person's record."""
+    (tmp_path / ZERO).symlink_to("/dev/zero")
+    (tmp_path / ZERO_YAML).symlink_to("/dev/zero")
+    os.mkfifo(tmp_path / "fifo.csv")
+    shutil.copy(EXAMPLE, tmp_path / "walk.csv")
+    shutil.copy(EXAMPLE, tmp_path / "run.csv")
+    (tmp_path / "run.json").symlink_to("/dev/zero")
+    (tmp_path / "trials.csv").write_text(f"log,observed_avoid_s\n{ZERO},1.0\n")
+    (tmp_path / "study").mkdir()
+    (tmp_path / "study" / "study.yaml").symlink_to("/dev/zero")
+    people = tmp_path / "people"  # AVOIDCTL_DATA_DIR is the test's folder
+    people.mkdir()
+    (people / "P11.json").symlink_to("/dev/zero")
+    return tmp_path
+
+
+COMMANDS = {
+    "replay a log": (["replay", ZERO], ZERO),
+    "replay a FIFO": (["replay", "fifo.csv"], "fifo.csv"),
+    "replay's calibration": (["replay", "walk.csv", "--calibration", ZERO], ZERO),
+    "a log's sidecar": (["replay", "run.csv"], "run.json"),
+    "replay's profile": (["replay", "walk.csv", "-p", ZERO_YAML], ZERO_YAML),
+    "sweep": (["sweep", ZERO, "-r", "friend", "--param", "decay=0.5,0.6"], ZERO),
+    "export": (["export", ZERO, "--format", "csv", "--out", "out.csv"], ZERO),
+    "fit's table": (["fit", ZERO, "--params", "tolerance"], ZERO),
+    "a table's log": (["fit", "trials.csv", "--params", "tolerance"], ZERO),
+    "calibration pairs": (["calibrate", "sensor", "--from-csv", ZERO, "--out", "c.json"], ZERO),
+    "IR pairs": (["calibrate", "sensor", "--ir", "--from-csv", ZERO], ZERO),
+    "a scenario": (["sim", "arduino", "--scenario", ZERO], ZERO),
+    "a study file": (["study", "validate", "study"], "study.yaml"),
+    "a person's record": (["people", "show", "P11"], "P11.json"),
+    "a profile": (["profiles", "validate", ZERO_YAML], ZERO_YAML),
+    "a motion": (["motions", "validate", ZERO_YAML], ZERO_YAML),
+}
+
+
+@pytest.mark.parametrize("name", COMMANDS)
+def test_what_is_not_a_file_is_refused_unread(
+    tmp_path: Path, name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    here = folder_with_traps(tmp_path)
+    monkeypatch.setenv("AVOIDCTL_DATA_DIR", str(here))
+    args, culprit = COMMANDS[name]
+    done = run_cli(*args, cwd=here)
+    assert done.returncode == 2, done.stderr
+    what = "a FIFO (named pipe)" if culprit == "fifo.csv" else "a device"
+    assert f"{culprit}: is {what}, not a regular file" in done.stderr
+    assert "Traceback" not in done.stderr
