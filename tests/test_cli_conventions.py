@@ -131,6 +131,9 @@ def test_a_mistyped_profile_or_motion_name_gets_a_suggestion() -> None:
         ("deacy=0.5", "decay"),
         ("safety.max_stp_deg=3", "max_step_deg"),
         ("friend.anchors=[{distanse_cm: 1, n: 1}, {distance_cm: 2, n: 0.5}]", "distance_cm"),
+        ("freind.tolerance=0.9", "friend"),  # a relationship's name, the keys' shorthand
+        ("aquaintance.b=-0.01", "acquaintance"),
+        ("expresion.enabled=true", "expression"),
     ],
 )
 def test_a_mistyped_set_key_gets_a_suggestion(setting: str, meant: str) -> None:

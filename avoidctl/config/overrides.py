@@ -3,9 +3,11 @@ before it is validated, so an override is checked exactly as the file would be."
 
 from __future__ import annotations
 
+import difflib
 import functools
 from typing import Any
 
+from avoidctl.config.profile import Profile
 from avoidctl.config.relationship import Relationship
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.names import RelationshipName
@@ -24,6 +26,7 @@ def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
     for item in overrides:
         key, value = _split_override(item)
         parts = key.split(".")
+        _check_first_key(parts[0], item)
         if parts[0] in RelationshipName.__members__:
             parts = ["relationships", *parts]
         node: dict[str, Any] = out
@@ -39,6 +42,17 @@ def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
             _anchors_to_ab(node, item)
         node[parts[-1]] = value
     return out
+
+
+def _check_first_key(first: str, item: str) -> None:
+    """The key starts with a profile section or a relationship's name (its shorthand); any
+    other start is named with the closest of those (``freind.tolerance``: 'friend')."""
+    known = [*RelationshipName.__members__, *Profile.model_fields]
+    if first in known:
+        return
+    close = difflib.get_close_matches(first, known, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]!r}?" if close else "check its spelling"
+    raise InputError(Problem(f"unknown key ({hint})", source=f"--set {item}", field=first))
 
 
 @functools.lru_cache(maxsize=4096)
