@@ -9,6 +9,7 @@ avoids, or not before the trial ended, leaves no mark.
 
 from __future__ import annotations
 
+import math
 import random
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,8 +43,8 @@ class SimParticipant:
             try:
                 number = float(value)
             except ValueError:
-                number = float("nan")
-            if not equals or not key or not number == number or abs(number) == float("inf"):
+                number = math.nan
+            if not equals or not key or not math.isfinite(number):
                 raise InputError(
                     Problem(
                         f"{part!r}: expected KEY=NUMBER (keys as --set takes them, and "
@@ -59,7 +60,9 @@ class SimParticipant:
 
     def overrides(self, relationship: RelationshipChoice) -> list[str]:
         """The ``--set`` values of its constants for a trial of ``relationship``."""
-        if relationship.name is None and self.values:
+        if not self.values:
+            return []
+        if relationship.name is None:
             raise InputError(
                 Problem(
                     f"a condition at closeness {relationship.value} has no relationship of "
@@ -67,12 +70,8 @@ class SimParticipant:
                     field="--sim-participant",
                 )
             )
-        assert relationship.name is not None or not self.values
-        return [
-            f"{key if relationship.name is None else override_key(key, relationship.name)}="
-            f"{value!r}"
-            for key, value in self.values.items()
-        ]
+        rel = relationship.name
+        return [f"{override_key(key, rel)}={value!r}" for key, value in self.values.items()]
 
     def mark(self, log: Path, relationship: RelationshipChoice, seed: str) -> dict[str, Any] | None:
         """Its mark on a trial's log (its run's settings, its own constants on top), or

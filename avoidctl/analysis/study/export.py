@@ -190,8 +190,9 @@ def write_csv(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> No
     writer.writerow(names)
     here = out.absolute().parent
     for row in table:
-        log = os.path.relpath((loaded.folder / row["log"]).absolute(), here)
-        writer.writerow([_cell({**row, "log": Path(log).as_posix()}.get(name)) for name in names])
+        log = Path(os.path.relpath((loaded.folder / row["log"]).absolute(), here)).as_posix()
+        cells = {**row, "log": log}
+        writer.writerow([_cell(cells.get(name)) for name in names])
     partial = out.with_name(out.name + ".partial")
     partial.write_text(buffer.getvalue(), encoding="utf-8")
     partial.replace(out)
