@@ -31,8 +31,9 @@ class Problem:
 
 
 def check_output_path(path: Path, option: str, *, not_same_as: Path | None = None) -> None:
-    """A file the user asked us to write: not a folder, in a folder that exists, and not
-    the input it is computed from."""
+    """A file the user asked us to write: not a folder, in a folder that exists, and
+    neither the input it is computed from nor that input's sidecar (``LOG.json``, what a
+    run's log replays under)."""
     if path.is_dir():
         raise InputError(Problem("is a folder; give a file name", source=str(path), field=option))
     if not path.parent.is_dir():
@@ -43,6 +44,15 @@ def check_output_path(path: Path, option: str, *, not_same_as: Path | None = Non
         raise InputError(
             Problem(
                 "is the input file itself; writing it would destroy it",
+                source=str(path),
+                field=option,
+            )
+        )
+    if not_same_as is not None and path.resolve() == not_same_as.with_suffix(".json").resolve():
+        raise InputError(
+            Problem(
+                f"is the name of {not_same_as.name}'s sidecar: writing it would replace the "
+                "run's settings, or make the log replay under it; choose another name",
                 source=str(path),
                 field=option,
             )

@@ -236,6 +236,29 @@ def test_out_never_overwrites_its_input(tmp_path: Path) -> None:
     assert log.read_bytes() == (EXAMPLES / "friend_hand_stays.csv").read_bytes()
 
 
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["replay", "mine.csv", "--out", "mine.json"],
+        ["export", "mine.csv", "--format", "mcap", "--out", "mine.json"],
+        ["export", "mine.csv", "--format", "csv", "--out", "mine.json"],
+        ["sweep", "mine.csv", "-r", "friend", "--param", "decay=0.5", "--out", "mine.json"],
+    ],
+    ids=" ".join,
+)
+def test_out_is_never_its_logs_sidecar(tmp_path: Path, command: list[str]) -> None:
+    """The obvious name for a log's output, LOG.json, is its sidecar's: a run's settings
+    would be replaced (and a plain log would replay under whatever was written there)."""
+    log, sidecar = tmp_path / "mine.csv", tmp_path / "mine.json"
+    done = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--out", str(log))
+    assert done.returncode == 0, done.stderr  # a frame log, which export takes too
+    sidecar.write_text('{"the run": "its settings"}')
+    result = run_cli(*command, cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    assert "mine.json: --out: is the name of mine.csv's sidecar" in result.stderr
+    assert sidecar.read_text() == '{"the run": "its settings"}'
+
+
 PIPELINES: dict[tuple[str, str, int, float, str], Pipeline] = {}
 # the model's extensions (none; the approach term; it and a discharge, speeds capped low)
 EXTENSIONS = {
