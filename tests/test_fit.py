@@ -90,7 +90,11 @@ def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
-    assert list(out) == ["relationship", "params", "rmse_s", "trials", "misses", "per_participant"]
+    assert list(out) == [
+        "relationship", "params", "interval", "rmse_s", "trials", "misses", "per_participant",
+    ]  # fmt: skip
+    assert out["interval"].startswith("bootstrap over trials")
+    assert {k: out["params"][k]["determined"] for k in TRUE} == dict.fromkeys(TRUE, True)
     assert (out["relationship"], out["trials"], out["per_participant"]) == ("friend", 40, [])
     for key, true in TRUE.items():
         value, (lo, hi) = out["params"][key]["value"], out["params"][key]["ci"]
@@ -313,3 +317,48 @@ def test_write_says_which_value_a_changed_values_comment_described(tmp_path: Pat
     assert again[friend].startswith(before[friend].split("#", 1)[0].replace("0.75", "1.3 "))
     assert again[friend].endswith("# was 0.75 before avoidctl fit; e_th(friend), the paper's value")
     assert load(str(mine)).loaded.profile.relationships.friend.tolerance == 1.3
+
+
+def test_an_interval_holds_its_estimate_and_says_when_the_data_do_not_determine_it() -> None:
+    """The bootstrap's picks all on one side of the estimate (a refined point between the
+    grid's cells): the interval is widened to hold it. An interval at a bound of the
+    search, or over most of it, is "not determined"; with too few trials, no interval."""
+    from avoidctl.analysis.fit.search import estimate
+    from avoidctl.analysis.fit.space import Axis
+
+    axis = Axis("tolerance", "friend.tolerance", 0.75, 0.5, 1.5)  # linear: 1 unit = 1.0
+    one_side = estimate(axis, 0.6, np.array([0.40, 0.45, 0.5, 0.5]), trials=10)
+    assert one_side.ci is not None and one_side.ci[0] <= one_side.value <= one_side.ci[1]
+    assert one_side.value == pytest.approx(1.1) and one_side.ci[1] == pytest.approx(1.1)
+    assert one_side.undetermined is None
+    at_bound = estimate(axis, 0.1, np.array([0.0, 0.05, 0.1, 0.2]), trials=10)
+    assert at_bound.undetermined == "its interval reaches a bound of the search (widen --bounds)"
+    wide = estimate(axis, 0.5, np.linspace(0.2, 0.9, 41), trials=10)
+    assert wide.undetermined == "its interval covers 66 % of the range searched"
+    few = estimate(axis, 0.5, np.array([0.5, 0.5]), trials=4)
+    assert few.ci is None and few.undetermined == "too few trials (4) for an interval"
+    assert few.as_json() == {
+        "value": 1.0, "ci": None, "determined": False, "why": "too few trials (4) for an interval",
+    }  # fmt: skip
+
+
+def test_write_refuses_a_value_the_data_do_not_determine(tmp_path: Path) -> None:
+    """Bounds that keep the fit away from the truth (1.1): the tolerance ends at its bound,
+    is reported as not determined, and --write leaves the profile as it was unless --force."""
+    write_table(tmp_path / "trials.csv", make_trials(tmp_path, 12, ["friend.tolerance=1.1"], 5))
+    mine = tmp_path / "personalities" / "mine.yaml"
+    mine.parent.mkdir()
+    shutil.copy(DEFAULT_PROFILE, mine)
+    before = mine.read_text()
+    fit = ("fit", "trials.csv", "-r", "friend", "--params", "tolerance", "--grid", "64")
+    fit += ("--bounds", "tolerance=0.5:0.6", "--bootstrap", "40", "--write", "mine")
+    refused = run_cli(*fit, cwd=tmp_path)
+    assert refused.returncode == 2, refused.stderr
+    assert "--write mine: not written, as the data do not determine tolerance: its interval" in (
+        refused.stderr
+    )
+    assert mine.read_text() == before
+    forced = run_cli(*fit, "--force", "--json", cwd=tmp_path)
+    assert forced.returncode == 0, forced.stderr
+    assert json.loads(forced.stdout)["params"]["tolerance"]["determined"] is False
+    assert mine.read_text() != before

@@ -24,7 +24,7 @@ from avoidctl.step.names import RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.analysis.fit.pooling import ParticipantFit
-    from avoidctl.analysis.fit.search import Fit
+    from avoidctl.analysis.fit.search import Estimate, Fit
     from avoidctl.analysis.fit.trials import Trial
     from avoidctl.config.pipeline import Setup
 
@@ -150,9 +150,13 @@ def fit(
             "--write",
             metavar="PROFILE",
             help="Write the group's fitted values into this profile (not a shipped one), "
-            "comments kept.",
+            "comments kept; a value the data do not determine only with --force.",
         ),
     ] = None,
+    force: Annotated[
+        bool,
+        typer.Option("--force", help="With --write: write values not determined too."),
+    ] = False,
     as_json: JsonOpt = False,
 ) -> None:
     """Fit profile values to people's trials: the model's first avoidance against the
@@ -213,6 +217,13 @@ def fit(
                 file=sys.stderr,
             )
     if target is not None:
+        loose = {k: e.undetermined for k, e in result.params.items() if e.undetermined}
+        if loose and not force:
+            said = "; ".join(f"{key}: {why}" for key, why in loose.items())
+            raise usage_error(
+                f"--write {write}: not written, as the data do not determine {said}; "
+                "--force writes it all the same"
+            )
         _write(target, result, source)
     if as_json:
         print(json.dumps(fit_json(result, [p.as_json() for p in people])))
@@ -308,6 +319,8 @@ class _progress:
 
 
 def _print(result: "Fit", people: "list[ParticipantFit]") -> None:
+    from avoidctl.analysis.fit.search import METHOD
+
     task = result.task
     unwanted = sum(t.observed_s is None for t in task.trials)
     print(
@@ -318,14 +331,21 @@ def _print(result: "Fit", people: "list[ParticipantFit]") -> None:
     for axis in task.axes:
         e = result.params[axis.key]
         print(
-            f"  {axis.key:<{width}}  {e.value:.4g}  95% interval {e.ci[0]:.4g} to {e.ci[1]:.4g}"
+            f"  {axis.key:<{width}}  {e.value:.4g}  95% interval {_interval(e)}"
             f"  (profile {axis.start:.4g}, bounds {axis.lo:.4g} to {axis.hi:.4g})"
         )
+        if e.undetermined is not None:
+            print(f"  {'':<{width}}  not determined: {e.undetermined}")
+    print(f"  intervals: {METHOD}")
     rmse = "none avoided on both sides" if result.rmse_s is None else f"{result.rmse_s:.3f} s"
     print(f"  rmse {rmse}; misses {result.misses} (avoided when not wanted, or not when wanted)")
     for person in people:
         shown = ", ".join(
-            f"{k} {e.value:.4g} [{e.ci[0]:.4g}, {e.ci[1]:.4g}] (alone {person.unpooled[k]:.4g})"
+            f"{k} {e.value:.4g} {_interval(e)} (alone {person.unpooled[k]:.4g})"
             for k, e in person.params.items()
         )
         print(f"  {person.name} ({len(person.trials)} trials): {shown}")
+
+
+def _interval(e: "Estimate") -> str:
+    return "none: too few trials" if e.ci is None else f"{e.ci[0]:.4g} to {e.ci[1]:.4g}"

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit.search import EVALUATIONS_PER_KEY, Estimate, Fit, interval, refine
+from avoidctl.analysis.fit.search import EVALUATIONS_PER_KEY, Estimate, Fit, estimate, refine
 from avoidctl.analysis.fit.table import (
     LossTable,
     Progress,
@@ -116,7 +116,7 @@ def fit_participants(fit: Fit, draws: int, seed: int, progress: Progress) -> lis
         penalty = _spread(mine.points, fit.point, tau2)
         picks = mine.best(mine.losses @ samples[name].T / sigma2 + penalty[:, None], rng)
         params = {
-            axis.key: Estimate(axis.value(float(point[k])), interval(axis.value, picks[:, k]))
+            axis.key: estimate(axis, float(point[k]), picks[:, k], len(idx))
             for k, axis in enumerate(task.axes)
         }
         unpooled = {axis.key: axis.value(float(own[name][k])) for k, axis in enumerate(task.axes)}

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from avoidctl.analysis.fit.space import Axis
 from avoidctl.analysis.fit.table import (
     FitTask,
     LossTable,
@@ -46,13 +47,47 @@ EVALUATIONS_PER_KEY = 60  # each local search's budget of replays, per fitted ke
 MAX_PER_AXIS = 64
 
 
+AT_BOUND = 0.02  # of a key's search range: an interval this near its end reaches it
+WIDE = 0.5  # an interval over more of the range than this: the data hardly pin the key
+MIN_TRIALS = 5  # fewer trials than this: a bootstrap of them gives no interval worth a number
+METHOD = "bootstrap over trials, percentile 95 %, widened to hold the estimate"
+
+
 @dataclass(frozen=True)
 class Estimate:
+    """A fitted value, its 95 % interval (None: too few trials for one), and why the
+    value is not determined by the data, if it is not (its interval reaches a bound of
+    the search, or covers most of it; then --write refuses it unless --force)."""
+
     value: float
-    ci: tuple[float, float]
+    ci: tuple[float, float] | None
+    undetermined: str | None = None
 
     def as_json(self) -> dict[str, Any]:
-        return {"value": self.value, "ci": list(self.ci)}
+        out: dict[str, Any] = {
+            "value": self.value,
+            "ci": None if self.ci is None else list(self.ci),
+            "determined": self.undetermined is None,
+        }
+        if self.undetermined is not None:
+            out["why"] = self.undetermined
+        return out
+
+
+def estimate(axis: Axis, u: float, picks: np.ndarray, trials: int) -> Estimate:
+    """The value at ``u`` (unit coordinates) with the interval of the bootstrap's
+    ``picks`` of it, widened to hold the value when they all fall to one side of it (a
+    refined point between the grid's cells), and what, if anything, leaves it undetermined."""
+    if trials < MIN_TRIALS:
+        return Estimate(axis.value(u), None, f"too few trials ({trials}) for an interval")
+    lo, hi = np.percentile(picks, [2.5, 97.5]).tolist()
+    lo, hi = min(lo, u), max(hi, u)
+    why = None
+    if lo <= AT_BOUND or hi >= 1 - AT_BOUND:
+        why = "its interval reaches a bound of the search (widen --bounds)"
+    elif hi - lo > WIDE:
+        why = f"its interval covers {100 * (hi - lo):.0f} % of the range searched"
+    return Estimate(axis.value(u), (axis.value(lo), axis.value(hi)), why)
 
 
 @dataclass(frozen=True)
@@ -122,8 +157,9 @@ def fit_group(task: FitTask, grid_size: int, draws: int, seed: int, progress: Pr
     )
     rng = np.random.default_rng(seed)
     picks = table.best(table.losses @ resampled(len(task.trials), draws, rng).T, rng)
+    count = len(task.trials)
     params = {
-        axis.key: Estimate(axis.value(float(u)), interval(axis.value, picks[:, k]))
+        axis.key: estimate(axis, float(u), picks[:, k], count)
         for k, (axis, u) in enumerate(zip(task.axes, point, strict=True))
     }
     return Fit(task, point, params, at_point, coarse, table, step)
@@ -139,12 +175,6 @@ def distinct_best(points: np.ndarray, totals: np.ndarray, step: float) -> list[i
             if len(chosen) == STARTS:
                 break
     return chosen
-
-
-def interval(value: Callable[[float], float], picks: np.ndarray) -> tuple[float, float]:
-    """The 95 % interval of bootstrap picks (unit coordinates), as values."""
-    lo, hi = np.percentile(picks, [2.5, 97.5])
-    return value(float(lo)), value(float(hi))
 
 
 def refine(
@@ -189,7 +219,8 @@ def as_json(fit: Fit, participants: list[dict[str, Any]]) -> dict[str, Any]:
     misses, and the participants' fits (empty without --per-participant)."""
     return {
         "relationship": fit.task.relationship.value,
-        "params": {key: estimate.as_json() for key, estimate in fit.params.items()},
+        "params": {key: found.as_json() for key, found in fit.params.items()},
+        "interval": METHOD,
         "rmse_s": fit.rmse_s,
         "trials": len(fit.task.trials),
         "misses": fit.misses,
