@@ -315,17 +315,10 @@ def study_export(
 def _note_outside_design(loaded: "LoadedStudy") -> None:
     """Say which trials ran under another design than study.yaml's now: each keeps what it
     ran as, and the experimenter should know the data holds two designs."""
-    from avoidctl.records.study_trials import outside_design, participants, trials
+    from avoidctl.records.study_trials import outside_design_all
 
-    for participant in participants(loaded):
-        for trial in trials(loaded, participant):
-            for attempt in trial.attempts:
-                why = outside_design(loaded, trial, attempt)
-                if why is not None:
-                    print(
-                        f"avoidctl: note: {attempt.log}: outside today's design: {why}",
-                        file=sys.stderr,
-                    )
+    for _, attempt, why in outside_design_all(loaded):
+        print(f"avoidctl: note: {attempt.log}: outside today's design: {why}", file=sys.stderr)
 
 
 def _note_idle_audiences(loaded: "LoadedStudy") -> None:

@@ -33,7 +33,7 @@ from avoidctl.records.study_trials import (
     END_FILE,
     Trial,
     TrialState,
-    outside_design,
+    outside_design_all,
     participant_dir,
     read_json,
     trials,
@@ -100,9 +100,7 @@ def _check_design(session: Session) -> None:
     loaded = session.loaded
     changed = [
         f"trial {trial.position} ({attempt.log.name}): {why}"
-        for trial in trials(loaded, session.participant)
-        for attempt in trial.attempts
-        if (why := outside_design(loaded, trial, attempt)) is not None
+        for trial, attempt, why in outside_design_all(loaded, session.participant)
     ]
     if not changed:
         return

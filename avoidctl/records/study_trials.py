@@ -135,8 +135,7 @@ TRIAL_FILE = re.compile(r"(\d+)-(.+?)(?:-(\d+))?\.csv")
 def trials(loaded: LoadedStudy, participant: str) -> list[Trial]:
     """The participant's sequence, each place with the attempts found on disk: today's
     plan, and after it any place run that the plan no longer has."""
-    sequence = [c.name for c in loaded.sequence(participant)]
-    width = max(2, len(str(len(sequence))))
+    sequence, width = _plan(loaded, participant)
     by_place: dict[int, list[Attempt]] = {}
     for position, attempt in _attempts(participant_dir(loaded, participant), sequence, width):
         by_place.setdefault(position, []).append(attempt)
@@ -151,6 +150,13 @@ def trials(loaded: LoadedStudy, participant: str) -> list[Trial]:
         )
         for position in range(1, last + 1)
     ]
+
+
+def _plan(loaded: LoadedStudy, participant: str) -> tuple[list[str], int]:
+    """Today's conditions for the participant's places, and the digits of a place in a
+    trial file's name."""
+    sequence = [c.name for c in loaded.sequence(participant)]
+    return sequence, max(2, len(str(len(sequence))))
 
 
 def _attempts(folder: Path, sequence: list[str], width: int) -> list[tuple[int, Attempt]]:
@@ -198,8 +204,7 @@ def without_sidecar(loaded: LoadedStudy, participant: str) -> list[tuple[int, st
     folder = participant_dir(loaded, participant)
     if not folder.is_dir():
         return []
-    sequence = [c.name for c in loaded.sequence(participant)]
-    width = max(2, len(str(len(sequence))))
+    sequence, width = _plan(loaded, participant)
     out = []
     for log in sorted(folder.glob("*.csv")):
         named = None if log.with_suffix(".json").exists() else _named(log.name, sequence, width)
@@ -222,12 +227,25 @@ def outside_design(loaded: LoadedStudy, trial: Trial, attempt: Attempt) -> str |
     if trial.planned != attempt.condition:
         planned = "no such place" if trial.planned is None else trial.planned
         return f"the plan now has {planned} at place {trial.position}"
-    version = attempt.design_version
-    if version is not None and version != loaded.design()["version"]:
-        return (
-            f"it ran under design {version}; study.yaml is design {loaded.design()['version']} now"
-        )
+    version, today = attempt.design_version, loaded.design()["version"]
+    if version is not None and version != today:
+        return f"it ran under design {version}; study.yaml is design {today} now"
     return None
+
+
+def outside_design_all(
+    loaded: LoadedStudy, participant: str | None = None
+) -> list[tuple[Trial, Attempt, str]]:
+    """Every attempt (of ``participant``, or of everyone) outside today's design: its
+    trial, itself, and why."""
+    who = participants(loaded) if participant is None else [participant]
+    return [
+        (trial, attempt, why)
+        for one in who
+        for trial in trials(loaded, one)
+        for attempt in trial.attempts
+        if (why := outside_design(loaded, trial, attempt)) is not None
+    ]
 
 
 def _settings(settings: dict[str, Any]) -> str:
