@@ -20,6 +20,10 @@ idle_floor: 0.01        # endurance while s > 1% of e_th; below it the robot res
 missing_reading:
   hold_s: 0.5           # a lost reading keeps the last one for 5 frames (10 fps)
   then_cm: 700          # then counts as nobody there (same as above_max_cm)
+sensor:                 # a sensor that sends no reading at all (unplugged, wrong sketch):
+  stale_after_s: 1      # shown and recorded as stale after 1 s (10 frames) without one
+  lost_after_s: 5       # the run ends after 5 s (exit 3, arm to neutral); the start
+                        # waits as long for the first lines
 median_window: 1        # median over the last N raw readings; 1 = off, as in the paper
 zone_n:                 # `calibrate curve --zone Z` fits n through Z's bounds (Hall):
   near: 0.8             # n at the zone's near bound: strongly disliked

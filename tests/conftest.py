@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import subprocess
@@ -66,6 +67,20 @@ def params(
     relationship: str = "friend", dominance: str = "medium", overrides: list[str] | None = None
 ) -> Params:
     return pipeline(relationship, dominance, overrides).params
+
+
+_domains = itertools.count()
+
+
+@pytest.fixture
+def domain(monkeypatch: pytest.MonkeyPatch) -> int:
+    """A ROS 2 domain of this test's own on the loopback: ids 1..199, apart for each
+    xdist worker."""
+    from avoidctl.devices.ros2.dds import LOOPBACK_URI
+
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
+    monkeypatch.setenv("CYCLONEDDS_URI", LOOPBACK_URI)
+    return 1 + (worker * 40 + next(_domains)) % 199
 
 
 @pytest.fixture

@@ -148,13 +148,13 @@ def test_run_applies_the_saved_calibration_and_replay_reproduces_it(
     log = tmp_path / "run.csv"
     with VirtualArduino(hand_at(20.0)) as sensor:
         saved /= default_path(None, sensor.path).name  # the sensor's own file, by port
-        saved.write_text(json.dumps({"scale": 2.0, "offset_cm": 5.0}))
+        saved.write_text(json.dumps({"scale": 1.1, "offset_cm": 3.0}))
         code, _out, err = finish(start_run(sensor.path, arm.path, log, "--duration", "2"))
     assert code == 0, err
     side = json.loads(log.with_suffix(".json").read_text())
-    assert side["calibration"]["scale"] == 2.0 and side["calibration"]["offset_cm"] == 5.0
+    assert side["calibration"]["scale"] == 1.1 and side["calibration"]["offset_cm"] == 3.0
     last = rows(log)[-1]
-    assert (last["distance_raw_cm"], last["distance_cm"]) == ("20.0", "45.0")
+    assert (last["distance_raw_cm"], last["distance_cm"]) == ("20.0", "25.0")
     replayed = tmp_path / "replayed.csv"
     assert run_cli("replay", str(log), "--out", str(replayed)).returncode == 0
     assert [r["s"] for r in rows(replayed)] == [r["s"] for r in rows(log)]
@@ -165,8 +165,10 @@ def test_replay_applies_a_calibration_file(tmp_path: Path) -> None:
     cal.write_text(json.dumps({"scale": 1.0, "offset_cm": 500.0}))
     log = str(EXAMPLES / "friend_hand_stays.csv")
     assert json.loads(run_cli("replay", log, "--json").stdout)["avoid_count"] > 0
-    moved = json.loads(run_cli("replay", log, "--json", "--calibration", str(cal)).stdout)
+    forced = run_cli("replay", log, "--json", "--calibration", str(cal), "--force-calibration")
+    moved = json.loads(forced.stdout)
     assert moved["avoid_count"] == 0 and moved["max_s"] == 0
+    assert "offset_cm: +500 cm is more than 5 cm from 0" in forced.stderr
 
 
 POSE = [10.0, -20.0, -40.0, -20.0, 5.0, 0.0]

@@ -11,7 +11,6 @@ own domain id, so tests running side by side never meet each other's either.
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import os
@@ -40,16 +39,6 @@ from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.records.ros2_topics import JOINT_NAMES
 from conftest import run_cli
 from harness import assert_arm_safe, finish, rows, start_run
-
-_domains = itertools.count()
-
-
-@pytest.fixture
-def domain(monkeypatch: pytest.MonkeyPatch) -> int:
-    """A domain of this test's own: ids 1..199, apart for each xdist worker."""
-    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
-    monkeypatch.setenv("CYCLONEDDS_URI", LOOPBACK_URI)
-    return 1 + (worker * 40 + next(_domains)) % 199
 
 
 def _reader(domain: int, dds_name: str, kind: type[Any]) -> DataReader[Any]:

@@ -155,15 +155,24 @@ def test_silent_arm_exits_4(tmp_path: Path, arm: VirtualMyCobot) -> None:
 
 
 def test_swapped_ports_are_named(tmp_path: Path, arm: VirtualMyCobot) -> None:
-    """The Arduino's port given as the arm's (and the arm's as the sensor's): the arm
-    does not answer, and the message says what arrived there and which option to fix."""
+    """The Arduino's port given as the arm's (and the arm's as the sensor's): the sensor
+    port sends nothing, and the run stops before the arm is touched, asking whether it is
+    the Arduino's port; given the Arduino's as the arm's alone, the arm does not answer,
+    and the message says what arrived there and which option to fix."""
     log = tmp_path / "run.csv"
     with VirtualArduino(hand_at(10.0)) as sensor:
-        code, _out, err = finish(start_run(arm.path, sensor.path, log))
+        code, _out, err = finish(
+            start_run(arm.path, sensor.path, log, "--set", "sensor.lost_after_s=2")
+        )
+        assert code == 3, err
+        assert f"the sensor on {arm.path} sent nothing in 2.0 s" in err
+        assert "is this the Arduino's port?" in err and "Traceback" not in err
+        assert not log.exists() and not arm.commands()  # nothing was sent to anything
+        with VirtualArduino(hand_at(10.0)) as other:
+            code, _out, err = finish(start_run(other.path, sensor.path, log))
     assert code == 4, err
     assert "does not answer" in err and "not the arm's protocol" in err
     assert "--arm" in err and "--sensor" in err and "Traceback" not in err
-    assert not arm.sent_targets()  # nothing was commanded to anything
 
 
 def test_closed_output_stops_the_run_safely_and_says_why(

@@ -94,6 +94,14 @@ def replay(
             help="Apply this sensor calibration (from `avoidctl calibrate sensor`) to raw readings."
         ),
     ] = None,
+    force_calibration: Annotated[
+        bool,
+        typer.Option(
+            "--force-calibration",
+            help="Apply a --calibration unlike any HC-SR04's (scale outside 0.8..1.25, offset "
+            "over 5 cm, residuals over 2 cm RMS), with a warning; refused without it.",
+        ),
+    ] = False,
     ignore_sidecar: Annotated[
         bool,
         typer.Option(
@@ -145,9 +153,18 @@ def replay(
     from avoidctl.analysis.replay.settings import ReplayOptions, settings_for
 
     given = ReplayOptions(
-        profile, set_, relationship, dominance, calibration, ignore_sidecar, SIDECAR_HINT
+        profile,
+        set_,
+        relationship,
+        dominance,
+        calibration,
+        ignore_sidecar,
+        SIDECAR_HINT,
+        force_calibration,
     )
     settings = settings_for(log, given, _warn)
+    if settings.calibration is not None:
+        print(f"avoidctl: sensor calibration applied: {settings.calibration}", file=sys.stderr)
     pipeline = settings.pipeline
     if plot is not None:
         from avoidctl.analysis.figures.dislike import dislike_figure

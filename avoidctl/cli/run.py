@@ -77,6 +77,15 @@ def run(
             "calibrate sensor` for this sensor, if any."
         ),
     ] = None,
+    force_calibration: Annotated[
+        bool,
+        typer.Option(
+            "--force-calibration",
+            help="Use a calibration unlike any HC-SR04's (scale outside 0.8..1.25, offset over "
+            "5 cm, residuals over 2 cm RMS), with a warning kept in the sidecar; refused "
+            "without it.",
+        ),
+    ] = False,
     realtime: Annotated[
         bool,
         typer.Option(
@@ -157,6 +166,7 @@ def run(
         sim=sim,
         overrides=set_ or [],
         calibration=calibration,
+        force_calibration=force_calibration,
         realtime=realtime,
         ros2=ros2,
         ros2_domain=ros2_domain,

@@ -34,16 +34,32 @@ def sim_arduino(
     noise: Annotated[
         bool, typer.Option(help="HC-SR04-like jitter, dropouts, 0 cm and ~3300 cm spikes.")
     ] = False,
+    fault: Annotated[
+        str | None,
+        typer.Option(
+            metavar="silent-after:S|garbage|count:N",
+            help="Fail as a real one does: nothing after S seconds (a crashed sketch, a "
+            "loose wire), bytes that are no reading (a wrong baud), or N values a line (a "
+            "sketch for another number of sensors).",
+        ),
+    ] = None,
     link: Annotated[
         Path | None, typer.Option(help="Also reachable at this path (a symlink).")
     ] = None,
 ) -> None:
     """Serve a virtual Arduino + HC-SR04 on a pseudo-terminal until stopped (Ctrl-C)."""
+    from avoidctl.cli.options import usage_error
     from avoidctl.devices.virtual.arduino import VirtualArduino
     from avoidctl.devices.virtual.scenes import load_scene
 
     scene = load_scene(scenario, sensors)
-    device = VirtualArduino(scene, sensors=sensors, noise=noise, link=link).start()
+    device = VirtualArduino(scene, sensors=sensors, noise=noise, link=link)
+    if fault is not None:
+        try:
+            device.fault(fault)
+        except ValueError as exc:
+            raise usage_error(f"--fault: {exc}") from None
+    device.start()
     _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
 
 

@@ -164,6 +164,27 @@ def implausible(calibration: Calibration, source: str | None = None) -> list[Pro
     return found
 
 
+def applied(path: Path, force: bool) -> tuple[Calibration, list[Problem]]:
+    """A calibration file to apply (``run``, ``replay``): loaded and held to the rules a
+    fit must meet to be saved (``implausible``), so a scale of 1000 never moves a robot.
+    Refused unless ``force``; then what is wrong with it, for the warning and the record."""
+    found = load(path)
+    problems = implausible(found, str(path))
+    if problems and not force:
+        raise InputError(
+            [
+                *problems,
+                Problem(
+                    f"{formula(found.scale, found.offset_cm)}: not applied; calibrate the sensor "
+                    "again (avoidctl calibrate sensor), or give --force-calibration to apply it "
+                    "anyway",
+                    source=str(path),
+                ),
+            ]
+        )
+    return found, problems
+
+
 def fit(stations: list[Station], sensor: str | None = None, port: str | None = None) -> Calibration:
     used = [s for s in stations if s.valid]
     if len(used) < 2:

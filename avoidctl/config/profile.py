@@ -18,7 +18,7 @@ from avoidctl.config.expression import ExpressionSection, LongTermSection
 from avoidctl.config.fields import Decay, NonNegative, Positive, Speed, StrictModel
 from avoidctl.config.profile_new import new_profile as new_profile
 from avoidctl.config.relationship import Relationships, closeness_of
-from avoidctl.config.sensors import SensorsSection
+from avoidctl.config.sensors import SensorsSection, SensorTimeouts
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, refuse_other_kind, validate
 from avoidctl.step.curve import Joints
 from avoidctl.step.names import Dominance, RelationshipName
@@ -171,6 +171,9 @@ class Profile(StrictModel):
         ZoneConvention(), description="n at a Hall zone's near, far bound (calibrate curve --zone)"
     )
     sensors: SensorsSection | None = Field(None, description="several sensors, fused (off: one)")
+    sensor: SensorTimeouts = Field(
+        SensorTimeouts(), description="how long a run waits on a sensor that sends no reading"
+    )
     safety: Safety
     robot: Robot
     relationships: Relationships

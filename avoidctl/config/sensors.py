@@ -72,6 +72,30 @@ class SensorsSection(_Strict):
         return tuple(SensorSpec(name=f"s{k}") for k in range(1, self.count + 1))
 
 
+class SensorTimeouts(_Strict):
+    """How long a run goes on while its sensor sends no reading (a line that parses, no
+    echo included; a ROS 2 message). A gap shorter than ``stale_after_s`` is the
+    ``missing_reading`` policy's; past it the sensor is stale (shown, and recorded as an
+    event); past ``lost_after_s`` the run ends as for a sensor unplugged (exit 3, the arm
+    to neutral): a robot must never go on reacting to nobody while a hand is there."""
+
+    stale_after_s: Annotated[float, Field(gt=0, le=60)] = Field(
+        1.0, description="s without a reading before the sensor is shown stale (10 frames)"
+    )
+    lost_after_s: Annotated[float, Field(gt=0, le=600)] = Field(
+        5.0, description="s without a reading before the run ends, exit 3; also the start's wait"
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> SensorTimeouts:
+        if self.lost_after_s <= self.stale_after_s:
+            raise ValueError(
+                f"lost_after_s ({self.lost_after_s:g}) must be longer than stale_after_s "
+                f"({self.stale_after_s:g})"
+            )
+        return self
+
+
 def fusion_of(section: SensorsSection | None) -> Fusion | None:
     """The step's fusion of a profile's sensors; None for a profile of one sensor as ever."""
     if section is None:

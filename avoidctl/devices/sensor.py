@@ -15,11 +15,15 @@ from __future__ import annotations
 import contextlib
 import math
 import re
+import time
+from collections import Counter
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from avoidctl.devices.health import Finding
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.fusion import Fusion
 
@@ -40,6 +44,7 @@ ARDUINO_IDS = {
     (0x10C4, 0xEA60),
 }
 MAX_LINE = 200
+FIRST_LINES = 5  # the start judges the sensor on this many lines after the first
 
 
 class NoEcho:
@@ -76,6 +81,53 @@ def parse_values(line: str) -> tuple[float | NoEcho, ...] | None:
     parts = _SEPARATORS.split(line)
     values = tuple(value for part in parts if (value := parse_line(part)) is not None)
     return values if len(values) == len(parts) else None
+
+
+def line_check(lines: Sequence[str], declared: int, port: str, seconds: float) -> Finding:
+    """What the sensor's first lines say about it against the profile's ``declared``
+    number of sensors: values a line as declared, another number (with the profile
+    lines that fit what it sends), no reading at all, or nothing. The first line is left
+    out when others came: opening the port may have cut it."""
+    check = "sensor lines"
+    if not lines:
+        return Finding(
+            check,
+            False,
+            f"the sensor on {port} sent nothing in {seconds:.1f} s",
+            "is the sketch uploaded (firmware/hcsr04), the baud the sketch's Serial.begin "
+            "(--sensor-baud), and is this the Arduino's port?",
+        )
+    judged = list(lines[1:] if len(lines) > 1 else lines)
+    counts = Counter(len(v) for line in judged if (v := parse_values(line)) is not None)
+    rate = f"{len(lines)} lines in {seconds:.1f} s"
+    if not counts:
+        return Finding(
+            check,
+            False,
+            f"the sensor on {port} sent {rate}, none a reading (e.g. {judged[-1][:40]!r})",
+            "check the baud (--sensor-baud, the sketch's Serial.begin) and that the sketch "
+            "prints one reading a line",
+        )
+    sends, _ = counts.most_common(1)[0]
+    if sends == declared:
+        each = "value" if declared == 1 else "values"
+        return Finding(check, True, f"{rate}, {declared} {each} a line, as the profile declares")
+    example = next(line for line in judged if (v := parse_values(line)) and len(v) == sends)
+    if sends == 1:
+        fix = (
+            f"remove the profile's sensors section, or upload firmware/hcsr04_multi with "
+            f"SENSOR_COUNT = {declared}"
+        )
+    else:
+        fix = f"add to the profile: sensors: {{count: {sends}}}"
+    return Finding(
+        check,
+        False,
+        f"the sensor on {port} sends {sends} value{'s' if sends > 1 else ''} a line "
+        f"({example[:40]!r}), "
+        f"the profile declares {declared}",
+        fix,
+    )
 
 
 @dataclass(slots=True)
@@ -159,6 +211,7 @@ class Sensor:
         self._each = self._no_readings()
         self._serial: Any = None
         self.serial_number: str | None = None
+        self.first_heard = 0  # lines at first contact: none is a silent sensor
 
     def open(self) -> None:
         import serial
@@ -212,6 +265,29 @@ class Sensor:
 
     def _no_readings(self) -> np.ndarray | None:
         return None if self.fusion is None else np.full((1, self.fusion.count), math.nan)
+
+    def first_contact(self, wait_s: float) -> Finding:
+        """The first lines the sensor sends (up to ``wait_s``; an Arduino restarts when
+        its port opens), checked by ``line_check``; they are not readings of the run."""
+        started = time.monotonic()
+        buffer, lines = b"", list[str]()
+        while len(lines) <= FIRST_LINES and time.monotonic() - started < wait_s:
+            data = self._bytes()
+            if not data:
+                time.sleep(0.02)
+                continue
+            *done, buffer = (buffer + data).split(b"\n")
+            buffer = buffer[-MAX_LINE:]
+            texts = (raw.decode("ascii", errors="replace").strip("\r\x00 ") for raw in done)
+            lines += [text for text in texts if text]
+        self.reader = LineReader(self.reader.stats, self.reader.sensors)
+        self.first_heard = len(lines)
+        return line_check(lines, self.reader.sensors, self.port, time.monotonic() - started)
+
+    def silence(self) -> str:
+        """Why no reading comes, as far as the port tells (when no line came at all: a
+        line that came and did not parse the caller names from the stats)."""
+        return f"no line on {self.port}"
 
     def lines(self) -> list[float | NoEcho]:
         """Every reading and no-echo that arrived since the last call (calibration)."""

@@ -27,6 +27,7 @@ class Snapshot:
     calibration: Mapping[str, Any] | None = None  # the run's, as its sidecar records it
     audience: int = 0  # how many people watch (keys 0-9 set it)
     typing: str = ""  # the experimenter's note being typed (avoidctl.live.keys)
+    stale: str = ""  # how long the sensor has sent no reading, once it is stale
 
 
 class View(Protocol):
@@ -94,7 +95,9 @@ class LiveView:
         st = snap.sensor
         bad = f", last: {st.last_bad!r}" if st.bad else ""
         table.add_row(
-            "sensor", f"{st.readings} readings, {st.no_echo} no echo, {st.bad} bad lines{bad}"
+            "sensor",
+            f"{st.readings} readings, {st.no_echo} no echo, {st.bad} bad lines{bad}"
+            + (f"  [bold red]{snap.stale}[/]" if snap.stale else ""),
         )
         table.add_row("audience", str(snap.audience))
         for text in filter(None, [*self._messages, snap.typing]):

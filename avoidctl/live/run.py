@@ -24,7 +24,7 @@ from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.sensor import Sensor, SensorLost
-from avoidctl.errors import InputError, drop_stdout
+from avoidctl.errors import InputError, Problem, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.keys import Keys
 from avoidctl.live.liveview import Snapshot, View, make_view
@@ -32,6 +32,7 @@ from avoidctl.live.person import Memory, recall
 from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
+from avoidctl.live.sensor_watch import SilenceWatch
 from avoidctl.live.setup import (
     RunOptions,
     Source,
@@ -96,6 +97,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
             )
         arm.open()
+        first_contact(sensor, pipeline.setup.loaded.profile.sensor.lost_after_s)
         realtime: str | None = None  # not asked for
         if options.realtime:
             realtime, note = raise_priority()
@@ -155,6 +157,9 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     except ArmLost as exc:
         arm_ok = False
         code, reason = EXIT_ARM_LOST, f"arm lost: {exc}"
+    except SensorLost as exc:  # silent from the start: nothing has moved
+        code, reason = EXIT_SENSOR_LOST, f"sensor lost: {exc}"
+        say(str(exc))
     except LogFailed as exc:
         code, reason = EXIT_LOG_FAILED, str(exc)
     except BaseException as exc:  # the output closed, or a bug: the arm still goes to
@@ -247,6 +252,17 @@ def _glide_to_neutral(sent: _Sent, arm: Arm) -> None:
     arm.wait_until(animator.neutral)
 
 
+def first_contact(sensor: Source, wait_s: float) -> None:
+    """The sensor's first lines checked before the arm is touched: silent (exit 3), or
+    lines the profile cannot read (another number of values, none a reading: exit 2)."""
+    found = sensor.first_contact(wait_s)
+    if found.ok:
+        return
+    if not sensor.first_heard:
+        raise SensorLost(found.line())
+    raise InputError(Problem(found.line(), field="--sensor"))
+
+
 def _loop(
     pipeline: Pipeline,
     options: RunOptions,
@@ -268,6 +284,7 @@ def _loop(
     watcher = ProfileWatcher(pipeline, options.overrides)
     state = pipeline.start(0.0 if memory is None else memory.start_strain)
     lost_since: float | None = None
+    silence = SilenceWatch(pipeline.setup.loaded.profile.sensor)
     pending: Pipeline | None = None  # a reload waiting for the avoidance to end
     status = ""
     collector = FrameGc()
@@ -324,6 +341,21 @@ def _loop(
             if sink is not None:
                 sink.publish(start, frame, command)
             summary.add(times, frames)
+            change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
+            if change is not None:
+                event = silence.events[-1]
+                record.write_sidecar(sensor_events=silence.events)
+                if change == "lost":
+                    say(
+                        f"the sensor on {sensor.port} sent no reading for "
+                        f"{event['quiet_s']:g} s ({event['why']}); the arm goes to neutral"
+                    )
+                    return EXIT_SENSOR_LOST, f"sensor lost: no reading for {event['quiet_s']:g} s"
+                view.message(
+                    f"sensor stale: no reading for {event['quiet_s']:g} s ({event['why']})"
+                    if change == "stale"
+                    else f"sensor fresh again after {event['quiet_s']:g} s"
+                )
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())
             options.audience = keys.audience
@@ -366,6 +398,9 @@ def _loop(
                     record.data.get("calibration"),
                     options.audience,
                     keys.typing(),
+                    f"STALE, no reading for {silence.quiet_s(time_s):.1f} s"
+                    if silence.stale
+                    else "",
                 )
             )
             timing.add(

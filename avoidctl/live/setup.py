@@ -39,6 +39,7 @@ class RunOptions:
     sim: bool = False
     overrides: list[str] = field(default_factory=list)
     calibration: str | None = None  # a file, "none", or None for the sensor's saved one
+    force_calibration: bool = False  # use one unlike any HC-SR04's (warned, recorded)
     sensor_reconnect_s: float = 3.0
     arm_reply_timeout_s: float = 1.0
     realtime: bool = False  # SCHED_FIFO, else a higher nice priority (avoidctl.live.realtime)
@@ -70,10 +71,13 @@ def calibrated(
     path = Path(given) if given else cal.find_for(serial_number, port, notify=say)
     if path is None:
         return pipeline, None
-    found = cal.load(path)
+    found, doubts = cal.applied(path, options.force_calibration)
+    for doubt in doubts:
+        say(f"warning: {doubt}; used all the same (--force-calibration)")
     setup, rel, dom = pipeline.setup, pipeline.relationship, pipeline.dominance
     rebuilt = Pipeline.build(setup, rel, dom, (found.scale, found.offset_cm))
-    return rebuilt, {"path": str(path), "scale": found.scale, "offset_cm": found.offset_cm}
+    record = {"path": str(path), "scale": found.scale, "offset_cm": found.offset_cm}
+    return rebuilt, record | ({"forced": [str(d) for d in doubts]} if doubts else {})
 
 
 def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str, str | None, str]:

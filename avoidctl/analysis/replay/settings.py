@@ -18,7 +18,7 @@ from pathlib import Path
 from avoidctl.analysis.figures.trace import Trace
 from avoidctl.analysis.replay.stepping import Switches, replay, trace
 from avoidctl.analysis.replay.summary import Summary
-from avoidctl.config.calibration import load as load_calibration
+from avoidctl.config.calibration import applied, formula
 from avoidctl.config.pipeline import Pipeline, Setup, load
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.distance_log import DistanceLog
@@ -42,6 +42,7 @@ class ReplayOptions:
     calibration: Path | None = None
     ignore_sidecar: bool = False
     sidecar_hint: str | None = None
+    force_calibration: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +54,7 @@ class ReplaySettings:
     switches: Switches = ()
     check_length: Callable[[int], None] | None = None
     start_strain: float = 0.0
+    calibration: str | None = None  # the one applied, in words; None: none
 
     def replay(
         self, log: DistanceLog, out: Path | None = None, audience: int | None = None
@@ -122,15 +124,20 @@ def with_reloads(
 def _settings(run: RunSettings | None, given: ReplayOptions, warn: Warn) -> ReplaySettings:
     setup, reloads = _setups(run, given, warn)
     calibration = (1.0, 0.0) if run is None else run.calibration
+    said = None if calibration == (1.0, 0.0) else f"the run's, {formula(*calibration)}"
     if given.calibration is not None:
-        found = load_calibration(given.calibration)
+        found, doubts = applied(given.calibration, given.force_calibration)
+        for doubt in doubts:
+            warn(f"{doubt}; applied all the same (--force-calibration)")
         calibration = (found.scale, found.offset_cm)
+        said = f"{given.calibration} ({formula(*calibration)})"
     relationship = given.relationship or (None if run is None else run.relationship)
     dominance = given.dominance or (None if run is None else run.dominance)
     pipeline, switches = with_reloads(setup, reloads, relationship, dominance, calibration)
     if run is None:
-        return ReplaySettings(pipeline, switches)
-    return ReplaySettings(pipeline, switches, _fits_its_log(run, given), run.start_strain)
+        return ReplaySettings(pipeline, switches, calibration=said)
+    checked = _fits_its_log(run, given)
+    return ReplaySettings(pipeline, switches, checked, run.start_strain, said)
 
 
 def _setups(

@@ -105,14 +105,30 @@ class Subscription(Generic[M]):
 
         self.name = name
         self.kind = kind
+        from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
+
         qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(self.DEPTH))
         dds = participant(domain)
         self._reader: DataReader[M] = DataReader(dds, Topic(dds, dds_topic(name), kind), qos=qos)
+        # every publication the domain knows of, to name what is there when nothing comes
+        self._publications = BuiltinDataReader(dds, BuiltinTopicDcpsPublication)
 
     def take(self) -> list[M]:
         """The messages that arrived since the last call, oldest first; [] when none did
         (a publisher leaving is a sample without data, not a message)."""
         return [s for s in self._reader.take(N=self.DEPTH) if isinstance(s, self.kind)]
+
+    def publishers(self) -> tuple[int, list[str]]:
+        """How many publishers this reader is matched with, and the type names of the
+        others on the same topic (another message, or another layout of this one)."""
+        matched = self._reader.get_subscription_matched_status().current_count  # type: ignore[no-untyped-call]
+        ours = {str(key) for key in self._reader.get_matched_publications()}
+        others = [
+            str(p.type_name)
+            for p in self._publications.read(N=256)
+            if p.topic_name == dds_topic(self.name) and str(p.key) not in ours
+        ]
+        return matched, others
 
 
 class Publisher(Generic[M]):

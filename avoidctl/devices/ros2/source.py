@@ -15,9 +15,11 @@ another release is not read at all.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from avoidctl.devices.health import Finding
 from avoidctl.devices.ros2.dds import Subscription, require_cyclonedds, topic_name
 from avoidctl.devices.sensor import NO_ECHO, LineStats, NoEcho
 
@@ -72,6 +74,7 @@ class Ros2Range:
         self.distro = distro
         self.serial_number: str | None = None
         self.reader = RangeReader()
+        self.first_heard = 0  # messages at first contact: none is a silent topic
         self._subscription: Subscription[AnyRange] | None = None
 
     def open(self) -> None:
@@ -86,6 +89,42 @@ class Ros2Range:
         assert self._subscription is not None, "open() first"
         value = self.reader.feed(self._subscription.take())
         return value if isinstance(value, float) else None
+
+    def first_contact(self, wait_s: float) -> Finding:
+        """The first Range message, waited for up to ``wait_s`` (it is not a reading of
+        the run); when none comes, what the domain shows instead (``silence``)."""
+        assert self._subscription is not None, "open() first"
+        started = time.monotonic()
+        while time.monotonic() - started < wait_s:
+            if messages := self._subscription.take():
+                self.first_heard = len(messages)
+                return Finding("sensor topic", True, f"Range messages on {self.topic}")
+            time.sleep(0.02)
+        return Finding(
+            "sensor topic",
+            False,
+            f"no Range message on {self.topic} in {wait_s:g} s: {self.silence()}",
+            "start the sensor's node, or give the topic it publishes (ros2 topic list), "
+            "and the same ROS_DOMAIN_ID",
+        )
+
+    def silence(self) -> str:
+        """What the domain shows of the topic's publishers: none, one of another type
+        or layout (naming both), or one that sends nothing."""
+        assert self._subscription is not None, "open() first"
+        matched, others = self._subscription.publishers()
+        if matched:
+            return f"{matched} publisher(s) of it, silent"
+        wanted = f"{self.distro.name}'s sensor_msgs/Range"
+        if not others:
+            return f"no publisher on {self.topic}"
+        kind = others[0].replace("::msg::dds_::", "/").rstrip("_")
+        if kind == "sensor_msgs/Range":
+            return (
+                f"a publisher of sensor_msgs/Range in another layout than {wanted} (another "
+                "ROS 2 release's: --ros2-distro)"
+            )
+        return f"a publisher of {kind} on {self.topic}, not of {wanted}"
 
     def try_reopen(self) -> bool:
         """A topic is never lost (a publisher that stops is missing readings)."""

@@ -8,7 +8,10 @@ of plain distances is seen alike by every sensor, a scene of tuples (``side``) g
 each sensor its own. With ``noise`` it
 misbehaves like a real sensor: jitter, dropped lines, no-echo lines, 0 cm readings and
 ~3300 cm spikes. Tests can also stall it, flood it, make it send garbage or spikes, and
-unplug and replug it.
+unplug and replug it; ``fault`` (``sim arduino --fault``) makes it fail from the start as
+a real one does: ``silent-after:S`` (nothing after S seconds: a crashed sketch, a loose
+wire), ``garbage`` (a wrong baud) or ``count:N`` (N values a line: a sketch for another
+number of sensors).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from avoidctl.step.rate import FPS
 
 PING_PERIOD_S = 0.06
 PING_GAP_S = 0.03  # firmware/hcsr04_multi: one sensor after another, 30 ms apart
+FAULTS = "silent-after:S|garbage|count:N"
 
 Distances = tuple[float | None, ...]  # one frame: each sensor's distance (None: nothing)
 
@@ -54,7 +58,9 @@ class VirtualArduino(PtyDevice):
         self.garbage = False
         self.spikes = False
         self.streaming = True
-        self._start = time.monotonic()
+        self.silent_after_s: float | None = None
+        self.values: int | None = None  # values a line, when not one per sensor (a fault)
+        self._start = self._born = time.monotonic()
         self._lock = threading.Lock()
         super().__init__(link)
 
@@ -68,6 +74,23 @@ class VirtualArduino(PtyDevice):
         self.rewind()
 
     # faults, for tests
+    def fault(self, spec: str) -> None:
+        """One of FAULTS, from now on; ValueError for anything else."""
+        name, _, value = spec.partition(":")
+        try:
+            if name == "silent-after" and float(value) >= 0:
+                self.silent_after_s = float(value)
+                return
+            if name == "count" and 1 <= int(value) <= 9:
+                self.values = int(value)
+                return
+        except ValueError:
+            pass
+        if spec == "garbage":
+            self.garbage = True
+            return
+        raise ValueError(f"{spec!r} is not a fault; one of {FAULTS}")
+
     def stall(self, seconds: float) -> None:
         self.stalled_until = time.monotonic() + seconds
 
@@ -90,6 +113,8 @@ class VirtualArduino(PtyDevice):
 
     def line(self) -> bytes | None:
         """The next line the sensor would print, or None for a dropped one."""
+        if self.silent_after_s is not None and time.monotonic() - self._born > self.silent_after_s:
+            return None
         if self.garbage:
             return (
                 bytes(self.random.getrandbits(8) for _ in range(self.random.randint(1, 30))) + b"\n"
@@ -101,7 +126,8 @@ class VirtualArduino(PtyDevice):
                 ).encode()
                 + b"\n"
             )
-        texts = [self._value(distance) for distance in self.distances_now()]
+        now = self.distances_now()
+        texts = [self._value(distance) for distance in (now * 9)[: self.values or len(now)]]
         kept = [text for text in texts if text is not None]
         return (",".join(kept) + "\r\n").encode() if len(kept) == len(texts) else None
 
