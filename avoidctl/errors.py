@@ -69,6 +69,19 @@ class InputError(Exception):
         super().__init__("\n".join(str(p) for p in self.problems))
 
 
+def require_extra(module: str, extra: str, needed_for: str) -> None:
+    """The user's error, in one line naming the extra to install, when an optional
+    package a command needs is not there (exit 2, never a ModuleNotFoundError)."""
+    import importlib
+
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        raise InputError(
+            f"{needed_for} needs the {module} package: pip install 'avoidctl[{extra}]'"
+        ) from None
+
+
 def drop_stdout() -> None:
     """Point standard output at /dev/null once it cannot be written (full, or its reader
     gone): what is still buffered, and anything printed later, then goes nowhere instead

@@ -159,15 +159,36 @@ def test_after_missing_readings_the_speed_is_over_the_time_since_the_last_one() 
     assert speeds([None, None, 30.0, 20.0]) == [0.0, 0.0, 0.0, 100.0]  # nothing before 30
 
 
-def test_the_speed_is_of_the_filtered_distances_and_capped() -> None:
+def test_the_speed_is_of_the_filtered_distances_and_what_is_the_sensors_is_none() -> None:
     """From the distances n uses (calibrated, clamped, median-filtered); faster than
     approach_max_cm_s is the sensor, not a hand: a 3312 cm spike reads as 700 cm, and
-    back to 30 cm is 6700 cm/s, counted as 300."""
-    assert speeds([3312.0, 30.0]) == [0.0, 300.0]
-    assert speeds([3312.0, 30.0], ["approach_max_cm_s=1000"]) == [0.0, 1000.0]
-    assert speeds([30.0, 0.5]) == [0.0, 300.0]  # below the clamp: touching, 0 cm
+    back to 30 cm is 6700 cm/s, no approach at all; so is a 0 cm glitch."""
+    assert speeds([3312.0, 30.0]) == [0.0, 0.0]
+    assert speeds([400.0, 320.0], ["approach_max_cm_s=1000"]) == [0.0, 800.0]
+    assert speeds([60.0, 30.0, 20.0], ["approach_max_cm_s=300"]) == [0.0, 300.0, 100.0]
+    assert speeds([60.0, 29.9], ["approach_max_cm_s=300"]) == [0.0, 0.0]  # 301 cm/s
+    assert speeds([15.0, 0.5, 15.0, 14.0]) == [0.0, 0.0, 0.0, 10.0]  # 0.5: touching, 0 cm
     median = ["median_window=3"]
     assert speeds([40.0, 40.0, 0.0, 40.0, 30.0], median) == [0.0, 0.0, 0.0, 0.0, 100.0]
+
+
+def test_glitches_set_off_no_avoidance_through_the_approach_speed(tmp_path: Path) -> None:
+    """The shipped log with its spikes and 0 cm glitches, and the same log with each
+    glitch replaced by the reading before it: under the approach term they avoid alike
+    (the glitches counted as a hand at the cap gave a second avoidance)."""
+    source = EXAMPLES / "approach_retreat_glitches.csv"
+    rows = list(csv.reader(source.open()))
+    glitches = [i for i, r in enumerate(rows[1:], 1) if not 2 <= float(r[1] or 100) <= 450]
+    assert len(glitches) == 5
+    for i in glitches:
+        rows[i][1] = rows[i - 1][1]
+    clean = tmp_path / "clean.csv"
+    with clean.open("w", newline="") as out:
+        csv.writer(out).writerows(rows)
+    gain = ["-r", "friend", "--set", "friend.approach_gain=0.5", "--json"]
+    figures = [json.loads(run_cli("replay", str(log), *gain).stdout) for log in (source, clean)]
+    assert [f["avoidances"] for f in figures[:1]] == [figures[1]["avoidances"]]
+    assert figures[0]["avoid_count"] == 1
 
 
 def test_n_is_the_curve_times_one_plus_k_v_over_v_ref() -> None:

@@ -61,7 +61,7 @@ BAD_CASES = [
         "    tolerance: 0.75 ",
         "    tolerance: -1 ",
         "tolerance: -1",
-        ["friend.tolerance", "greater than 0"],
+        ["friend.tolerance", "greater than or equal to 0.000000001"],
     ),
     (
         "dominance: medium ",

@@ -166,6 +166,9 @@ def fit(
     A study's trials (--study, or the table `study export` writes) replay as they ran;
     each is observed at --observed, and one without that observation is left out and
     said (unless --unmarked no-avoid)."""
+    from avoidctl.errors import require_extra
+
+    require_extra("scipy", "fit", "avoidctl fit")  # before any file is read
     from avoidctl.analysis.fit.pooling import fit_participants, participants_of
     from avoidctl.analysis.fit.search import as_json as fit_json
     from avoidctl.analysis.fit.search import fit_group

@@ -199,6 +199,10 @@ def study_run(
             raise typer.Exit(code)
 
 
+MAX_ID = 64  # a participant code, one folder name: never a file name too long
+MAX_PARTICIPANTS = 1000
+
+
 def _participant_ids(one: str | None, several: str | None) -> list[str]:
     """--participant ID, or --participants FIRST-LAST (P01-P04: P01, P02, P03, P04)."""
     import re
@@ -211,16 +215,21 @@ def _participant_ids(one: str | None, several: str | None) -> list[str]:
         ids = [one]
     else:
         assert several is not None
-        found = re.fullmatch(r"(\D*)(\d+)-(\D*)(\d+)", several)
+        found = re.fullmatch(r"(\D{0,60})(\d{1,9})-(\D{0,60})(\d{1,9})", several)
         if found is None or found[1] != found[3] or int(found[2]) > int(found[4]):
             raise usage_error(
-                f"--participants {several!r}: expected FIRST-LAST with one prefix, e.g. P01-P04"
+                f"--participants {several[:80]!r}: expected FIRST-LAST with one prefix, "
+                "e.g. P01-P04"
             )
+        if int(found[4]) - int(found[2]) >= MAX_PARTICIPANTS:
+            raise usage_error(f"--participants: at most {MAX_PARTICIPANTS} in one go")
         width = len(found[2])
         ids = [f"{found[1]}{n:0{width}d}" for n in range(int(found[2]), int(found[4]) + 1)]
     for pid in ids:
-        if not re.fullmatch(NAME_PATTERN, pid):
-            raise usage_error(f"--participant {pid!r}: use letters, digits, '-', '_', '.'")
+        if not re.fullmatch(NAME_PATTERN, pid) or len(pid) > MAX_ID:
+            raise usage_error(
+                f"--participant {pid[:80]!r}: use 1-{MAX_ID} letters, digits, '-', '_', '.'"
+            )
     return ids
 
 

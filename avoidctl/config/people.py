@@ -73,12 +73,8 @@ def find(person_id: str) -> Person | None:
     if not path.exists():
         return None
     try:
-        data = json.loads(read_input(path, "record"))
-        person = Person(**data)
-        datetime.fromisoformat(person.updated_at)
-        if not (math.isfinite(person.strain) and person.strain >= 0 and person.half_life_s > 0):
-            raise ValueError("strain and half_life_s must be finite and not negative")
-    except (OSError, ValueError, TypeError) as exc:
+        person = _checked(json.loads(read_input(path, "record")))
+    except (OSError, ValueError) as exc:
         raise InputError(
             Problem(
                 f"cannot read this person's record ({exc}); `avoidctl people forget "
@@ -87,6 +83,30 @@ def find(person_id: str) -> Person | None:
             )
         ) from None
     return person
+
+
+def _checked(data: object) -> Person:
+    """A record's fields, each of its type and range (a file edited by hand or damaged:
+    ValueError naming the field, never a TypeError or OverflowError later)."""
+    if not isinstance(data, dict) or set(data) != set(Person.__slots__):
+        raise ValueError(f"expected an object with {', '.join(Person.__slots__)}")
+    for key in ("strain", "half_life_s"):
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"{key}: expected a number, got {json.dumps(value)[:40]}")
+        if not (abs(value) < 1e300 and math.isfinite(value) and value >= 0):
+            raise ValueError(f"{key}: expected a finite number >= 0, got {str(value)[:40]}")
+    if data["half_life_s"] == 0:
+        raise ValueError("half_life_s: expected a number > 0")
+    runs, updated = data["runs"], data["updated_at"]
+    if isinstance(runs, bool) or not isinstance(runs, int) or not 0 <= runs < 10**9:
+        raise ValueError(f"runs: expected a whole count, got {json.dumps(runs)[:40]}")
+    if not isinstance(updated, str) or not isinstance(data["id"], str):
+        raise ValueError("id and updated_at: expected text")
+    when = datetime.fromisoformat(updated)  # ValueError names what it could not read
+    if when.tzinfo is None:
+        raise ValueError(f"updated_at: {updated!r} has no time zone (expected UTC, +00:00)")
+    return Person(data["id"], float(data["strain"]), updated, float(data["half_life_s"]), runs)
 
 
 def save(person_id: str, strain: float, half_life_s: float, now: datetime) -> Person:

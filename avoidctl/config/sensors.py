@@ -11,18 +11,15 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
+from avoidctl.config.fields import StrictModel
 from avoidctl.step.fusion import Fusion, FusionMethod
 
 MAX_SENSORS = 4  # what firmware/hcsr04_multi fires in turn within a frame or so
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
-
-
-class SensorSpec(_Strict):
+class SensorSpec(StrictModel):
     """One sensor: its name (which one it is, in the line's order) and its calibration."""
 
     name: str = Field(pattern=r"^[A-Za-z][A-Za-z0-9_-]{0,31}$", description="e.g. left, front")
@@ -34,7 +31,7 @@ class SensorSpec(_Strict):
     )
 
 
-class SensorsSection(_Strict):
+class SensorsSection(StrictModel):
     """How many sensors a line of the Arduino holds, which is which, and the fusion."""
 
     count: Annotated[int, Field(ge=1, le=MAX_SENSORS)] | None = Field(
@@ -72,7 +69,7 @@ class SensorsSection(_Strict):
         return tuple(SensorSpec(name=f"s{k}") for k in range(1, self.count + 1))
 
 
-class SensorTimeouts(_Strict):
+class SensorTimeouts(StrictModel):
     """How long a run goes on while its sensor sends no reading (a line that parses, no
     echo included; a ROS 2 message). A gap shorter than ``stale_after_s`` is the
     ``missing_reading`` policy's; past it the sensor is stale (shown, and recorded as an

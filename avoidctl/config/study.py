@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 import shutil
 from dataclasses import dataclass
@@ -143,6 +144,8 @@ class Item(StrictModel):
             return None if isinstance(answer, str) else "expected text"
         if isinstance(answer, bool) or not isinstance(answer, (int, float)):
             return "expected a number"
+        if isinstance(answer, float) and not math.isfinite(answer):
+            return f"expected a finite number, got {answer}"
         if self.kind == "likert" and (answer != int(answer) or not 1 <= answer <= self.points):
             return f"expected a whole number from 1 to {self.points}"
         if (self.min is not None and answer < self.min) or (

@@ -173,7 +173,8 @@ def advance(
     count = len(readings)
     raw = np.asarray(readings, dtype=float)  # None -> NaN; readings themselves are finite
     present = ~np.isnan(raw)
-    measured = p.scale * raw[present] + p.offset_cm
+    with np.errstate(over="ignore"):  # a huge reading calibrated is inf: beyond the clamp
+        measured = p.scale * raw[present] + p.offset_cm
     recent = state.recent_raw
     if p.median_window > 1:
         measured, recent = medians(measured, recent, p.median_window)

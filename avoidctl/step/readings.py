@@ -34,11 +34,15 @@ def approach_speeds(
     p: Params, state: State, present: np.ndarray, distance: np.ndarray
 ) -> np.ndarray:
     """v_t in cm/s: how fast the (filtered) distance fell since the frame before with a
-    reading, FPS * max(d_before - d_t, 0) / (frames between them), at most
-    ``approach_max_cm_s``. Receding or still is 0; so is a frame without a reading
-    (nothing was measured: n uses the held distance) and the first reading of all (no
-    distance before it). A reading after missing ones is measured from the last reading
-    before them, over the time since it."""
+    reading, FPS * max(d_before - d_t, 0) / (frames between them). Receding or still is
+    0; so is a frame without a reading (nothing was measured: n uses the held distance)
+    and the first reading of all (no distance before it). A reading after missing ones
+    is measured from the last reading before them, over the time since it.
+
+    What is the sensor's, not a hand's, is 0 too: a fall faster than
+    ``approach_max_cm_s`` (back from a ~3300 cm spike, read as nobody at 700 cm, to a
+    hand at 15 cm is 6850 cm/s) and a fall onto a reading below the sensor's near limit
+    (a 0 cm glitch)."""
     every = bool(present.all())  # as a live frame is: no division but the first one's
     at = np.flatnonzero(present)
     now = distance if every else distance[at]
@@ -51,7 +55,7 @@ def approach_speeds(
     if not every:
         fell[1:] /= np.diff(at)
     speed = np.zeros(len(present))
-    speed[at] = np.minimum(fell, p.approach_max_cm_s)
+    speed[at] = np.where((fell > p.approach_max_cm_s) | (now < p.min_cm), 0.0, fell)
     return speed
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import BinaryIO
 
 from avoidctl.analysis.export.frames import check_frame_log, frame_values, log_clock
-from avoidctl.errors import InputError, Problem
+from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.frame_log import read_frames, writing_path
 from avoidctl.records.ros2_topics import Distro, messages
 
@@ -42,12 +42,8 @@ def _output(out: Path) -> Iterator[BinaryIO]:
 
 def write_mcap(log: Path, out: Path, distro: Distro) -> int:
     """The log as an MCAP file at ``out``, in ``distro``'s layouts; the number of frames."""
-    try:
-        from mcap_ros2.writer import Writer
-    except ImportError:
-        raise InputError(
-            Problem("MCAP needs the mcap-ros2-support package: pip install 'avoidctl[mcap]'")
-        ) from None
+    require_extra("mcap_ros2", "mcap", "MCAP")
+    from mcap_ros2.writer import Writer
 
     clock = log_clock(log)
     frames = 0

@@ -7,19 +7,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from avoidctl.errors import InputError, Problem, check_output_path
+from avoidctl.errors import InputError, Problem, check_output_path, require_extra
 
 FORMATS = (".png", ".svg", ".gif", ".pdf")
 
 
 def pyplot() -> Any:
-    try:
-        import matplotlib
-    except ImportError:
-        raise InputError(
-            "matplotlib is needed for figures: pip install 'avoidctl[plot]' "
-            "(or pip install matplotlib)"
-        ) from None
+    require_extra("matplotlib", "plot", "a figure")
+    import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

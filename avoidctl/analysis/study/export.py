@@ -24,7 +24,7 @@ from typing import Any
 from avoidctl.analysis.replay.settings import as_run
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.study import EXPORT_COLUMNS, LoadedStudy
-from avoidctl.errors import InputError, Problem
+from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.distance_log import read_distance_log
 from avoidctl.records.sidecar import read_sidecar
 from avoidctl.records.study_trials import (
@@ -202,14 +202,11 @@ def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) ->
     """Every logged frame of every attempt in one long parquet table, keyed by participant,
     position, condition and attempt (pyarrow, from the ``study`` extra). A torn row is
     not a frame: the whole rows of its log are (the table's ``problem`` says which)."""
-    try:
-        import pyarrow as pa
-        import pyarrow.csv as pacsv
-        import pyarrow.parquet as pq
-    except ImportError:
-        raise InputError(
-            "pyarrow is needed for --frames: pip install 'avoidctl[study]' (or pip install pyarrow)"
-        ) from None
+    require_extra("pyarrow", "study", "--frames")
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
     tables = []
     for row in table:
         frames = pacsv.read_csv(

@@ -13,7 +13,7 @@ import os
 import re
 from typing import TYPE_CHECKING, Generic, TypeVar
 
-from avoidctl.errors import InputError, Problem
+from avoidctl.errors import InputError, Problem, require_extra
 
 if TYPE_CHECKING:
     from cyclonedds.domain import DomainParticipant
@@ -68,12 +68,7 @@ def dds_topic(name: str) -> str:
 
 def require_cyclonedds() -> None:
     """The user's error, saying what to install, when the ``ros2`` extra is not there."""
-    try:
-        import cyclonedds  # noqa: F401
-    except ImportError:
-        raise InputError(
-            Problem("ROS 2 needs the cyclonedds package: pip install 'avoidctl[ros2]'")
-        ) from None
+    require_extra("cyclonedds", "ros2", "ROS 2")
 
 
 @functools.cache
