@@ -1,5 +1,6 @@
-"""`avoidctl sim`: a virtual Arduino or myCobot 280 served on a pseudo-terminal, so that
-`avoidctl run` can be tried with no hardware."""
+"""`avoidctl sim`: a virtual Arduino or myCobot 280, or the real sketches on a simulated
+ATmega328P, served on a pseudo-terminal, so that `avoidctl run` can be tried with no
+hardware."""
 
 from pathlib import Path
 from typing import Annotated, Any
@@ -12,16 +13,20 @@ sim_app = typer.Typer(
 )
 
 
+# What the sensors see: a built-in scene or a distance log (scenes.load_scene).
+Scenario = Annotated[
+    str,
+    typer.Option(
+        metavar="approach|side|CSV",
+        help="'approach' (walk in, hold at 30 cm, then 10 cm, leave), 'side' (a hand comes "
+        "in from sensor 1's side, stops at 25 cm, then 10 cm) or a distance-log CSV.",
+    ),
+]
+
+
 @sim_app.command("arduino", short_help="Serve a virtual Arduino + HC-SR04(s) on a pty.")
 def sim_arduino(
-    scenario: Annotated[
-        str,
-        typer.Option(
-            metavar="approach|side|CSV",
-            help="'approach' (walk in, hold at 30 cm, then 10 cm, leave), 'side' (a hand comes "
-            "in from sensor 1's side, stops at 25 cm, then 10 cm) or a distance-log CSV.",
-        ),
-    ] = "approach",
+    scenario: Scenario = "approach",
     sensors: Annotated[
         int,
         typer.Option(
@@ -45,6 +50,48 @@ def sim_arduino(
     scene = load_scene(scenario, sensors)
     device = VirtualArduino(scene, sensors=sensors, noise=noise, link=link).start()
     _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
+
+
+@sim_app.command("firmware", short_help="Run a real sketch on a simulated ATmega328P, on a pty.")
+def sim_firmware(
+    sketch: Annotated[
+        str,
+        typer.Option(
+            metavar="hcsr04|hcsr04_multi|hcsr04_ir",
+            help="The sketch of firmware/ to run, with its sensors wired as its comment says.",
+        ),
+    ] = "hcsr04",
+    scenario: Scenario = "approach",
+    sensors: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            max=4,
+            help="hcsr04_multi's SENSOR_COUNT, built in (3 as shipped; the profile's "
+            "sensors.count).",
+        ),
+    ] = None,
+    link: Annotated[
+        Path | None, typer.Option(help="Also reachable at this path (a symlink).")
+    ] = None,
+) -> None:
+    """Run a sketch of firmware/ on a simulated ATmega328P (simavr, 16 MHz, in real time)
+    with simulated HC-SR04s seeing the scenario (hcsr04_ir's Sharp sees what its HC-SR04
+    sees), its serial port on a pseudo-terminal, until stopped (Ctrl-C). The sketch and
+    the harness are built by firmware/build.sh on first use and kept in the user cache
+    folder."""
+    from avoidctl.devices.virtual.firmware import Firmware, Sketch, build
+    from avoidctl.devices.virtual.scenes import load_scene
+
+    chosen = Sketch.named(sketch, sensors)
+    scene = load_scene(scenario, len(chosen.sonars))
+    device = Firmware(build(chosen), link=link).start()
+    device.play(scene)
+    _serve(
+        device,
+        f"{chosen.name} on a simulated ATmega328P on {device.path}  "
+        f"(avoidctl run --sensor {device.path} ...)",
+    )
 
 
 @sim_app.command("mycobot", short_help="Serve a virtual myCobot 280 on a pty.")

@@ -5,13 +5,13 @@
 // ("23.4"), or "none" when no echo came back (nothing in range) -- never 0, which
 // would read as a hand touching the sensor.
 //
-// It streams a reading every PING_PERIOD_MS by default. Send 'p' to get one reading
+// It streams a reading every PING_PERIOD_US by default. Send 'p' to get one reading
 // at once (poll mode), 's' to stop streaming, 'r' to resume it.
 
 const uint8_t TRIG_PIN = 9;
 const uint8_t ECHO_PIN = 10;
-const unsigned long PING_PERIOD_MS = 60;     // the HC-SR04 needs >= 60 ms between pings
-const unsigned long ECHO_TIMEOUT_US = 30000; // ~5 m round trip; pulseIn's default is 1 s
+const unsigned long PING_PERIOD_US = 60000;  // the HC-SR04 needs >= 60 ms between pings
+const unsigned long ECHO_TIMEOUT_US = 30000; // ~5 m round trip (the default is 1 s)
 const float US_PER_CM = 58.0;                // round trip at the speed of sound
 
 bool streaming = true;
@@ -24,22 +24,25 @@ void setup() {
   Serial.begin(115200);
 }
 
-// One measurement; returns the echo time in microseconds, or 0 for no echo.
+// One measurement; returns the echo time in microseconds, or 0 for no echo. The echo is
+// timed with micros() (pulseInLong): pulseIn counts loop turns, and the Timer0 interrupt
+// that keeps millis() steals some of them, so it read every distance ~0.6 % short.
 unsigned long ping() {
   digitalWrite(TRIG_PIN, LOW);
   delayMicroseconds(2);
   digitalWrite(TRIG_PIN, HIGH);
   delayMicroseconds(10);
   digitalWrite(TRIG_PIN, LOW);
-  return pulseIn(ECHO_PIN, HIGH, ECHO_TIMEOUT_US);
+  return pulseInLong(ECHO_PIN, HIGH, ECHO_TIMEOUT_US);
 }
 
 void report() {
-  // Never ping sooner than PING_PERIOD_MS after the last one: a late echo of the
-  // previous ping would be taken for this one.
-  while (millis() - lastPing < PING_PERIOD_MS) {
+  // Never ping sooner than PING_PERIOD_US after the last one: a late echo of the
+  // previous ping would be taken for this one. Timed in microseconds: millis() steps by
+  // 2 now and then, and 60 of its counts were at times only 59.4 ms.
+  while (micros() - lastPing < PING_PERIOD_US) {
   }
-  lastPing = millis();
+  lastPing = micros();
   unsigned long echo = ping();
   if (echo == 0) {
     Serial.println("none");
@@ -59,7 +62,7 @@ void loop() {
       streaming = true;
     }
   }
-  if (streaming && millis() - lastPing >= PING_PERIOD_MS) {
+  if (streaming && micros() - lastPing >= PING_PERIOD_US) {
     report();
   }
 }
