@@ -15,8 +15,9 @@
  *                    range, 0 V when dead. It comes after the sonars in the sensor order.
  * --fast             as fast as the host can; by default the simulation keeps to the
  *                    wall clock, as the board would.
- * --events           print each TRIG and ECHO edge, each line the sketch prints and each
- *                    change of distances, with its simulated time in microseconds.
+ * --events           print each TRIG and ECHO edge, each line the sketch prints, each byte
+ *                    its UART receives and each change of distances, with its simulated
+ *                    time in microseconds.
  *
  * The UART is on a pseudo-terminal; the first line on stdout is "pty PATH". Each line on
  * stdin sets what every sensor sees from then on, one value per sensor separated by
@@ -25,7 +26,7 @@
  * simulation ends when stdin closes.
  *
  * Events (with --events), one per line:
- *   trig TIME SENSOR 0|1     echo TIME SENSOR 0|1     line TIME TEXT     set TIME LINE
+ *   trig TIME SENSOR 0|1   echo TIME SENSOR 0|1   line TIME TEXT   rx TIME BYTE   set TIME LINE
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -41,6 +42,7 @@
 #include <unistd.h>
 
 #include <avr_adc.h>
+#include <avr_extint.h>
 #include <avr_ioport.h>
 #include <avr_uart.h>
 #include <sim_avr.h>
@@ -248,8 +250,10 @@ static void read_stdin(void) {
 /* Bytes from the pty go to the UART while its receive buffer has room (XON). */
 static void feed_uart(void) {
     size_t sent = 0;
-    while (xon && sent < rx_len)
+    while (xon && sent < rx_len) {
+        event("rx", "%d", rx[sent]);
         avr_raise_irq(uart_in, rx[sent++]);
+    }
     memmove(rx, rx + sent, rx_len - sent);
     rx_len -= sent;
 }
@@ -395,6 +399,11 @@ int main(int argc, char *argv[]) {
     avr->frequency = FREQUENCY;
     avr->log = LOG_WARNING;
 
+    /* simavr polls INT0/INT1's pins (D2, D3) every cycle while they are low, in case a
+     * low-level interrupt is enabled; the sketches enable none, and hcsr04_multi's
+     * sensor 1 on D2/D3 made that poll a third of the simulation's speed */
+    avr_extint_set_strict_lvl_trig(avr, 0, 0);
+    avr_extint_set_strict_lvl_trig(avr, 1, 0);
     uint32_t flags = 0; /* no console echo of the UART, no sleeping in its polls */
     avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
     uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);

@@ -16,12 +16,13 @@ import contextlib
 import fcntl
 import hashlib
 import os
+import queue
 import shutil
 import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Literal, Self
@@ -176,8 +177,9 @@ def build(sketch: Sketch, root: Path | None = None) -> Built:
 
 @dataclass(frozen=True, slots=True)
 class Event:
-    """One of the harness's events: ``kind`` (trig, echo, line, set) at ``time_us`` of
-    simulated time; ``sensor`` and ``level`` for an edge, ``text`` for a line or a set."""
+    """One of the harness's events: ``kind`` (trig, echo, line, rx, set) at ``time_us`` of
+    simulated time; ``sensor`` and ``level`` for an edge, ``text`` for a line, a byte the
+    UART received (its code) or a set."""
 
     kind: str
     time_us: float
@@ -196,8 +198,9 @@ class Event:
 
 class Firmware:
     """A built sketch running on the harness: its pty, what its sensors see, and (with
-    ``events``) its events. By default it keeps to the wall clock, as the board would;
-    ``fast`` runs it as fast as the host can, for measuring in simulated time."""
+    ``events``) its events, read as they come. By default it keeps to the wall clock, as
+    the board would; ``fast`` runs it as fast as the host can, for measuring in simulated
+    time."""
 
     def __init__(
         self, built: Built, *, fast: bool = False, events: bool = False, link: Path | None = None
@@ -215,6 +218,8 @@ class Firmware:
             *built.sketch.harness_args(),
             str(built.elf),
         ]
+        self.events = events
+        self._events: queue.Queue[Event | None] = queue.Queue()
         self.device = ""
         self._stop = threading.Event()
         self._player: threading.Thread | None = None
@@ -237,6 +242,8 @@ class Firmware:
         self.device = first.split(" ", 1)[1].strip()
         if self.link is not None:
             self.link.symlink_to(self.device)
+        if self.events:
+            threading.Thread(target=self._read_events, name="firmware-events", daemon=True).start()
         return self
 
     @property
@@ -247,16 +254,34 @@ class Firmware:
     def see(self, values: Sequence[Seen]) -> None:
         """From now on sensor k sees ``values[k]``: a distance in cm, None for nothing in
         range, "dead" for a module that never answers."""
-        line = ",".join("none" if v is None else v if v == "dead" else f"{v:g}" for v in values)
+        self._send(
+            ",".join("none" if v is None else v if v == "dead" else f"{v:g}" for v in values)
+        )
+
+    def _send(self, line: str) -> None:
         assert self.process.stdin is not None
         with self._write, contextlib.suppress(BrokenPipeError, ValueError):
             self.process.stdin.write(line + "\n")
             self.process.stdin.flush()
 
-    def events(self) -> Iterator[Event]:
-        """The harness's events as they come (with ``events``); ends when it does."""
+    def probe(self) -> None:
+        """Ask for the simulated time: answered by a ``set`` event with no text."""
+        self._send("")
+
+    def next_event(self, timeout_s: float = 30.0) -> Event:
+        """The harness's next event (with ``events``), waiting ``timeout_s`` at most."""
+        try:
+            event = self._events.get(timeout=timeout_s)
+        except queue.Empty:
+            raise TimeoutError(f"no event from the simulation in {timeout_s} s") from None
+        if event is None:
+            raise EOFError(f"the simulation ended (exit {self.process.poll()})")
+        return event
+
+    def _read_events(self) -> None:
         for line in self._stdout:
-            yield Event.parse(line)
+            self._events.put(Event.parse(line))
+        self._events.put(None)
 
     def play(
         self, scene: Sequence[float | tuple[float | None, ...] | None], loop: bool = True
