@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
+import functools
 import itertools
 import json
 import random
@@ -19,6 +21,7 @@ from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid, parse_par
 from avoidctl.analysis.sweep.simulate import CHUNK_BYTES, STATE_BYTES, avoidance_frames, run_sweep
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.records.distance_log import DistanceLog, read_distance_log
+from avoidctl.step.animate import Avoidance
 from avoidctl.step.names import Dominance, RelationshipName
 from conftest import DEFAULT_PROFILE, EXAMPLES, pipeline, run_cli
 
@@ -126,6 +129,11 @@ def test_sweep_cli_row_equals_replay_cli_json(tmp_path: Path) -> None:
         assert float(row["endurance_share"]) == replayed["endurance_share"]
 
 
+@functools.cache
+def _avoidance(dom: str) -> Avoidance:
+    return pipeline("friend", dom).animator.avoidance
+
+
 @settings(max_examples=300)
 @given(
     st.floats(min_value=0, max_value=3),
@@ -135,7 +143,9 @@ def test_sweep_cli_row_equals_replay_cli_json(tmp_path: Path) -> None:
 def test_vector_avoidance_frames_equals_the_scalar_one(
     intensity: float, dom: str, gain: float
 ) -> None:
-    av = pipeline("friend", dom, [f"friend.speed_gain={gain}"]).animator.avoidance
+    # the relationship's speed_gain goes into the avoidance as it is (config.pipeline's
+    # avoidance_of): set on the Dominance's own, as a profile with that gain would give it
+    av = dataclasses.replace(_avoidance(dom), speed_gain=gain)
     vector = avoidance_frames(
         np.array([float(av.speed_min)]),
         np.array([float(av.speed_max)]),
