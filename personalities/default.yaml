@@ -30,6 +30,10 @@ robot:
   # forearm forward, wrist bowed; every motion starts and ends here.
   neutral_deg: [0, -10, -50, -30, 0, 0]
   neutral_speed_pct: 20   # slow and calm: going to, resting at and returning to neutral
+  # A servo hotter than this (get_servo_temps, asked once a second) stops the run: serial
+  # bus servos like the 280's (e.g. Feetech STS/SCS) cut out at their own 70 degC limit
+  # by default, and 65 stops the run with a margin before one would go limp.
+  max_servo_temp_c: 65    # degC; halt, back to neutral, held, exit 4
 
 safety:
   # The myCobot 280's limits (J1 +-168, J2 +-140, J3 +-150, J4 +-150, J5 -155..160,

@@ -52,12 +52,53 @@ def sim_mycobot(
     link: Annotated[
         Path | None, typer.Option(help="Also reachable at this path (a symlink).")
     ] = None,
+    start_pose: Annotated[
+        str | None,
+        typer.Option(metavar="J1,...,J6", help="Where the joints stand at start, degrees."),
+    ] = None,
+    fault: Annotated[
+        list[str] | None,
+        typer.Option(
+            metavar="FAULT",
+            help="Fail as a real 280 does (repeatable): empty-angles (the M5 off its "
+            "Transponder screen), minus-one (not powered: answers nothing), stale-firmware "
+            "(the fixed 180.08 angles), out-of-range (J1 at 178), silent-after:S, "
+            "servo-hot[:S] (J2 at 72 degC after S s, 10 by default), busy (the port held).",
+        ),
+    ] = None,
 ) -> None:
     """Serve a virtual myCobot 280 (Atom protocol, as pymycobot speaks it) until stopped."""
-    from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+    from avoidctl.devices.virtual.mycobot import VirtualMyCobot, apply_fault
 
-    device = VirtualMyCobot(link=link).start()
-    _serve(device, f"virtual myCobot 280 on {device.path}  (avoidctl run --arm {device.path} ...)")
+    angles = None if start_pose is None else _pose(start_pose)
+    device = VirtualMyCobot(angles=angles, link=link).start()
+    try:
+        with device.lock:
+            for spec in fault or []:
+                apply_fault(device, spec)
+    except BaseException:
+        device.stop()
+        raise
+    faults = f"; faults: {', '.join(fault)}" if fault else ""
+    _serve(
+        device,
+        f"virtual myCobot 280 on {device.path}{faults}  (avoidctl run --arm {device.path} ...)",
+    )
+
+
+def _pose(text: str) -> list[float]:
+    """--start-pose's six angles; anything else is the user's to fix."""
+    from avoidctl.errors import InputError, Problem
+
+    try:
+        angles = [float(v) for v in text.split(",")]
+    except ValueError:
+        angles = []
+    if len(angles) != 6 or not all(-360 < a < 360 for a in angles):
+        raise InputError(
+            Problem(f"{text!r}: give six angles in degrees, J1,...,J6", field="--start-pose")
+        )
+    return angles
 
 
 def _serve(device: Any, banner: str) -> None:

@@ -137,6 +137,11 @@ class Robot(StrictModel):
     neutral_speed_pct: Annotated[int, Field(ge=1, le=100)] = Field(
         20, description="speed for going to and holding neutral (start, idle, stop)"
     )
+    max_servo_temp_c: Annotated[float, Field(gt=0, le=100)] = Field(
+        65.0,
+        description="a servo hotter than this (degC) stops the run: halt, back to neutral, "
+        "held, exit 4",
+    )
 
 
 class Profile(StrictModel):

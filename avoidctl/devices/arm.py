@@ -6,25 +6,59 @@ command three times, and a reply later than 0.5 s causes a second send. So after
 its reply is read by this adapter from the port itself: a move is never sent twice, a
 frame never waits on the arm, and a stale reply can never be taken for another one.
 The arm counts as lost when a command has gone unanswered for ``reply_timeout_s``.
+
+Before anything moves, ``health`` reads what the firmware answers (version, power,
+angles, servos, temperatures, voltages, error information) and turns each failure users
+of the 280 meet into one line with its fix; connect refuses an arm that fails one. While
+the loop runs, ``poll_health`` asks again once a second without waiting for the answer.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import time
 from typing import Any, Protocol
 
 from avoidctl.devices import atom
+from avoidctl.devices.health import Finding
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.curve import Joints
 from avoidctl.step.envelope import Command
 
 HEARTBEAT_S = 1.0
+HEALTH_POLL_S = 1.0  # at most one round of health queries a second while the loop runs
 REACH_TOLERANCE_DEG = 1.0
+MAX_SERVO_TEMP_C = 65.0
+# the polled answers judged by poll_health (the power state is, as the heartbeat's, by _drain)
+JUDGED = (atom.GET_ERROR_INFO, atom.GET_SERVO_TEMPS)
+NOT_ANSWERING = (
+    "it is not powered or not answering (pymycobot gives -1): switch it on, check its cable "
+    "and the baud (--arm-baud 1000000 on the Pi's /dev/ttyAMA0; on a 280 M5, 115200 with "
+    "its screen on Transponder -> USB UART)"
+)
+M5_SCREEN = "the M5's screen must be on Transponder -> USB UART, and stay there while avoidctl runs"
+FLASH = "flash the latest Atom firmware with myStudio"
+SWITCH_OFF_AND_ON = "switch the arm off and on to clear it"
 
 
 class ArmLost(Exception):
     """The arm stopped answering, vanished, or reports its power off."""
+
+
+class _NoReply(ArmLost):
+    """A command went unanswered (the port itself still works)."""
+
+
+class ArmFault(Exception):
+    """The arm answers, but with something it must not be driven with: a joint beyond the
+    280's range, an old firmware's angles, no angles, a hot or faulty servo. Raised by
+    connect before anything has moved, or by the health poll mid-run, when the arm can
+    still halt and go back to neutral, held."""
+
+    def __init__(self, finding: Finding) -> None:
+        super().__init__(finding.line())
+        self.finding = finding
 
 
 class Arm(Protocol):
@@ -37,6 +71,7 @@ class Arm(Protocol):
     def connect(self) -> Joints | None: ...
     def send(self, command: Command) -> None: ...
     def check(self) -> None: ...
+    def poll_health(self) -> None: ...
     def halt(self) -> None: ...
     def wait_until(self, target: Joints) -> None: ...
     def close(self) -> None: ...
@@ -59,6 +94,9 @@ class NoArm:
     def check(self) -> None:
         pass
 
+    def poll_health(self) -> None:
+        pass
+
     def halt(self) -> None:
         pass
 
@@ -77,12 +115,19 @@ class MyCobotArm:
         *,
         reply_timeout_s: float = 1.0,
         reach_timeout_s: float = 15.0,
+        max_servo_temp_c: float = MAX_SERVO_TEMP_C,
     ) -> None:
         self.port: str | None = port
         self.baud = baud
         self.reply_timeout_s = reply_timeout_s
         self.reach_timeout_s = reach_timeout_s
+        self.max_servo_temp_c = max_servo_temp_c
         self._mc: Any = None
+        self._lock = -1  # the port's descriptor holding its lock (port_lock)
+        self._polled: tuple[int, ...] = ()  # the health queries this firmware answers
+        self._arrived: dict[int, bytes] = {}  # polled replies not yet judged
+        self._next_poll = 0.0
+        self._angles: list[float] = []  # as health read them
         self._buffer = b""
         self._pending: list[tuple[int, float]] = []  # (cmd, time sent), oldest first
         self._last: Command | None = None
@@ -103,7 +148,7 @@ class MyCobotArm:
     def _mesg(self, cmd: int, *args: Any) -> None:
         self._write(cmd, lambda: self._mc._mesg(cmd, *args, has_reply=True, _async=True))
 
-    def _drain(self) -> list[tuple[int, bytes]]:
+    def _drain(self, awaiting: int | None = None) -> list[tuple[int, bytes]]:
         try:
             port = self._mc._serial_port
             waiting = port.in_waiting
@@ -121,14 +166,18 @@ class MyCobotArm:
                 continue
             del self._pending[index]
             replies.append((cmd, payload))
+            if cmd == awaiting:
+                continue
             if cmd == atom.IS_POWER_ON and payload[:1] == b"\x00":
                 raise ArmLost("the arm reports its power is off")
+            if cmd in JUDGED:
+                self._arrived[cmd] = payload
         return replies
 
     def _await(self, cmd: int, timeout_s: float) -> bytes:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            for code, payload in self._drain():
+            for code, payload in self._drain(cmd):
                 if code == cmd:
                     return payload
             time.sleep(0.005)
@@ -139,22 +188,39 @@ class MyCobotArm:
                 "...): is it the sensor's? Give the arm's port with --arm and the "
                 "Arduino's with --sensor"
             )
-        raise ArmLost(f"the arm on {self.port} does not answer (command 0x{cmd:02X}){hint}")
+        elif not self._answered:
+            hint = f": {NOT_ANSWERING}"
+        raise _NoReply(f"the arm on {self.port} does not answer (command 0x{cmd:02X}){hint}")
 
     def _request(self, cmd: int, *args: Any) -> bytes:
         self._mesg(cmd, *args)
         return self._await(cmd, self.reply_timeout_s)
 
+    def _ask(self, cmd: int, *args: Any) -> bytes | None:
+        """A query that a firmware may not have: its reply, or None when none came."""
+        self._mesg(cmd, *args)
+        try:
+            return self._await(cmd, self.reply_timeout_s)
+        except _NoReply:
+            self._pending = [(c, t) for c, t in self._pending if c != cmd]
+            return None
+
     # --- the interface --------------------------------------------------------------
     def open(self) -> None:
-        """Open the port through pymycobot's MyCobot280 (a port that is not there is the
-        user's input to fix: exit 2, before anything is written or moved)."""
+        """Take the port's lock, then open it through pymycobot's MyCobot280 (a port that
+        is not there, or that another process holds, is the user's input to fix: exit 2,
+        before anything is written or moved)."""
         import serial
         from pymycobot import MyCobot280
 
+        from avoidctl.devices.port_lock import lock_port
+
+        port = str(self.port)
         try:
-            self._mc = MyCobot280(self.port, self.baud)
+            self._lock = lock_port(port, "--arm")
+            self._mc = MyCobot280(port, self.baud)
         except (serial.SerialException, OSError, ValueError) as exc:
+            self._unlock()
             raise InputError(
                 Problem(
                     f"cannot open the arm port: {exc}; give --arm PORT, or --arm none to run "
@@ -166,12 +232,117 @@ class MyCobotArm:
         self._mc._serial_port.write_timeout = 0.05
 
     def connect(self) -> Joints | None:
-        """Power on, hold the servos, fresh mode; where the arm is now."""
+        """Power on, check the arm's health (ArmFault on the first failure, before
+        anything moves), hold the servos, fresh mode; where the arm is now."""
         self._request(atom.POWER_ON)
+        failed = next((f for f in self.health() if not f.ok), None)
+        if failed is not None:
+            raise ArmFault(failed)
         self._request(atom.FOCUS_SERVO, 0)
         self._request(atom.SET_FRESH_MODE, 1)
-        a = self.angles()
+        a = self._angles
         return (a[0], a[1], a[2], a[3], a[4], a[5])
+
+    def health(self) -> list[Finding]:
+        """What the firmware answers, one finding per check, in the order that names the
+        cause first (an old firmware's angles before a joint out of range). Queries only:
+        nothing moves, so ``doctor`` can call it after ``open``. An arm that does not
+        answer at all is one finding; one that stops answering partway raises ArmLost. A
+        query this firmware does not have is said, and not polled later."""
+        try:
+            version = self._request(atom.SOFTWARE_VERSION)
+        except ArmLost as exc:
+            return [Finding("arm answers", False, str(exc))]
+        found = [Finding("firmware", True, f"Atom firmware {version[0] / 10:g}")]
+        power = self._request(atom.IS_POWER_ON)[:1] == b"\x01"
+        fix = "switch it on and check its supply (avoidctl run powers it on over serial)"
+        found.append(Finding("power", power, "servo power on" if power else "power off", fix))
+        found.append(self._angles_finding(self._request(atom.GET_ANGLES)))
+        found.append(self._servos_finding())
+        temps = self._ask(atom.GET_SERVO_TEMPS)
+        found.append(self._temperature_finding(temps))
+        volts = self._ask(atom.GET_SERVO_VOLTAGES)
+        found.append(Finding("voltage", True, _span(volts, 0.1, "V")))
+        error = self._ask(atom.GET_ERROR_INFO)
+        found.append(_error_finding(error))
+        answers = zip(JUDGED, (error, temps), strict=True)
+        self._polled = (atom.IS_POWER_ON, *(cmd for cmd, got in answers if got is not None))
+        return found
+
+    def poll_health(self) -> None:
+        """Between frames, at most once a second: judge the polled replies that have come
+        in (ArmFault on a servo fault or a temperature above the limit) and ask again.
+        The queries are written once and never waited for; an overdue one makes check()
+        raise ArmLost like any other."""
+        arrived, self._arrived = self._arrived, {}
+        for cmd, payload in arrived.items():
+            finding = (
+                _error_finding(payload)
+                if cmd == atom.GET_ERROR_INFO
+                else self._temperature_finding(payload)
+            )
+            if not finding.ok:
+                raise ArmFault(finding)
+        now = time.monotonic()
+        waiting = any(c in self._polled for c, _ in self._pending)
+        if now >= self._next_poll and not waiting:
+            for cmd in self._polled:
+                self._mesg(cmd)
+            self._next_poll = now + HEALTH_POLL_S
+
+    def _angles_finding(self, payload: bytes) -> Finding:
+        from pymycobot.robot_info import RobotLimit
+
+        if len(payload) < 12:
+            return Finding("angles", False, "get_angles gave no angles", M5_SCREEN)
+        self._angles = atom.decode_angles(payload)
+        shown = "[" + ", ".join(f"{a:g}" for a in self._angles) + "]"
+        if all(abs(a) > 180 for a in self._angles):  # the fixed 180.08 ... of old firmware
+            return Finding("angles", False, f"get_angles gave {shown}: not joint angles", FLASH)
+        limits = RobotLimit.robot_limit["MyCobot280"]
+        ranges = zip(limits["angles_min"], limits["angles_max"], strict=True)
+        for j, (angle, (lo, hi)) in enumerate(zip(self._angles, ranges, strict=True), 1):
+            if not lo <= angle <= hi:
+                return Finding(
+                    "angles",
+                    False,
+                    f"J{j} is at {angle:g} deg, outside the 280's range [{lo:g}, {hi:g}]",
+                    f"move joint J{j} by hand into [{lo:g}, {hi:g}] with the arm switched "
+                    "off, then start again",
+                )
+        return Finding("angles", True, f"{shown} deg, inside the 280's ranges")
+
+    def _servos_finding(self) -> Finding:
+        connected = self._ask(atom.IS_ALL_SERVO_ENABLE)
+        if connected is None:
+            return Finding("servos", True, "not answered by this firmware")
+        if connected[:1] == b"\x01":
+            return Finding("servos", True, "all six connected")
+        for joint in range(1, 7):
+            if self._request(atom.IS_SERVO_ENABLE, joint)[-1:] == b"\x00":
+                return Finding(
+                    "servos",
+                    False,
+                    f"servo J{joint} does not answer the Atom",
+                    f"check J{joint}'s cable (each servo is chained to the next) and the "
+                    "arm's supply",
+                )
+        return Finding("servos", False, "a servo does not answer the Atom", SWITCH_OFF_AND_ON)
+
+    def _temperature_finding(self, payload: bytes | None) -> Finding:
+        if not payload:
+            return Finding("temperature", True, "not answered by this firmware")
+        hottest = max(range(len(payload)), key=payload.__getitem__)
+        limit = self.max_servo_temp_c
+        if payload[hottest] > limit:
+            return Finding(
+                "temperature",
+                False,
+                f"servo J{hottest + 1} is at {payload[hottest]} degC, above the profile's "
+                f"robot.max_servo_temp_c of {limit:g}",
+                "let it cool with the arm switched off, then lower the load or the speeds",
+            )
+        return Finding("temperature", True, f"{_span(payload, 1, 'degC')} (limit {limit:g})")
 
     def send(self, command: Command) -> None:
         """One ``send_angles`` of an enveloped target, only when it changed."""
@@ -198,7 +369,10 @@ class MyCobotArm:
             self._mesg(atom.IS_POWER_ON)
 
     def angles(self) -> list[float]:
-        return atom.decode_angles(self._request(atom.GET_ANGLES))
+        payload = self._request(atom.GET_ANGLES)
+        if len(payload) < 12:
+            raise ArmLost(f"the arm on {self.port} gave no angles: {M5_SCREEN}")
+        return atom.decode_angles(payload)
 
     def release(self) -> None:
         """Let the servos go limp, for hand-guiding (only ever after a confirmation, and
@@ -230,3 +404,38 @@ class MyCobotArm:
             with contextlib.suppress(Exception):
                 self._mc._serial_port.close()
             self._mc = None
+        self._unlock()
+
+    def _unlock(self) -> None:
+        if self._lock >= 0:
+            with contextlib.suppress(OSError):
+                os.close(self._lock)
+            self._lock = -1
+
+
+def _span(values: bytes | None, scale: float, unit: str) -> str:
+    """Six servo readings as their range, e.g. '7.7-7.8 V'."""
+    if not values:
+        return "not answered by this firmware"
+    lo, hi = min(values) * scale, max(values) * scale
+    return f"{lo:g} {unit}" if lo == hi else f"{lo:g}-{hi:g} {unit}"
+
+
+def _error_finding(payload: bytes | None) -> Finding:
+    """get_error_information: 0 none; a joint beyond its limit or collision protection
+    stops the arm; the kinematics codes concern coordinate moves, which avoidctl never
+    sends, so they are only said."""
+    if payload is None:
+        return Finding("errors", True, "not answered by this firmware")
+    code = payload[-1] if payload else 0
+    meaning = atom.ERROR_CODES.get(code, f"error {code}")
+    if code == 0:
+        return Finding("errors", True, "none")
+    if code >= 32 and code in atom.ERROR_CODES:
+        return Finding("errors", True, f"{code}: {meaning} (not avoidctl's: it moves joints)")
+    fix = SWITCH_OFF_AND_ON
+    if code <= 6:
+        fix = f"move joint J{code} by hand back into its range with the arm switched off"
+    elif code in atom.ERROR_CODES:
+        fix = f"free the arm from what it ran into, then {SWITCH_OFF_AND_ON}"
+    return Finding("errors", False, f"the arm reports error {code}: {meaning}", fix)

@@ -20,7 +20,7 @@ import numpy as np
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
-from avoidctl.devices.arm import Arm, ArmLost, MyCobotArm, NoArm
+from avoidctl.devices.arm import Arm, ArmFault, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.sensor import Sensor, SensorLost
@@ -93,7 +93,10 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         listener = open_audience(options)
         if arm_port != "none":
             arm = MyCobotArm(
-                arm_port, options.arm_baud, reply_timeout_s=options.arm_reply_timeout_s
+                arm_port,
+                options.arm_baud,
+                reply_timeout_s=options.arm_reply_timeout_s,
+                max_servo_temp_c=pipeline.setup.loaded.profile.robot.max_servo_temp_c,
             )
         arm.open()
         realtime: str | None = None  # not asked for
@@ -152,6 +155,13 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             memory,
             listener,
         )
+    except ArmFault as exc:  # it answers: halted and back to neutral, if it has moved at all
+        code, reason = EXIT_ARM_LOST, f"arm fault: {exc}"
+        say(
+            f"the arm cannot be driven: {exc}"
+            if sent is None
+            else f"the arm reports a fault: {exc}; halting and returning to neutral"
+        )
     except ArmLost as exc:
         arm_ok = False
         code, reason = EXIT_ARM_LOST, f"arm lost: {exc}"
@@ -163,9 +173,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     finally:
         # the arm first: nothing that fails here (a terminal gone with SIGHUP, a full
         # disk) may keep it from halting and going back to neutral
-        if code == EXIT_ARM_LOST:
+        if not arm_ok:
             say(f"the arm is lost: {reason.removeprefix('arm lost: ')}")
-            arm_ok = False
         if arm_ok and sent is not None:
             try:
                 arm.halt()
@@ -371,6 +380,7 @@ def _loop(
             timing.add(
                 deadline, start, time.monotonic(), sent_at - read_at, time.process_time() - cpu
             )
+            arm.poll_health()  # between frames; writes its queries, never waits
             collector.between_frames(ticker.slack_s())
     finally:
         keys.close()
