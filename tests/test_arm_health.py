@@ -335,7 +335,17 @@ def test_sim_mycobot_refuses_a_bad_fault_and_pose() -> None:
         assert result.returncode == 2 and words in result.stderr, result.stderr
 
 
-def test_stale_angles_are_what_old_firmware_gives(cobot: tuple[Any, VirtualMyCobot]) -> None:
+def test_pymycobot_reads_the_faults_as_from_a_real_280(
+    cobot: tuple[Any, VirtualMyCobot],
+) -> None:
+    """An old firmware's fixed angles, whatever the pose; an arm that answers nothing
+    gives -1 (pymycobot 4.0.7 gives -1 for get_angles with no angles too: only older
+    pymycobot gave [])."""
     mc, device = cobot
-    device.stale_firmware = True
+    apply_fault(device, "stale-firmware")
     assert mc.get_angles() == STALE_ANGLES
+    device.stale_firmware = False
+    apply_fault(device, "empty-angles")
+    assert mc.get_angles() == -1
+    apply_fault(device, "minus-one")
+    assert mc.is_power_on() == -1
