@@ -23,6 +23,7 @@ from avoidctl.devices import atom
 from avoidctl.devices.arm import MyCobotArm
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import STALE_ANGLES, VirtualMyCobot, apply_fault
+from conftest import run_cli
 from harness import NEUTRAL, assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
 
 MOVES = (atom.SEND_ANGLES, atom.SEND_ANGLE)
@@ -349,3 +350,18 @@ def test_pymycobot_reads_the_faults_as_from_a_real_280(
     assert mc.get_angles() == -1
     apply_fault(device, "minus-one")
     assert mc.is_power_on() == -1
+
+
+def test_hand_guiding_an_unfit_arm_is_one_line_and_never_releases_it(tmp_path: Path) -> None:
+    """`calibrate pose` (and `motions record`, through the same released_arm) on an arm
+    with an old firmware: exit 4 with the fix, the servos never released."""
+    assert run_cli("profiles", "new", "mine", cwd=tmp_path).returncode == 0
+    with VirtualMyCobot(angles=NEUTRAL) as device:
+        apply_fault(device, "stale-firmware")
+        pose = ["calibrate", "pose", "--arm", device.path, "-p", "mine", "--yes"]
+        result = run_cli(*pose, cwd=tmp_path)
+        sent = device.commands()
+    assert result.returncode == 4, result.stderr
+    assert "the arm cannot be used" in result.stderr and "Traceback" not in result.stderr
+    assert "flash the latest Atom firmware with myStudio" in result.stderr
+    assert atom.RELEASE_ALL not in sent

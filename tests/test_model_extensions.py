@@ -195,10 +195,12 @@ def test_n_is_the_curve_times_one_plus_k_v_over_v_ref() -> None:
     p = params("friend", overrides=[*FRIEND, "friend.approach_gain=0.5"])
     f = frames_of(p, [60.0, 40.0, 40.0, 41.0, 100.0, 20.0])
     static = [p.a * math.exp(p.b * d) if d < 76 else 0.0 for d in f.distance_cm.tolist()]
-    assert f.approach_cm_s.tolist() == [0.0, 200.0, 0.0, 0.0, 0.0, 300.0]
+    # 100 -> 20 cm in a frame is 800 cm/s: the sensor's, no approach term
+    assert f.approach_cm_s.tolist() == [0.0, 200.0, 0.0, 0.0, 0.0, 0.0]
     expected = [n * (1.0 + 0.5 * v / 100.0) for n, v in zip(static, f.approach_cm_s, strict=True)]
     assert f.n.tolist() == expected
     assert f.n[1] == static[1] * 2.0 and f.n[2] == static[2] and f.n[4] == 0.0
+    assert f.n[5] == static[5] > 0
 
 
 def test_a_hand_that_darts_in_feels_worse_than_one_that_drifts_in() -> None:
@@ -224,13 +226,13 @@ def test_a_hand_that_darts_in_feels_worse_than_one_that_drifts_in() -> None:
 
 
 def test_the_largest_approach_settings_accepted_give_finite_frames() -> None:
-    """Every bound at once, and a hand flickering between the clamp's ends: n at most
-    a * (1 + 10 * 1000 / 1), every frame finite."""
+    """Every bound at once, and a hand flickering between the far end and as fast as the
+    speed may be, 1000 cm/s: n at most a * (1 + 10 * 1000 / 1), every frame finite."""
     sets = ["friend.a=1000000", "friend.b=-0.0001", "friend.tolerance=999999"]
     sets += ["friend.max_dislike=1000000", "decay=0.9999999999999999"]
     sets += ["friend.approach_gain=10", "friend.approach_ref_cm_s=1", "approach_max_cm_s=1000"]
     p = params("friend", overrides=sets)
-    f = frames_of(p, [450.0, 0.0] * 2000)
+    f = frames_of(p, [450.0, 350.0] * 2000)
     assert f.approach_cm_s.max() == 1000.0 and f.n.max() <= 1e6 * 10001
     for column in (f.n, f.s, f.intensity, f.approach_cm_s):
         assert np.isfinite(column).all()

@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from avoidctl.cli.calibrate import calibrate_app
+from avoidctl.cli.doctor import doctor
 from avoidctl.cli.export import export
 from avoidctl.cli.fit import fit
 from avoidctl.cli.motions import motions_app
@@ -55,6 +56,7 @@ app.command(short_help="Run the robot live at 10 fps.")(run)
 app.command(short_help="Replay logs over a grid of profile values.")(sweep)
 app.command(short_help="Export a frame log as MCAP (ROS 2) or CSV.")(export)
 app.command(short_help="Fit profile values to people's trials.")(fit)
+app.command(short_help="Check sensor, arm, calibration and profile before a run.")(doctor)
 app.add_typer(profiles_app, name="profiles", short_help="List, show, check and create profiles.")
 app.add_typer(motions_app, name="motions")
 app.add_typer(sim_app, name="sim", short_help="Virtual devices that speak the real protocols.")

@@ -46,7 +46,7 @@ def released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
     128 + its number."""
     import signal
 
-    from avoidctl.devices.arm import MyCobotArm
+    from avoidctl.devices.arm import ArmFault, ArmLost, MyCobotArm
 
     print(
         f"WARNING: to {what}, the servos will be released and the arm will go limp. "
@@ -85,6 +85,10 @@ def released_arm(port: str, baud: int, yes: bool, what: str) -> Iterator[Any]:
                 flush=True,
             )
         raise SystemExit(128 + exc.signum) from None
+    except (ArmLost, ArmFault) as exc:  # found unfit on connect, or lost on the way
+        with contextlib.suppress(OSError):
+            print(f"avoidctl: the arm cannot be used: {exc}", file=sys.stderr, flush=True)
+        raise SystemExit(4) from None
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

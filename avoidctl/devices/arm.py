@@ -21,6 +21,14 @@ import time
 from typing import Any, Protocol
 
 from avoidctl.devices import atom
+from avoidctl.devices.arm_findings import (
+    M5_SCREEN,
+    SWITCH_OFF_AND_ON,
+    angles_finding,
+    error_finding,
+    span,
+    temperature_finding,
+)
 from avoidctl.devices.health import Finding
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.curve import Joints
@@ -37,9 +45,6 @@ NOT_ANSWERING = (
     "and the baud (--arm-baud 1000000 on the Pi's /dev/ttyAMA0; on a 280 M5, 115200 with "
     "its screen on Transponder -> USB UART)"
 )
-M5_SCREEN = "the M5's screen must be on Transponder -> USB UART, and stay there while avoidctl runs"
-FLASH = "flash the latest Atom firmware with myStudio"
-SWITCH_OFF_AND_ON = "switch the arm off and on to clear it"
 
 
 class ArmLost(Exception):
@@ -243,10 +248,11 @@ class MyCobotArm:
         a = self._angles
         return (a[0], a[1], a[2], a[3], a[4], a[5])
 
-    def health(self) -> list[Finding]:
+    def health(self, powered: bool = True) -> list[Finding]:
         """What the firmware answers, one finding per check, in the order that names the
         cause first (an old firmware's angles before a joint out of range). Queries only:
-        nothing moves, so ``doctor`` can call it after ``open``. An arm that does not
+        nothing moves, so ``doctor`` can call it after ``open`` (``powered`` False: servo
+        power off is what an arm not yet powered on says, no fault). An arm that does not
         answer at all is one finding; one that stops answering partway raises ArmLost. A
         query this firmware does not have is said, and not polled later."""
         try:
@@ -256,15 +262,18 @@ class MyCobotArm:
         found = [Finding("firmware", True, f"Atom firmware {version[0] / 10:g}")]
         power = self._request(atom.IS_POWER_ON)[:1] == b"\x01"
         fix = "switch it on and check its supply (avoidctl run powers it on over serial)"
-        found.append(Finding("power", power, "servo power on" if power else "power off", fix))
-        found.append(self._angles_finding(self._request(atom.GET_ANGLES)))
+        if power or powered:
+            found.append(Finding("power", power, "servo power on" if power else "power off", fix))
+        else:
+            found.append(Finding("power", True, "servo power off (a run switches it on)"))
+        found.append(self._judge_angles(self._request(atom.GET_ANGLES)))
         found.append(self._servos_finding())
         temps = self._ask(atom.GET_SERVO_TEMPS)
-        found.append(self._temperature_finding(temps))
+        found.append(temperature_finding(temps, self.max_servo_temp_c))
         volts = self._ask(atom.GET_SERVO_VOLTAGES)
-        found.append(Finding("voltage", True, _span(volts, 0.1, "V")))
+        found.append(Finding("voltage", True, span(volts, 0.1, "V")))
         error = self._ask(atom.GET_ERROR_INFO)
-        found.append(_error_finding(error))
+        found.append(error_finding(error))
         answers = zip(JUDGED, (error, temps), strict=True)
         self._polled = (atom.IS_POWER_ON, *(cmd for cmd, got in answers if got is not None))
         return found
@@ -277,9 +286,9 @@ class MyCobotArm:
         arrived, self._arrived = self._arrived, {}
         for cmd, payload in arrived.items():
             finding = (
-                _error_finding(payload)
+                error_finding(payload)
                 if cmd == atom.GET_ERROR_INFO
-                else self._temperature_finding(payload)
+                else temperature_finding(payload, self.max_servo_temp_c)
             )
             if not finding.ok:
                 raise ArmFault(finding)
@@ -290,27 +299,11 @@ class MyCobotArm:
                 self._mesg(cmd)
             self._next_poll = now + HEALTH_POLL_S
 
-    def _angles_finding(self, payload: bytes) -> Finding:
-        from pymycobot.robot_info import RobotLimit
-
-        if len(payload) < 12:
-            return Finding("angles", False, "get_angles gave no angles", M5_SCREEN)
-        self._angles = atom.decode_angles(payload)
-        shown = "[" + ", ".join(f"{a:g}" for a in self._angles) + "]"
-        if all(abs(a) > 180 for a in self._angles):  # the fixed 180.08 ... of old firmware
-            return Finding("angles", False, f"get_angles gave {shown}: not joint angles", FLASH)
-        limits = RobotLimit.robot_limit["MyCobot280"]
-        ranges = zip(limits["angles_min"], limits["angles_max"], strict=True)
-        for j, (angle, (lo, hi)) in enumerate(zip(self._angles, ranges, strict=True), 1):
-            if not lo <= angle <= hi:
-                return Finding(
-                    "angles",
-                    False,
-                    f"J{j} is at {angle:g} deg, outside the 280's range [{lo:g}, {hi:g}]",
-                    f"move joint J{j} by hand into [{lo:g}, {hi:g}] with the arm switched "
-                    "off, then start again",
-                )
-        return Finding("angles", True, f"{shown} deg, inside the 280's ranges")
+    def _judge_angles(self, payload: bytes) -> Finding:
+        finding, angles = angles_finding(payload)
+        if angles is not None:
+            self._angles = angles
+        return finding
 
     def _servos_finding(self) -> Finding:
         connected = self._ask(atom.IS_ALL_SERVO_ENABLE)
@@ -328,21 +321,6 @@ class MyCobotArm:
                     "arm's supply",
                 )
         return Finding("servos", False, "a servo does not answer the Atom", SWITCH_OFF_AND_ON)
-
-    def _temperature_finding(self, payload: bytes | None) -> Finding:
-        if not payload:
-            return Finding("temperature", True, "not answered by this firmware")
-        hottest = max(range(len(payload)), key=payload.__getitem__)
-        limit = self.max_servo_temp_c
-        if payload[hottest] > limit:
-            return Finding(
-                "temperature",
-                False,
-                f"servo J{hottest + 1} is at {payload[hottest]} degC, above the profile's "
-                f"robot.max_servo_temp_c of {limit:g}",
-                "let it cool with the arm switched off, then lower the load or the speeds",
-            )
-        return Finding("temperature", True, f"{_span(payload, 1, 'degC')} (limit {limit:g})")
 
     def send(self, command: Command) -> None:
         """One ``send_angles`` of an enveloped target, only when it changed."""
@@ -411,31 +389,3 @@ class MyCobotArm:
             with contextlib.suppress(OSError):
                 os.close(self._lock)
             self._lock = -1
-
-
-def _span(values: bytes | None, scale: float, unit: str) -> str:
-    """Six servo readings as their range, e.g. '7.7-7.8 V'."""
-    if not values:
-        return "not answered by this firmware"
-    lo, hi = min(values) * scale, max(values) * scale
-    return f"{lo:g} {unit}" if lo == hi else f"{lo:g}-{hi:g} {unit}"
-
-
-def _error_finding(payload: bytes | None) -> Finding:
-    """get_error_information: 0 none; a joint beyond its limit or collision protection
-    stops the arm; the kinematics codes concern coordinate moves, which avoidctl never
-    sends, so they are only said."""
-    if payload is None:
-        return Finding("errors", True, "not answered by this firmware")
-    code = payload[-1] if payload else 0
-    meaning = atom.ERROR_CODES.get(code, f"error {code}")
-    if code == 0:
-        return Finding("errors", True, "none")
-    if code >= 32 and code in atom.ERROR_CODES:
-        return Finding("errors", True, f"{code}: {meaning} (not avoidctl's: it moves joints)")
-    fix = SWITCH_OFF_AND_ON
-    if code <= 6:
-        fix = f"move joint J{code} by hand back into its range with the arm switched off"
-    elif code in atom.ERROR_CODES:
-        fix = f"free the arm from what it ran into, then {SWITCH_OFF_AND_ON}"
-    return Finding("errors", False, f"the arm reports error {code}: {meaning}", fix)

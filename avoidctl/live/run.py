@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import time
-from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -24,10 +23,11 @@ from avoidctl.devices.arm import Arm, ArmFault, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.sensor import Sensor, SensorLost
-from avoidctl.errors import InputError, Problem, drop_stdout
+from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.keys import Keys
 from avoidctl.live.liveview import Snapshot, View, make_view
+from avoidctl.live.neutral import Sent, glide_to_neutral
 from avoidctl.live.person import Memory, recall
 from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
@@ -37,6 +37,7 @@ from avoidctl.live.setup import (
     RunOptions,
     Source,
     calibrated,
+    first_contact,
     open_audience,
     open_sensor,
     open_sink,
@@ -46,7 +47,7 @@ from avoidctl.live.setup import (
 from avoidctl.live.stop_signals import Stop
 from avoidctl.live.timing import Ticker, Timing
 from avoidctl.records.frame_log import frame_columns
-from avoidctl.step.animate import Animator, Pose, hold_neutral
+from avoidctl.step.animate import Pose, hold_neutral
 from avoidctl.step.envelope import Commands
 from avoidctl.step.stages import StepState
 
@@ -81,7 +82,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     code = EXIT_OK
     reason = "duration"
     arm_ok = True
-    sent: _Sent | None = None
+    sent: Sent | None = None
     summary = Summary()
     timing = Timing()
     ticker = Ticker()
@@ -128,7 +129,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             **options.sidecar,
         )
         now = arm.connect()
-        sent = _Sent(Pose(sent=now), pipeline.animator)
+        sent = Sent(Pose(sent=now), pipeline.animator)
         if now is not None and (outside := pipeline.animator.envelope.outside(now)):
             notice = (
                 f"the arm is outside the profile's limits: {', '.join(outside)}; bringing it "
@@ -136,7 +137,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             )
             print(f"avoidctl: {notice}", flush=True)
             record.write_sidecar(start_pose_deg=list(now), start_outside_limits=outside)
-        _glide_to_neutral(sent, arm)
+        glide_to_neutral(sent, arm)
         for sim in sims:
             sim.rewind()
         view = make_view(options.live)
@@ -183,7 +184,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         if arm_ok and sent is not None:
             try:
                 arm.halt()
-                _glide_to_neutral(sent, arm)
+                glide_to_neutral(sent, arm)
             except ArmLost as exc:
                 code, reason = EXIT_ARM_LOST, f"arm lost while returning to neutral: {exc}"
                 say(reason)
@@ -234,44 +235,6 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     return code
 
 
-@dataclass
-class _Sent:
-    """The pose of the last target sent to the arm and the animator (neutral, envelope)
-    in charge, kept current as each target goes out: whatever ends the run, even an
-    exception in the middle of a frame, the way back to neutral starts from there."""
-
-    pose: Pose
-    animator: Animator
-
-
-def _glide_to_neutral(sent: _Sent, arm: Arm) -> None:
-    """Stream targets to neutral at 10 fps through the envelope, then wait until the arm
-    is there: the way to neutral obeys the same limits and step bound as any motion."""
-    animator = sent.animator
-    ticker = Ticker()
-    ticker.start()
-    while True:
-        ticker.wait()
-        pose, command = hold_neutral(animator, sent.pose)
-        arm.send(command)
-        sent.pose = pose
-        arm.check()
-        if command.target == animator.neutral:
-            break
-    arm.wait_until(animator.neutral)
-
-
-def first_contact(sensor: Source, wait_s: float) -> None:
-    """The sensor's first lines checked before the arm is touched: silent (exit 3), or
-    lines the profile cannot read (another number of values, none a reading: exit 2)."""
-    found = sensor.first_contact(wait_s)
-    if found.ok:
-        return
-    if not sensor.first_heard:
-        raise SensorLost(found.line())
-    raise InputError(Problem(found.line(), field="--sensor"))
-
-
 def _loop(
     pipeline: Pipeline,
     options: RunOptions,
@@ -284,7 +247,7 @@ def _loop(
     ticker: Ticker,
     stop: Stop,
     reloads: list[dict[str, Any]],
-    sent: _Sent,
+    sent: Sent,
     sink: Ros2FrameSink | None,
     memory: Memory | None,
     listener: Ros2Audience | None,
@@ -352,19 +315,11 @@ def _loop(
             summary.add(times, frames)
             change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
             if change is not None:
-                event = silence.events[-1]
                 record.write_sidecar(sensor_events=silence.events)
                 if change == "lost":
-                    say(
-                        f"the sensor on {sensor.port} sent no reading for "
-                        f"{event['quiet_s']:g} s ({event['why']}); the arm goes to neutral"
-                    )
-                    return EXIT_SENSOR_LOST, f"sensor lost: no reading for {event['quiet_s']:g} s"
-                view.message(
-                    f"sensor stale: no reading for {event['quiet_s']:g} s ({event['why']})"
-                    if change == "stale"
-                    else f"sensor fresh again after {event['quiet_s']:g} s"
-                )
+                    say(silence.said(change, sensor.port))
+                    return EXIT_SENSOR_LOST, f"sensor lost: {silence.said(change, None)}"
+                view.message(silence.said(change, sensor.port))
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())
             options.audience = keys.audience
@@ -407,9 +362,7 @@ def _loop(
                     record.data.get("calibration"),
                     options.audience,
                     keys.typing(),
-                    f"STALE, no reading for {silence.quiet_s(time_s):.1f} s"
-                    if silence.stale
-                    else "",
+                    silence.panel(time_s),
                 )
             )
             timing.add(

@@ -50,8 +50,23 @@ class SilenceWatch:
             return "stale"
         return None
 
-    def quiet_s(self, time_s: float) -> float:
-        return time_s - self._last_s
+    def said(self, change: Change, port: str | None) -> str:
+        """The newest change in words: for the view, or (lost) to end the run with."""
+        event = self.events[-1]
+        quiet, why = event["quiet_s"], event.get("why", "")
+        if change == "fresh":
+            return f"sensor fresh again after {quiet:g} s"
+        if change == "stale":
+            return f"sensor stale: no reading for {quiet:g} s ({why})"
+        if port is None:
+            return f"no reading for {quiet:g} s"
+        return (
+            f"the sensor on {port} sent no reading for {quiet:g} s ({why}); the arm goes to neutral"
+        )
+
+    def panel(self, time_s: float) -> str:
+        """The live view's word on it: empty while the sensor is fresh."""
+        return f"STALE, no reading for {time_s - self._last_s:.1f} s" if self.stale else ""
 
     def why(self, stats: LineStats, silence: Callable[[], str]) -> str:
         """Lines that came and did not parse, else what the source knows."""

@@ -18,7 +18,7 @@ from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.ros2.source import Ros2Range, is_ros2
-from avoidctl.devices.sensor import Sensor, detect_port
+from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.ros2_topics import Distro, ros2_distro
 from avoidctl.step.fusion import Fusion
@@ -116,6 +116,17 @@ def open_sensor(
         sensor.serial_number = serial_number
     sensor.open()
     return sensor
+
+
+def first_contact(sensor: Source, wait_s: float) -> None:
+    """The sensor's first lines checked before the arm is touched: silent (exit 3), or
+    lines the profile cannot read (another number of values, none a reading: exit 2)."""
+    found = sensor.first_contact(wait_s)
+    if found.ok:
+        return
+    if not sensor.first_heard:
+        raise SensorLost(found.line())
+    raise InputError(Problem(found.line(), field="--sensor"))
 
 
 def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:

@@ -1,0 +1,77 @@
+"""`avoidctl doctor`: the sensor, the arm, the calibration, the profile and the extras
+checked before a first run, as a table of what to do (avoidctl.live.doctor)."""
+
+import json
+from typing import Annotated
+
+import typer
+
+from avoidctl.cli.options import ProfileOpt, build_pipeline, console, load_setup
+from avoidctl.step.names import PI_ARM_PORT
+
+
+def doctor(
+    profile: ProfileOpt = "default",
+    sensor: Annotated[
+        str | None,
+        typer.Option(
+            "--sensor",
+            metavar="PORT",
+            help="Arduino port, or ros2:/TOPIC; default: the Arduino found by USB.",
+        ),
+    ] = None,
+    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
+    arm: Annotated[
+        str | None,
+        typer.Option(help="myCobot 280 port, or 'none'; default /dev/ttyAMA0 (the 280 Pi's)."),
+    ] = None,
+    arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
+    calibration: Annotated[
+        str | None,
+        typer.Option(help="Calibration file to check; default: the one saved for the sensor."),
+    ] = None,
+    sim: Annotated[
+        bool, typer.Option("--sim", help="Check the virtual Arduino and myCobot instead.")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="The checks as JSON.")] = False,
+) -> None:
+    """Check everything a run needs, moving nothing: the USB boards, the sensor's lines
+    (they parse, as many values as the profile declares, fast enough for 10 fps), the
+    arm's health (power, firmware, angles in range, servos, temperatures, the port free),
+    the calibration a run would apply, the profile, and the optional extras.
+
+    Prints check | result | what to do; exit 0 when every check passes, 1 otherwise."""
+    from avoidctl.devices.health import Finding
+    from avoidctl.errors import InputError
+    from avoidctl.live.doctor import Report, examine
+    from avoidctl.live.setup import RunOptions
+
+    options = RunOptions(
+        sensor=sensor,
+        sensor_baud=sensor_baud,
+        arm=arm or PI_ARM_PORT,
+        arm_baud=arm_baud,
+        sim=sim,
+        calibration=calibration,
+    )
+    try:
+        pipeline = build_pipeline(load_setup(profile, None), None, None)
+    except InputError as exc:
+        problems = [str(p) for p in exc.problems]
+        fix = f"avoidctl profiles validate {profile}"
+        report = Report([Finding("profile", False, "; ".join(problems), fix)])
+    else:
+        report = examine(pipeline, options)
+    if as_json:
+        print(json.dumps(report.as_json(), indent=2))
+    else:
+        from rich.table import Table
+
+        table = Table("check", "result", "what to do", show_lines=False)
+        for f in report.findings:
+            mark = "[green]ok[/]" if f.ok else "[bold red]FAIL[/]"
+            table.add_row(f.check, f"{mark} {f.result}", f.fix)
+        console().print(table)
+        failed = sum(not f.ok for f in report.findings)
+        console().print("all checks passed" if not failed else f"{failed} check(s) failed")
+    raise typer.Exit(0 if report.ok else 1)
