@@ -261,3 +261,29 @@ def test_a_run_on_a_topic_nobody_publishes_ends_before_the_arm_moves(
     assert code == 3, err
     assert "no Range message on /nobody in 2 s: no publisher on /nobody" in err
     assert arm.commands() == [] and not log.exists()
+
+
+def test_a_ros2_publisher_that_stops_is_stale_then_lost(
+    tmp_path: Path, domain: int, arm: VirtualMyCobot
+) -> None:
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.topic import Topic
+
+    from avoidctl.devices.ros2 import messages as msg
+    from avoidctl.devices.ros2.dds import participant
+
+    dds = participant(domain)
+    writer = DataWriter(dds, Topic(dds, "rt/hand_range", msg.Range))
+    log = tmp_path / "run.csv"
+    args = ["--ros2-domain", str(domain), "--set", "sensor.lost_after_s=2", "--duration", "30"]
+    proc = start_run("ros2:/hand_range", arm.path, log, *args)
+    while proc.poll() is None and len(rows(log)) < 20:  # a hand at 30 cm, then silence
+        writer.write(msg.Range(min_range=0.02, max_range=4.0, range=0.3))
+        time.sleep(0.05)
+    code, _out, err = finish(proc)
+    assert code == 3, err
+    assert "sent no reading for" in err
+    events = _events(log)
+    assert [e["event"] for e in events] == ["sensor stale", "sensor lost"]
+    assert events[-1]["why"] == "1 publisher(s) of it, silent"
+    assert_arm_safe(arm)
