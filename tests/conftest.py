@@ -34,9 +34,15 @@ settings.load_profile("suite")
 def run_cli(
     *args: str, cwd: Path | None = None, stdin: str | None = None
 ) -> subprocess.CompletedProcess[str]:
-    """Run ``python -m avoidctl ARGS`` as a user would, capturing its output."""
+    """Run ``python -m avoidctl ARGS`` as a user would, capturing its output: a process
+    of its own, forked from one that has avoidctl imported (tests/cli_server.py), or a
+    fresh interpreter with AVOIDCTL_TEST_FRESH=1."""
     env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1"}
     env.setdefault("AVOIDCTL_CONFIG_DIR", str(cwd or REPO / ".no-config"))
+    if os.environ.get("AVOIDCTL_TEST_FRESH") != "1":
+        import cli_server
+
+        return cli_server.run(list(args), cwd, env, stdin, timeout=60)
     return subprocess.run(
         [sys.executable, "-m", "avoidctl", *args],
         cwd=cwd,
