@@ -193,3 +193,27 @@ def test_a_zone_and_a_motion_kind_take_any_case(tmp_path: Path) -> None:
     assert kind.returncode == 2 and "the folder no does not exist (--dir)" in kind.stderr
     typo = run_cli("motions", "record", "new", "--kind", "endurnce", cwd=tmp_path)
     assert typo.returncode == 2 and "did you mean 'endurance'?" in typo.stderr
+
+
+@pytest.mark.parametrize("command", EVERY_COMMAND, ids=" ".join)
+def test_usage_lines_name_arguments_plainly(command: tuple[str, ...]) -> None:
+    """`Usage: ... replay [OPTIONS] LOG`, never typer's `{LOG}`."""
+    usage = run_cli(*command, "--help").stdout.splitlines()[0]
+    assert usage.startswith("Usage: ") and "{" not in usage and "}" not in usage, usage
+
+
+def test_tables_off_a_terminal_cut_no_cell(tmp_path: Path) -> None:
+    """Piped, with no COLUMNS: as wide as the table needs (rich's 80 columns gave
+    "acquaintan..." and paths folded in two)."""
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    env["AVOIDCTL_CONFIG_DIR"] = str(tmp_path)
+    compare = subprocess.run(
+        [sys.executable, "-m", "avoidctl", "replay", str(EXAMPLE), "--compare", "relationship"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
+    assert compare.returncode == 0, compare.stderr
+    assert "acquaintance" in compare.stdout and "…" not in compare.stdout
+    assert "first avoidance (frame)" in compare.stdout

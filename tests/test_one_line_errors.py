@@ -128,3 +128,9 @@ def test_a_boolean_is_no_number_in_a_profile_file_either(tmp_path: Path) -> None
     _one_line(run_cli("profiles", "validate", str(profile)), f"yes.yaml:{line}: decay: expected")
     # a switch is still one
     assert run_cli("replay", LOG, "--set", "expression.enabled=yes", "--json").returncode == 0
+
+
+def test_one_key_swept_under_two_spellings_is_refused() -> None:
+    twice = ["--param", "friend.tolerance=0.5,0.7", "--param", "relationships.friend.tolerance=0.9"]
+    result = run_cli("sweep", LOG, "-r", "friend", *twice)
+    _one_line(result, "'friend.tolerance' and 'relationships.friend.tolerance' are one key")

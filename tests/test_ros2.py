@@ -75,10 +75,12 @@ def test_range_messages_as_readings() -> None:
     assert reader.feed([at(0.5), at(0.25)]) == pytest.approx(25.0)
     for missing in (math.nan, math.inf, -math.inf, 0.01, 4.5):
         assert not isinstance(reader.feed([at(missing)]), float), missing
-    assert not isinstance(reader.feed([at(0.3, 0.0, 0.0)]), float)  # limits unset: invalid
+    assert reader.feed([at(0.3, 0.0, 0.0)]) is None  # limits unset: no reading at all
+    assert reader.feed([at(-1.0, -10.0, 4.0)]) is None  # negative limits: not touching
     assert not isinstance(reader.feed([at(0.3), at(math.nan)]), float)  # the newest counts
     stats = reader.stats
-    assert (stats.lines, stats.readings, stats.no_echo) == (10, 3, 7)
+    assert (stats.lines, stats.readings, stats.no_echo, stats.bad) == (11, 3, 6, 2)
+    assert stats.last_bad == "Range limits -10..4 m"
 
 
 def test_a_range_source_reads_its_releases_layout_only(domain: int) -> None:

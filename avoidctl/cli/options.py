@@ -247,6 +247,13 @@ class _PlainArgument(TyperArgument):
     def display_type_rich(self, ctx: Any) -> str | None:
         return None
 
+    def _usage_display_name(self) -> str:
+        """``LOG`` in the usage line, as click writes a required argument (typer's own
+        usage writes ``{LOG}``); an optional one in brackets."""
+        name = str(self.metavar or self.name).upper()
+        name = name if self.required else f"[{name}]"
+        return name + ("..." if self.nargs != 1 else "")
+
 
 PLAIN_TYPES: dict[Any, str] = {int: "N", float: "NUMBER", Path: "PATH"}
 
@@ -283,9 +290,15 @@ def _plain_metavar(option: TyperOption) -> str:
 
 
 def console() -> Any:
+    """Rich's console; off a terminal without COLUMNS, as wide as a table needs (rich's
+    80 columns cut headers: "acquaintan...", and folded paths in two)."""
+    import os
+    import sys
+
     from rich.console import Console
 
-    return Console()
+    wide = not sys.stdout.isatty() and not os.environ.get("COLUMNS")
+    return Console(width=1000 if wide else None)
 
 
 def load_setup(profile: str, sets: list[str] | None) -> "Setup":

@@ -25,10 +25,8 @@ def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
     out: dict[str, Any] = dict(data)  # sections are copied on the way down, as they change
     for item in overrides:
         key, value = _split_override(item)
-        parts = key.split(".")
-        _check_first_key(parts[0], item)
-        if parts[0] in RelationshipName.__members__:
-            parts = ["relationships", *parts]
+        _check_first_key(key.split(".")[0], item)
+        parts = full_key(key).split(".")
         node: dict[str, Any] = out
         for part in parts[:-1]:
             child = node.get(part)
@@ -42,6 +40,13 @@ def apply_overrides(data: Any, overrides: list[str]) -> dict[str, Any]:
             _anchors_to_ab(node, item)
         node[parts[-1]] = value
     return out
+
+
+def full_key(key: str) -> str:
+    """The key as the profile spells it: ``friend.tolerance`` is
+    ``relationships.friend.tolerance`` (two spellings of one key are one key)."""
+    first = key.split(".")[0]
+    return f"relationships.{key}" if first in RelationshipName.__members__ else key
 
 
 def _check_first_key(first: str, item: str) -> None:

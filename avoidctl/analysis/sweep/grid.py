@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from avoidctl.analysis.sweep.merge import merged_combinations
+from avoidctl.config.overrides import full_key
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.animate import Avoidance
@@ -154,6 +155,23 @@ class Grid:
 Progress = Callable[[int], None]
 
 
+def _one_spelling_each(params: Sequence[SweepParam]) -> None:
+    """A key swept under two spellings (``friend.tolerance`` and
+    ``relationships.friend.tolerance``) would be set twice, the second silently winning:
+    the rows labelled with the first would all be alike."""
+    seen: dict[str, str] = {}
+    for param in params:
+        key = full_key(param.key)
+        if key in seen:
+            raise InputError(
+                Problem(
+                    f"{seen[key]!r} and {param.key!r} are one key ({key}): give its values once",
+                    field="--param",
+                )
+            )
+        seen[key] = param.key
+
+
 def build_grid(
     setup: Setup,
     params: Sequence[SweepParam],
@@ -163,6 +181,7 @@ def build_grid(
 ) -> Grid:
     """Check every combination and keep its numbers; ``progress(n)`` is told of every
     n combinations checked. A ``closeness`` key, when swept, is the relationship."""
+    _one_spelling_each(params)
     count = count_combinations(params)
 
     def build(settings: list[str]) -> Pipeline:

@@ -35,8 +35,13 @@ def is_ros2(sensor: str | None) -> bool:
     return sensor is not None and sensor.startswith(SCHEME)
 
 
-def parse_range(message: AnyRange) -> float | NoEcho:
-    """The distance in cm, or NO_ECHO when the message says nothing is in range."""
+def parse_range(message: AnyRange) -> float | NoEcho | None:
+    """The distance in cm, NO_ECHO when the message says nothing is in range, or None
+    for a message that is no reading: limits that are not 0 <= min_range < max_range
+    (a range of -1 m inside limits of -10..4 m is no hand touching)."""
+    low, high = message.min_range, message.max_range
+    if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
+        return None
     value = message.range
     if not math.isfinite(value) or not message.min_range <= value <= message.max_range:
         return NO_ECHO
@@ -56,7 +61,10 @@ class RangeReader:
         for message in messages:
             self.stats.lines += 1
             value = parse_range(message)
-            if isinstance(value, NoEcho):
+            if value is None:
+                self.stats.bad += 1
+                self.stats.last_bad = f"Range limits {message.min_range:g}..{message.max_range:g} m"
+            elif isinstance(value, NoEcho):
                 self.stats.no_echo += 1
             else:
                 self.stats.readings += 1
