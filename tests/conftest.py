@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import os
@@ -57,7 +58,14 @@ def run_cli(
 def pipeline(
     relationship: str = "friend", dominance: str = "medium", overrides: list[str] | None = None
 ) -> Pipeline:
-    setup = load(str(DEFAULT_PROFILE), overrides or [])
+    """The default profile's pipeline (remembered: a Pipeline is frozen, and property
+    tests ask for the same few hundreds of times)."""
+    return _pipeline(relationship, dominance, tuple(overrides or ()))
+
+
+@functools.lru_cache(maxsize=256)
+def _pipeline(relationship: str, dominance: str, overrides: tuple[str, ...]) -> Pipeline:
+    setup = load(str(DEFAULT_PROFILE), list(overrides))
     return Pipeline.build(setup, RelationshipName(relationship), Dominance(dominance))
 
 

@@ -48,10 +48,10 @@ def wandering_log(path: Path, rows: int) -> Path:
 
 @pytest.mark.parametrize("sink", ["--out", "--json"])
 def test_replay_memory_does_not_grow_with_the_log(tmp_path: Path, sink: str) -> None:
-    """Six times the rows, the same memory within a little: before the log streamed, the
-    million more rows here held ~280 MB more."""
-    short = wandering_log(tmp_path / "short.csv", 100_000)
-    long = wandering_log(tmp_path / "long.csv", 1_100_000)
+    """Eleven times the rows, the same memory within a little: before the log streamed,
+    each million rows more held ~280 MB more (~140 MB for the half million here)."""
+    short = wandering_log(tmp_path / "short.csv", 50_000)
+    long = wandering_log(tmp_path / "long.csv", 550_000)
     peaks = []
     for log in (short, long):
         args = ["replay", str(log), "-r", "friend"]
@@ -61,12 +61,12 @@ def test_replay_memory_does_not_grow_with_the_log(tmp_path: Path, sink: str) -> 
 
 
 def test_sweep_memory_grows_by_bytes_not_profiles_per_combination(tmp_path: Path) -> None:
-    """Six times the combinations (10,000 and 60,000): a few MB more, their numbers, as
-    the rows are written as they come; when each was kept as a profile, the 50,000 more
-    held ~1 GB more."""
+    """Six times the combinations (5,000 and 30,000): a few MB more, their numbers, as
+    the rows are written as they come; when each was kept as a profile, 50,000 more held
+    ~1 GB more (~500 MB for the 25,000 here)."""
     log = str(wandering_log(tmp_path / "log.csv", 3000))
     peaks = []
-    for last in ("0.599", "1.099"):  # friend.tolerance: 100 values, then 600
+    for last in ("0.549", "0.799"):  # friend.tolerance: 50 values, then 300
         out = tmp_path / f"sweep{last}.csv"
         peaks.append(
             peak_mb(

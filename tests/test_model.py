@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -89,6 +90,11 @@ def test_no_dislike_outside_personal_space() -> None:
     assert momentary_dislike(700, p) == 0
 
 
+def _numbers(p: Params) -> list[object]:
+    """Every field but the avoidance's length, a bound method of its own motion copy."""
+    return [getattr(p, f.name) for f in dataclasses.fields(p) if f.name != "avoidance_frames"]
+
+
 @given(
     st.lists(st.one_of(st.none(), st.floats(min_value=-10, max_value=5000)), max_size=300),
     st.sampled_from(["stranger", "acquaintance", "friend", "partner"]),
@@ -97,7 +103,11 @@ def test_no_dislike_outside_personal_space() -> None:
 def test_s_never_exceeds_max_n_over_one_minus_c(
     readings: list[float | None], rel: str, c: float
 ) -> None:
-    p = params(rel, overrides=[f"decay={c}"])
+    # as --set decay=c gives it: no relationship of the default profile has its own decay
+    p = dataclasses.replace(params(rel), decay=c)
+    assert _numbers(dataclasses.replace(params(rel), decay=0.5)) == _numbers(
+        params(rel, overrides=["decay=0.5"])
+    )
     frames = run(p, readings)
     if frames:
         bound = max(f.n for f in frames) / (1 - c)
