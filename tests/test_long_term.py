@@ -11,7 +11,7 @@ import numpy as np
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from conftest import pipeline, run_cli
-from harness import finish, hand_at, rows, start_run
+from harness import finish, hand_at, rows, start_run, wait_rows
 
 ON = ["long_term.enabled=true"]
 NEAR_CM = 38.0  # a friend's s saturates at 0.69 there: 92 % of e_th (0.75), never past it
@@ -121,3 +121,26 @@ def test_person_needs_long_term_and_an_id_not_a_name(tmp_path: Path) -> None:
 
 def _first_avoid(logged: list[dict[str, str]]) -> int:
     return next(int(r["frame"]) for r in logged if r["event"] == "avoid")
+
+
+def test_one_run_per_person_and_no_forget_during_it(tmp_path: Path) -> None:
+    """A second run with a person already in a run, and `people forget` of them, are
+    refused naming the run (the last to end overwrote the other's strain, and the run
+    wrote back a forgotten record); the first run keeps its strain."""
+    sets = ["-r", "friend", "--set", ON[0], "--person", "P11"]
+    with VirtualArduino(hand_at(NEAR_CM), noise=False) as sensor:
+        log = tmp_path / "first.csv"
+        first = start_run(sensor.path, "none", log, *sets, "--duration", "6")
+        wait_rows(log, 10)
+        second = run_cli("run", "--sim", "--no-live", *sets, "--log", str(tmp_path / "2.csv"))
+        forgot = run_cli("people", "forget", "P11")
+        code, _out, err = finish(first)
+    assert code == 0, err
+    for refused in (second, forgot):
+        assert refused.returncode == 2, refused.stderr
+        assert f"P11 is in a run (PID {first.pid}, started " in refused.stderr
+    assert not (tmp_path / "2.csv").exists()
+    side = json.loads(log.with_suffix(".json").read_text())
+    shown = json.loads(run_cli("people", "show", "P11", "--json").stdout)
+    assert shown["runs"] == 1 and shown["strain_at_last_run"] == side["end_strain"] > 0
+    assert run_cli("people", "forget", "P11").returncode == 0  # the run over: it may

@@ -403,4 +403,6 @@ def test_a_stop_signal_on_the_way_back_to_neutral_is_still_a_stop(tmp_path: Path
         assert_arm_safe(arm)
     side = json.loads(log.with_suffix(".json").read_text())
     assert side["end_reason"] == "SIGINT" and side["exit_status"] == 130
-    assert len(rows(log)) == 30 and "run ended (SIGINT)" in out
+    # 3 s of deadlines: a frame each or, on a machine too busy to keep up, a skipped one
+    assert len(rows(log)) + side["timing"]["skipped_deadlines"] == 30
+    assert "run ended (SIGINT)" in out

@@ -81,7 +81,11 @@ def people_show(person_id: IdArg, as_json: JsonOpt = False) -> None:
 def people_forget(person_id: IdArg) -> None:
     """Remove what is kept of a person; their next run starts with no strain."""
     from avoidctl.config import people
+    from avoidctl.records.person_lock import person_lock
 
-    if not people.forget(people.check_id(person_id, "ID")):
-        raise usage_error(f"nobody with ID {person_id} is remembered (see `avoidctl people list`)")
+    with person_lock(people.check_id(person_id, "ID")):  # not while a run has them
+        if not people.forget(person_id):
+            raise usage_error(
+                f"nobody with ID {person_id} is remembered (see `avoidctl people list`)"
+            )
     print(f"forgot {person_id}")

@@ -4,13 +4,15 @@ of the log starts from it and computes the very frames the run did."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import contextlib
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
 
 from avoidctl.config import people
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.person_lock import person_lock
 
 
 @dataclass(frozen=True, slots=True)
@@ -19,6 +21,7 @@ class Memory:
     start_strain: float
     half_life_s: float
     seen_before: bool
+    lock: contextlib.ExitStack = field(compare=False)  # the person's, held for the run
 
     def as_record(self) -> dict[str, Any]:
         """The sidecar's ``person``: who, and the strain the run started from."""
@@ -35,6 +38,10 @@ class Memory:
 
     def keep(self, end_strain: float) -> None:
         people.save(self.person_id, end_strain, self.half_life_s, datetime.now(UTC))
+
+    def release(self) -> None:
+        """Let the next run (or a forget) have the person."""
+        self.lock.close()
 
 
 def recall(person_id: str | None, pipeline: Pipeline) -> Memory | None:
@@ -54,7 +61,13 @@ def recall(person_id: str | None, pipeline: Pipeline) -> Memory | None:
                 field="--person",
             )
         )
-    found = people.find(person_id)
+    lock = contextlib.ExitStack()
+    lock.enter_context(person_lock(person_id))  # a second run of the person: refused
+    try:
+        found = people.find(person_id)  # read under the lock: what the last run kept
+    except BaseException:
+        lock.close()
+        raise
     now = datetime.now(UTC)
     start = 0.0 if found is None else found.strain_at(now, long_term.half_life_s)
-    return Memory(person_id, start, long_term.half_life_s, found is not None)
+    return Memory(person_id, start, long_term.half_life_s, found is not None, lock)

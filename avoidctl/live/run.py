@@ -227,6 +227,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 memory.keep(summary.end_strain)
             except OSError as exc:
                 say(f"could not keep {memory.person_id}'s strain for the next run: {exc}")
+        if memory is not None:
+            memory.release()
     if record.rows:
         try:
             _print_end(summary, timing, reason, record.log)
