@@ -2,6 +2,7 @@
 the ROS 2 topics a run publishes with --ros2, for ros2 bag, Foxglove and PlotJuggler; or
 CSV, the frame log's own columns as read."""
 
+import sys
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
@@ -18,7 +19,12 @@ class Format(StrEnum):
 
 def export(
     log: Annotated[Path, typer.Argument(metavar="LOG", help="A frame log (CSV) of run or replay.")],
-    out: Annotated[Path, typer.Option("--out", "-o", metavar="FILE", help="The file to write.")],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out", "-o", metavar="FILE", help="The file to write; - for standard output."
+        ),
+    ],
     format_: Annotated[
         Format,
         choice_option(
@@ -53,9 +59,15 @@ def export(
 
     if format_ is Format.csv and ros2_distro is not None:
         raise usage_error("--ros2-distro is for --format mcap; a CSV has no ROS 2 layout")
+    from avoidctl.cli.options import output_option
+    from avoidctl.records.frame_log import names_a_stream
+
+    out = output_option(out) or out
     check_output_path(out, "--out", not_same_as=log)
     if format_ is Format.mcap:
         frames = write_mcap(log, out, distro_of(ros2_distro))
     else:
         frames = write_csv(log, out)
-    print(f"{out}: {frames} frames as {format_.value}")
+    # the file itself may be standard output (--out -): the count goes to standard error
+    said = sys.stderr if names_a_stream(out) else sys.stdout
+    print(f"{out}: {frames} frames as {format_.value}", file=said)

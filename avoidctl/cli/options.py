@@ -289,16 +289,23 @@ def _plain_metavar(option: TyperOption) -> str:
     return PLAIN_TYPES.get(taken, "TEXT")
 
 
-def console() -> Any:
-    """Rich's console; off a terminal without COLUMNS, as wide as a table needs (rich's
-    80 columns cut headers: "acquaintan...", and folded paths in two)."""
+def console(stderr: bool = False) -> Any:
+    """Rich's console (on standard error when standard output carries data); off a
+    terminal without COLUMNS, as wide as a table needs (rich's 80 columns cut headers:
+    "acquaintan...", and folded paths in two)."""
     import os
     import sys
 
     from rich.console import Console
 
-    wide = not sys.stdout.isatty() and not os.environ.get("COLUMNS")
-    return Console(width=1000 if wide else None)
+    stream = sys.stderr if stderr else sys.stdout
+    wide = not stream.isatty() and not os.environ.get("COLUMNS")
+    return Console(width=1000 if wide else None, stderr=stderr)
+
+
+def output_option(out: Path | None) -> Path | None:
+    """``--out -`` is standard output (/dev/stdout), as for most tools."""
+    return Path("/dev/stdout") if out is not None and str(out) == "-" else out
 
 
 def load_setup(profile: str, sets: list[str] | None) -> "Setup":

@@ -21,6 +21,7 @@ from avoidctl.cli.options import (
     console,
     load_setup,
     note_idle_audience,
+    output_option,
     profile_option,
     usage_error,
 )
@@ -63,7 +64,8 @@ def replay(
     dominance: DomOpt = None,
     set_: SetOpt = None,
     out: Annotated[
-        Path | None, typer.Option("--out", "-o", help="Write the frame CSV here.")
+        Path | None,
+        typer.Option("--out", "-o", help="Write the frame CSV here; - for standard output."),
     ] = None,
     plot: Annotated[
         Path | None,
@@ -124,13 +126,20 @@ def replay(
     """
     from avoidctl.errors import check_output_path
     from avoidctl.records.distance_log import read_distance_log
+    from avoidctl.records.frame_log import names_a_stream
 
     if plot is not None:
         from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
+    out = output_option(out)
     if out is not None:
         check_output_path(out, "--out", not_same_as=log)
+        if as_json and names_a_stream(out):
+            raise usage_error(
+                f"--out {out} writes the frames on standard output, where --json would go "
+                "too: give one"
+            )
     distance_log = read_distance_log(log)
     if compare is not None and compare_profiles is not None:
         raise usage_error("--compare and --compare-profiles do not go together: give one")
@@ -191,13 +200,15 @@ def replay(
         return
     from avoidctl.cli.display import print_summary
 
-    print_summary(console(), pipeline, summary, log, out)
+    # with the frames on standard output (--out -), the summary goes to standard error
+    said = console(stderr=out is not None and names_a_stream(out))
+    print_summary(said, pipeline, summary, log, out)
     if settings.switches:
         frames_at = ", ".join(str(frame) for frame, _ in settings.switches)
         plural = "s" if len(settings.switches) > 1 else ""
-        console().print(f"the profile reloaded after frame{plural} {frames_at}, as in the run")
+        said.print(f"the profile reloaded after frame{plural} {frames_at}, as in the run")
     if plot is not None:
-        console().print(f"figure written to {plot}")
+        said.print(f"figure written to {plot}")
 
 
 def _warn(message: str) -> None:

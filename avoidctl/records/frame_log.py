@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from operator import itemgetter
@@ -170,8 +171,21 @@ def partial_path(path: Path) -> Path:
 
 def writing_path(path: Path) -> Path:
     """Where output for ``path`` is written until it is whole: NAME.partial, or the path
-    itself when it is not a file (/dev/stdout, a pipe), which cannot be renamed onto."""
-    return path if path.exists() and not path.is_file() else partial_path(path)
+    itself when it is no file of its own to rename onto: a device or a pipe, or a name of
+    a stream (/dev/stdout, /proc/self/fd/1) even when the stream goes to a file (renaming
+    onto /dev/stdout replaced it with a file)."""
+    if path.exists() and (not path.is_file() or names_a_stream(path)):
+        return path
+    return partial_path(path)
+
+
+def names_a_stream(path: Path) -> bool:
+    """/dev/... and /proc/... name devices and the process's streams, never a file the
+    user keeps, whatever the stream is redirected to."""
+    where = str(path.absolute())
+    return where.startswith(("/dev/", "/proc/")) or (
+        path.is_symlink() and os.readlink(path).startswith("/proc/")
+    )
 
 
 class FrameWriter:
