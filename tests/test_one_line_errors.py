@@ -134,3 +134,27 @@ def test_one_key_swept_under_two_spellings_is_refused() -> None:
     twice = ["--param", "friend.tolerance=0.5,0.7", "--param", "relationships.friend.tolerance=0.9"]
     result = run_cli("sweep", LOG, "-r", "friend", *twice)
     _one_line(result, "'friend.tolerance' and 'relationships.friend.tolerance' are one key")
+
+
+@pytest.mark.parametrize(
+    ("header", "words"),
+    [
+        ("distance_cm," + "x" * 70_000, "the header line is over 65,536 characters"),
+        (
+            ",".join(f"c{i}" for i in range(5000)) + ",distance_cm",
+            "the header names 5,001 columns; at most 4,096",
+        ),
+    ],
+    ids=["long", "wide"],
+)
+def test_a_header_too_long_or_too_wide_is_refused_before_it_is_read(
+    tmp_path: Path, header: str, words: str
+) -> None:
+    table = tmp_path / "big.csv"
+    table.write_text(header + "\n1,2\n")
+    for command in (
+        ["replay", str(table)],
+        ["fit", str(table), "--params", "tolerance"],
+        ["calibrate", "sensor", "--from-csv", str(table), "--out", str(tmp_path / "cal.json")],
+    ):
+        _one_line(run_cli(*command, cwd=tmp_path), f"big.csv:1: {words}")

@@ -13,6 +13,9 @@ from typing import TextIO
 from avoidctl.config.input_files import Kind, check_input
 from avoidctl.errors import InputError, Problem
 
+MAX_HEADER_CHARS = 1 << 16  # a header line: a few hundred columns of long names
+MAX_COLUMNS = 4096
+
 
 @contextlib.contextmanager
 def opened(path: Path, kind: Kind = "table") -> Iterator[TextIO]:
@@ -29,6 +32,7 @@ def opened(path: Path, kind: Kind = "table") -> Iterator[TextIO]:
         raise InputError(Problem(f"cannot read: {exc.strerror}", source=source)) from None
     with handle:
         try:
+            _check_header(handle, source)
             yield handle
         except UnicodeDecodeError:
             raise InputError(
@@ -36,6 +40,31 @@ def opened(path: Path, kind: Kind = "table") -> Iterator[TextIO]:
             ) from None
         except csv.Error as exc:
             raise InputError(Problem(f"broken CSV: {exc}", source=source)) from None
+
+
+def _check_header(handle: TextIO, source: str) -> None:
+    """A header line of at most MAX_HEADER_CHARS and MAX_COLUMNS names, read before the
+    csv module holds it whole (a 40 MB header of 20M columns took 1.6 GB); the handle is
+    back at the start after."""
+    first = handle.readline(MAX_HEADER_CHARS + 1)
+    handle.seek(0)
+    if len(first) > MAX_HEADER_CHARS and not first.endswith("\n"):
+        raise InputError(
+            Problem(
+                f"the header line is over {MAX_HEADER_CHARS:,} characters: not a CSV "
+                "avoidctl reads",
+                source=source,
+                line=1,
+            )
+        )
+    if first.count(",") >= MAX_COLUMNS:
+        raise InputError(
+            Problem(
+                f"the header names {first.count(',') + 1:,} columns; at most {MAX_COLUMNS:,}",
+                source=source,
+                line=1,
+            )
+        )
 
 
 def check_width(
