@@ -180,7 +180,7 @@ def test_an_implausible_calibration_is_refused_by_run_unless_forced(
     with VirtualArduino(hand_at(30.0)) as sensor:
         code, _out, err = finish(_start(sensor, arm, log, "--calibration", odd))
         assert code == 2, err
-        assert "scale: 1000 is outside 0.8..1.25" in err and "offset_cm: +5e+03 cm" in err
+        assert "scale: 1000 is outside 0.8..1.25" in err and "offset_cm: +5000 cm" in err
         assert "--force-calibration" in err and arm.commands() == [] and not log.exists()
         proc = _start(
             sensor, arm, log, "--calibration", odd, "--force-calibration", "--duration", "1"
@@ -287,3 +287,9 @@ def test_a_ros2_publisher_that_stops_is_stale_then_lost(
     assert [e["event"] for e in events] == ["sensor stale", "sensor lost"]
     assert events[-1]["why"] == "1 publisher(s) of it, silent"
     assert_arm_safe(arm)
+
+
+def test_one_port_for_sensor_and_arm_is_refused(tmp_path: Path) -> None:
+    with VirtualArduino(hand_at(30.0)) as sensor:
+        code, _out, err = finish(start_run(sensor.path, sensor.path, tmp_path / "run.csv"))
+    assert code == 2 and "--sensor and --arm are the same port" in err

@@ -67,11 +67,12 @@ def doctor(
     else:
         from rich.table import Table
 
-        table = Table("check", "result", "what to do", show_lines=False)
+        table = Table("", "check", "result", "what to do", show_lines=True)
         for f in report.findings:
             mark = "[green]ok[/]" if f.ok else "[bold red]FAIL[/]"
-            table.add_row(f.check, f"{mark} {f.result}", f.fix)
+            fix = f.fix if not f.ok or not f.fix else f"[dim](optional) {f.fix}[/]"
+            table.add_row(mark, f.check, f.result, fix)
         console().print(table)
-        failed = sum(not f.ok for f in report.findings)
-        console().print("all checks passed" if not failed else f"{failed} check(s) failed")
+        failed = [f.check for f in report.findings if not f.ok]
+        console().print("all checks passed" if not failed else f"failed: {', '.join(failed)}")
     raise typer.Exit(0 if report.ok else 1)

@@ -43,7 +43,7 @@ def sim_arduino(
         str | None,
         typer.Option(
             metavar="silent-after:S|garbage|count:N",
-            help="Fail as a real one does: nothing after S seconds (a crashed sketch, a "
+            help="Fail as a real one does: nothing S seconds after it starts (a crashed sketch, a "
             "loose wire), bytes that are no reading (a wrong baud), or N values a line (a "
             "sketch for another number of sensors).",
         ),

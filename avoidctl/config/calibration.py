@@ -146,7 +146,7 @@ def implausible(calibration: Calibration, source: str | None = None) -> list[Pro
     if not abs(calibration.offset_cm) <= MAX_OFFSET_CM:
         found.append(
             Problem(
-                f"{calibration.offset_cm:+.3g} cm is more than {MAX_OFFSET_CM:g} cm from 0 "
+                f"{calibration.offset_cm:+.6g} cm is more than {MAX_OFFSET_CM:g} cm from 0 "
                 "(were the distances measured from the sensor's front?)",
                 source=source,
                 field="offset_cm",

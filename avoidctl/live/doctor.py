@@ -69,7 +69,7 @@ def examine(pipeline: Pipeline, options: RunOptions) -> Report:
         try:
             sensor_port, serial_number, arm_port = ports(pipeline, options, sims)
         except InputError as exc:  # no Arduino found on USB
-            findings.append(Finding("sensor", False, str(exc.problems[0].message)))
+            findings.append(_split("sensor", str(exc.problems[0].message)))
             sensor_port, serial_number, arm_port = None, None, options.arm
         if sensor_port is not None:
             findings += sensor_checks(pipeline, options, sensor_port, serial_number)
@@ -94,10 +94,12 @@ def usb_boards(required: bool) -> Finding:
         kind = BOARDS.get((port.vid, port.pid)) or BOARDS.get((port.vid, None))
         if kind is not None:
             found.append(f"{port.device}: {kind}")
+    if not found and not required:
+        return Finding("USB boards", True, "none on USB (the ports given are used)")
     if not found:
         return Finding(
             "USB boards",
-            not required,
+            False,
             "no Arduino or M5 on USB",
             "plug them in (a data cable, not a charging one); on the 280 Pi the arm is "
             "/dev/ttyAMA0, not USB",
@@ -167,8 +169,10 @@ def arm_checks(port: str, baud: int) -> list[Finding]:
     try:
         arm.open()
         return arm.health(powered=False)
-    except (InputError, ArmLost) as exc:
-        return [Finding("arm", False, str(exc))]
+    except InputError as exc:
+        return [_split("arm", exc.problems[0].message)]
+    except ArmLost as exc:
+        return [_split("arm", str(exc))]
     finally:
         with contextlib.suppress(Exception):
             arm.close()
@@ -192,3 +196,9 @@ def _installed(module: str) -> bool:
         return importlib.util.find_spec(module) is not None
     except ValueError:
         return False
+
+
+def _split(check: str, message: str) -> Finding:
+    """A failure from an error message of the form "what is wrong; what to do"."""
+    result, _, fix = message.partition("; ")
+    return Finding(check, False, result, fix)

@@ -5,6 +5,7 @@ calibration."""
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -97,6 +98,14 @@ def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str
     from avoidctl.config.calibration import serial_number_of
 
     port, serial_number = (options.sensor, None) if options.sensor else detect_port()
+    if options.arm != "none" and os.path.realpath(port) == os.path.realpath(options.arm):
+        raise InputError(
+            Problem(
+                f"--sensor and --arm are the same port ({port}): the Arduino and the arm "
+                "each have their own (avoidctl doctor lists them)",
+                field="--arm",
+            )
+        )
     return port, serial_number or serial_number_of(port), options.arm
 
 
