@@ -406,3 +406,14 @@ def test_a_stop_signal_on_the_way_back_to_neutral_is_still_a_stop(tmp_path: Path
     # 3 s of deadlines: a frame each or, on a machine too busy to keep up, a skipped one
     assert len(rows(log)) + side["timing"]["skipped_deadlines"] == 30
     assert "run ended (SIGINT)" in out
+
+
+def test_the_briefing_says_when_nothing_moves(tmp_path: Path) -> None:
+    """--arm none: the briefing's last line says nothing moves, not that the arm returns
+    to neutral."""
+    with VirtualArduino(hand_at(30.0)) as sensor:
+        code, out, err = finish(
+            start_run(sensor.path, "none", tmp_path / "run.csv", "--duration", "1")
+        )
+    assert code == 0, err
+    assert "No arm (--arm none): nothing moves" in out and "The arm returns" not in out

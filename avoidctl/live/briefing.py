@@ -55,10 +55,15 @@ def _sensor(calibration: Mapping[str, Any] | None) -> str:
 
 
 def briefing(
-    pipeline: Pipeline, calibration: Mapping[str, Any] | None = None, *, about_sensor: bool = True
+    pipeline: Pipeline,
+    calibration: Mapping[str, Any] | None = None,
+    *,
+    about_sensor: bool = True,
+    arm: bool = True,
 ) -> list[str]:
     """The briefing; ``calibration`` is the run's ({path, scale, offset_cm}, as its sidecar
-    records it, or None), named in the second line unless not ``about_sensor``."""
+    records it, or None), named in the second line unless not ``about_sensor``; without an
+    ``arm`` (--arm none) the last line says that nothing moves."""
     p = pipeline.params
     profile = pipeline.setup.loaded.profile
     lines = [
@@ -95,5 +100,7 @@ def briefing(
         )
     lines.append(
         "To stop: Ctrl-C. The arm returns slowly to its neutral pose and stays powered and held."
+        if arm
+        else "To stop: Ctrl-C. No arm (--arm none): nothing moves, its targets are only logged."
     )
     return lines

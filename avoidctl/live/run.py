@@ -107,7 +107,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             realtime, note = raise_priority()
             if note is not None:
                 say(note)
-        lines = briefing(pipeline, calibration)
+        lines = briefing(pipeline, calibration, arm=arm_port != "none")
         lines += [] if memory is None else [memory.describe()]
         print("\n".join(lines), flush=True)
         record.write_sidecar(
