@@ -133,8 +133,11 @@ def test_a_full_disk_mid_run_stops_at_neutral_with_whole_rows(
 @pytest.mark.parametrize("rows_in_log", [90, 200_000])
 def test_replay_into_a_closed_pipe_stops_quietly(tmp_path: Path, rows_in_log: int) -> None:
     """`avoidctl replay LOG --out /dev/stdout | head -1`: the reader goes away; replay
-    stops without a word (no error, no traceback), as other tools in a pipe do, whether
-    the frames are written here or, for a long log, by the background writer."""
+    stops without a word (no error, no traceback, no summary), exit 1, as other tools in
+    a pipe do, whether the frames are written here or, for a long log, by the background
+    writer (whose closed pipe was lost: only the summary, then on standard output, met
+    it). A short log may be written whole before the reader goes: then it ends as
+    usual, its summary on standard error."""
     log = tmp_path / "log.csv"
     log.write_text("distance_cm\n" + "30.5\n" * rows_in_log, encoding="utf-8")
     proc = subprocess.Popen(
@@ -147,8 +150,11 @@ def test_replay_into_a_closed_pipe_stops_quietly(tmp_path: Path, rows_in_log: in
     assert proc.stdout.readline().startswith(b"frame,time_s,")
     proc.stdout.close()
     err = proc.stderr.read().decode()
-    assert proc.wait(timeout=60) == 1
-    assert err == ""
+    code = proc.wait(timeout=60)
+    if rows_in_log > 1000 or code != 0:
+        assert (code, err) == (1, "")
+    else:
+        assert "frames written to /dev/stdout" in err and "rror" not in err
 
 
 def test_under_nohup_a_hang_up_is_ignored(tmp_path: Path, arm: VirtualMyCobot) -> None:

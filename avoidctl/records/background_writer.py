@@ -64,7 +64,7 @@ class BackgroundFrameWriter:
             raise
         self._blocks.close()
         self._outcome.close()
-        if problem is CLOSED_PIPE:
+        if problem == CLOSED_PIPE:  # sent across the pipe: equal, not the same object
             raise BrokenPipeError(errno.EPIPE, "the frame log's reader is gone")
         if isinstance(problem, Problem):
             raise InputError(problem)
