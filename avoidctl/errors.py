@@ -69,17 +69,29 @@ class InputError(Exception):
         super().__init__("\n".join(str(p) for p in self.problems))
 
 
-def require_extra(module: str, extra: str, needed_for: str) -> None:
-    """The user's error, in one line naming the extra to install, when an optional
-    package a command needs is not there (exit 2, never a ModuleNotFoundError)."""
+# The optional extras: the modules each installs and what needs them (require_extra's
+# refusal and avoidctl doctor's list both read it).
+EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
+    "ros2": (("cyclonedds",), "run --sensor ros2:/TOPIC, --ros2"),
+    "fit": (("scipy",), "avoidctl fit"),
+    "plot": (("matplotlib",), "--plot"),
+    "study": (("pyarrow",), "study export --frames"),
+    "mcap": (("mcap", "mcap_ros2"), "export --format mcap"),
+}
+
+
+def require_extra(extra: str, needed_for: str) -> None:
+    """The user's error, in one line naming the extra to install, when a package of an
+    optional extra a command needs is not there (exit 2, never a ModuleNotFoundError)."""
     import importlib
 
-    try:
-        importlib.import_module(module)
-    except ImportError:
-        raise InputError(
-            f"{needed_for} needs the {module} package: pip install 'avoidctl[{extra}]'"
-        ) from None
+    for module in EXTRAS[extra][0]:
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            raise InputError(
+                f"{needed_for} needs the {module} package: pip install 'avoidctl[{extra}]'"
+            ) from None
 
 
 def drop_stdout() -> None:

@@ -15,7 +15,7 @@ import pytest
 from test_arm_health import HEALTH_CASES, HEALTH_IDS
 
 from avoidctl.devices import atom
-from avoidctl.devices.virtual.arduino import VirtualArduino
+from avoidctl.devices.virtual.arduino import VirtualArduino, apply_fault
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from conftest import DEFAULT_PROFILE, run_cli
 from harness import NEUTRAL, hand_at
@@ -58,7 +58,7 @@ def test_doctor_sim_passes_every_check(tmp_path: Path) -> None:
 )
 def test_doctor_names_each_sensor_fault(tmp_path: Path, fault: str, words: str) -> None:
     with VirtualArduino(hand_at(30.0)) as sensor:
-        sensor.fault(fault)
+        apply_fault(sensor, fault)
         code, report = doctor(
             "--sensor", sensor.path, "--arm", "none", "-p", _quick_profile(tmp_path)
         )

@@ -15,7 +15,7 @@ import pytest
 
 from avoidctl.config.sensors import SensorTimeouts
 from avoidctl.devices.sensor import LineStats, line_check
-from avoidctl.devices.virtual.arduino import VirtualArduino
+from avoidctl.devices.virtual.arduino import VirtualArduino, apply_fault
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.live.sensor_watch import SilenceWatch
 from conftest import EXAMPLES, run_cli
@@ -90,7 +90,7 @@ def test_a_sensor_the_profile_cannot_read_stops_the_run_before_the_arm_moves(
 ) -> None:
     log = tmp_path / "run.csv"
     with VirtualArduino(hand_at(30.0)) as sensor:
-        sensor.fault(fault)
+        apply_fault(sensor, fault)
         got, _out, err = finish(_start(sensor, arm, log, "--duration", "5", *args))
     assert got == code, err
     for word in words:
@@ -128,7 +128,7 @@ def test_a_sensor_that_goes_quiet_mid_run_is_stale_then_lost(
         proc = _start(sensor, arm, log, "--duration", "30", "--set", "sensor.lost_after_s=2.5")
         wait_rows(log, 20)
         if quiet == "silent":
-            sensor.fault("silent-after:0")
+            apply_fault(sensor, "silent-after:0")
         else:
             sensor.garbage = True
         code, out, err = finish(proc)

@@ -6,26 +6,25 @@ from typing import Annotated
 
 import typer
 
-from avoidctl.cli.options import ProfileOpt, build_pipeline, console, load_setup
+from avoidctl.cli.options import (
+    ProfileOpt,
+    RunArmBaudOpt,
+    RunArmOpt,
+    RunSensorOpt,
+    SensorBaudOpt,
+    build_pipeline,
+    console,
+    load_setup,
+)
 from avoidctl.step.names import PI_ARM_PORT
 
 
 def doctor(
     profile: ProfileOpt = "default",
-    sensor: Annotated[
-        str | None,
-        typer.Option(
-            "--sensor",
-            metavar="PORT",
-            help="Arduino port, or ros2:/TOPIC; default: the Arduino found by USB.",
-        ),
-    ] = None,
-    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
-    arm: Annotated[
-        str | None,
-        typer.Option(help="myCobot 280 port, or 'none'; default /dev/ttyAMA0 (the 280 Pi's)."),
-    ] = None,
-    arm_baud: Annotated[int, typer.Option(help="Arm baud rate.")] = 1_000_000,
+    sensor: RunSensorOpt = None,
+    sensor_baud: SensorBaudOpt = 115200,
+    arm: RunArmOpt = None,
+    arm_baud: RunArmBaudOpt = 1_000_000,
     calibration: Annotated[
         str | None,
         typer.Option(help="Calibration file to check; default: the one saved for the sensor."),

@@ -168,7 +168,7 @@ def fit(
     said (unless --unmarked no-avoid)."""
     from avoidctl.errors import require_extra
 
-    require_extra("scipy", "fit", "avoidctl fit")  # before any file is read
+    require_extra("fit", "avoidctl fit")  # before any file is read
     from avoidctl.analysis.fit.pooling import fit_participants, participants_of
     from avoidctl.analysis.fit.search import as_json as fit_json
     from avoidctl.analysis.fit.search import fit_group

@@ -225,6 +225,25 @@ SensorOpt = Annotated[
     ),
 ]
 ArmPortOpt = Annotated[str, typer.Option("--arm", metavar="PORT", help="myCobot 280 port.")]
+# The ports of a run, as `run` and `doctor` take them (doctor checks what run would use).
+RunSensorOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--sensor",
+        metavar="PORT",
+        help="Arduino port (device path or pyserial URL), or ros2:/TOPIC for distances "
+        "from a ROS 2 sensor_msgs/Range topic; default: the Arduino found by USB.",
+    ),
+]
+SensorBaudOpt = Annotated[int, typer.Option(help="Sensor baud rate.")]
+RunArmOpt = Annotated[
+    str | None,
+    typer.Option(
+        help="myCobot 280 port, or 'none' to run without an arm; default /dev/ttyAMA0 "
+        "(the myCobot 280 Pi's own)."
+    ),
+]
+RunArmBaudOpt = Annotated[int, typer.Option(help="Arm baud rate (1000000 on the myCobot 280 Pi).")]
 YesOpt = Annotated[
     bool, typer.Option("--yes", help="Do not ask before releasing the servos (scripts).")
 ]

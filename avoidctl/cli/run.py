@@ -10,7 +10,11 @@ from avoidctl.cli.options import (
     DomOpt,
     ProfileOpt,
     RelOpt,
+    RunArmBaudOpt,
+    RunArmOpt,
     RunAudienceOpt,
+    RunSensorOpt,
+    SensorBaudOpt,
     SetOpt,
     build_pipeline,
     load_setup,
@@ -26,26 +30,10 @@ def run(
     relationship: RelOpt = None,
     dominance: DomOpt = None,
     set_: SetOpt = None,
-    sensor: Annotated[
-        str | None,
-        typer.Option(
-            "--sensor",
-            metavar="PORT",
-            help="Arduino port (device path or pyserial URL), or ros2:/TOPIC for distances "
-            "from a ROS 2 sensor_msgs/Range topic; default: the Arduino found by USB.",
-        ),
-    ] = None,
-    sensor_baud: Annotated[int, typer.Option(help="Sensor baud rate.")] = 115200,
-    arm: Annotated[
-        str | None,
-        typer.Option(
-            help="myCobot 280 port, or 'none' to run without an arm; default /dev/ttyAMA0 "
-            "(the myCobot 280 Pi's own)."
-        ),
-    ] = None,
-    arm_baud: Annotated[
-        int, typer.Option(help="Arm baud rate (1000000 on the myCobot 280 Pi).")
-    ] = 1_000_000,
+    sensor: RunSensorOpt = None,
+    sensor_baud: SensorBaudOpt = 115200,
+    arm: RunArmOpt = None,
+    arm_baud: RunArmBaudOpt = 1_000_000,
     duration: Annotated[
         float | None,
         typer.Option(

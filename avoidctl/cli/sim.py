@@ -53,17 +53,13 @@ def sim_arduino(
     ] = None,
 ) -> None:
     """Serve a virtual Arduino + HC-SR04 on a pseudo-terminal until stopped (Ctrl-C)."""
-    from avoidctl.cli.options import usage_error
-    from avoidctl.devices.virtual.arduino import VirtualArduino
+    from avoidctl.devices.virtual.arduino import VirtualArduino, apply_fault
     from avoidctl.devices.virtual.scenes import load_scene
 
     scene = load_scene(scenario, sensors)
     device = VirtualArduino(scene, sensors=sensors, noise=noise, link=link)
     if fault is not None:
-        try:
-            device.fault(fault)
-        except ValueError as exc:
-            raise usage_error(f"--fault: {exc}") from None
+        apply_fault(device, fault)
     device.start()
     _serve(device, f"virtual Arduino on {device.path}  (avoidctl run --sensor {device.path} ...)")
 

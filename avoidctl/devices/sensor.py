@@ -169,18 +169,21 @@ class LineReader:
         (of one sensor: with several, ``feed_lines``)."""
         return [line[0] for line in self.feed_lines(data)]
 
-    def feed_lines(self, data: bytes) -> list[tuple[float | NoEcho, ...]]:
-        """Parse every complete line in ``data``: each line's values, one per sensor."""
+    def texts(self, data: bytes) -> list[str]:
+        """The complete lines ``data`` ends (with what came before it), as text, empty
+        ones left out; a line that never ends is garbage, taken as a line at MAX_LINE."""
         self._buffer += data
-        values: list[tuple[float | NoEcho, ...]] = []
         *lines, self._buffer = self._buffer.split(b"\n")
-        if len(self._buffer) > MAX_LINE:  # a line that never ends is garbage
+        if len(self._buffer) > MAX_LINE:
             lines.append(self._buffer)
             self._buffer = b""
-        for raw in lines:
-            text = raw.decode("ascii", errors="replace").strip("\r\x00 ")
-            if not text:
-                continue
+        decoded = (raw.decode("ascii", errors="replace").strip("\r\x00 ") for raw in lines)
+        return [text for text in decoded if text]
+
+    def feed_lines(self, data: bytes) -> list[tuple[float | NoEcho, ...]]:
+        """Parse every complete line in ``data``: each line's values, one per sensor."""
+        values: list[tuple[float | NoEcho, ...]] = []
+        for text in self.texts(data):
             self.stats.lines += 1
             line = parse_values(text)
             if line is None or len(line) != self.sensors:
@@ -270,16 +273,13 @@ class Sensor:
         """The first lines the sensor sends (up to ``wait_s``; an Arduino restarts when
         its port opens), checked by ``line_check``; they are not readings of the run."""
         started = time.monotonic()
-        buffer, lines = b"", list[str]()
+        lines: list[str] = []
         while len(lines) <= FIRST_LINES and time.monotonic() - started < wait_s:
             data = self._bytes()
             if not data:
                 time.sleep(0.02)
                 continue
-            *done, buffer = (buffer + data).split(b"\n")
-            buffer = buffer[-MAX_LINE:]
-            texts = (raw.decode("ascii", errors="replace").strip("\r\x00 ") for raw in done)
-            lines += [text for text in texts if text]
+            lines += self.reader.texts(data)  # split, not counted: no reading of the run
         self.reader = LineReader(self.reader.stats, self.reader.sensors)
         self.first_heard = len(lines)
         return line_check(lines, self.reader.sensors, self.port, time.monotonic() - started)

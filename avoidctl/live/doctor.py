@@ -20,7 +20,7 @@ from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.health import Finding
 from avoidctl.devices.sensor import Sensor
-from avoidctl.errors import InputError
+from avoidctl.errors import EXTRAS, InputError
 from avoidctl.live.setup import RunOptions, calibrated, open_sensor, ports
 from avoidctl.step.rate import FPS
 
@@ -33,14 +33,6 @@ BOARDS = {
     (0x1A86, 0x55D4): "a CH9102 (a newer M5 board)",
 }
 RATE_WINDOW_S = 1.5
-# optional extras: (extra, the modules it installs, what needs it)
-EXTRAS = (
-    ("ros2", ("cyclonedds",), "run --sensor ros2:/TOPIC, --ros2"),
-    ("fit", ("scipy",), "avoidctl fit"),
-    ("plot", ("matplotlib",), "--plot"),
-    ("study", ("pyarrow",), "study export --frames"),
-    ("mcap", ("mcap", "mcap_ros2"), "export --format mcap"),
-)
 
 
 @dataclass
@@ -68,8 +60,8 @@ def examine(pipeline: Pipeline, options: RunOptions) -> Report:
     try:
         try:
             sensor_port, serial_number, arm_port = ports(pipeline, options, sims)
-        except InputError as exc:  # no Arduino found on USB
-            findings.append(_split("sensor", str(exc.problems[0].message)))
+        except InputError as exc:  # none found on USB, or one port given for both
+            findings.append(_split("sensor", exc.problems[0].message))
             sensor_port, serial_number, arm_port = None, None, options.arm
         if sensor_port is not None:
             findings += sensor_checks(pipeline, options, sensor_port, serial_number)
@@ -116,9 +108,7 @@ def sensor_checks(
     try:
         sensor = open_sensor(options, port, serial_number, fusion)
     except InputError as exc:
-        return [
-            Finding("sensor", False, str(exc), "give --sensor PORT (avoidctl doctor lists them)")
-        ]
+        return [_split("sensor", exc.problems[0].message)]
     try:
         first = sensor.first_contact(pipeline.setup.loaded.profile.sensor.lost_after_s)
         findings = [first]
@@ -181,7 +171,7 @@ def arm_checks(port: str, baud: int) -> list[Finding]:
 def extras() -> list[Finding]:
     """Which optional extras are installed (missing is no fault: a feature not there)."""
     out = []
-    for extra, modules, needs in EXTRAS:
+    for extra, (modules, needs) in EXTRAS.items():
         missing = [m for m in modules if not _installed(m)]
         result = f"{'not installed' if missing else 'installed'} ({needs})"
         fix = f"pip install 'avoidctl[{extra}]'" if missing else ""

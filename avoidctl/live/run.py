@@ -320,7 +320,7 @@ def _loop(
                 record.write_sidecar(sensor_events=silence.events)
                 if change == "lost":
                     say(silence.said(change, sensor.port))
-                    return EXIT_SENSOR_LOST, f"sensor lost: {silence.said(change, None)}"
+                    return EXIT_SENSOR_LOST, silence.lost_reason()
                 view.message(silence.said(change, sensor.port))
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())

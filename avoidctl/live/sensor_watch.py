@@ -50,19 +50,21 @@ class SilenceWatch:
             return "stale"
         return None
 
-    def said(self, change: Change, port: str | None) -> str:
-        """The newest change in words: for the view, or (lost) to end the run with."""
+    def said(self, change: Change, port: str) -> str:
+        """The newest change in words: for the view, or (lost) for standard error."""
         event = self.events[-1]
         quiet, why = event["quiet_s"], event.get("why", "")
         if change == "fresh":
             return f"sensor fresh again after {quiet:g} s"
         if change == "stale":
             return f"sensor stale: no reading for {quiet:g} s ({why})"
-        if port is None:
-            return f"no reading for {quiet:g} s"
         return (
             f"the sensor on {port} sent no reading for {quiet:g} s ({why}); the arm goes to neutral"
         )
+
+    def lost_reason(self) -> str:
+        """Why the run ended, for its sidecar, once the sensor is lost."""
+        return f"sensor lost: no reading for {self.events[-1]['quiet_s']:g} s"
 
     def panel(self, time_s: float) -> str:
         """The live view's word on it: empty while the sensor is fresh."""

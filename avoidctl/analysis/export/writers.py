@@ -42,7 +42,7 @@ def _output(out: Path) -> Iterator[BinaryIO]:
 
 def write_mcap(log: Path, out: Path, distro: Distro) -> int:
     """The log as an MCAP file at ``out``, in ``distro``'s layouts; the number of frames."""
-    require_extra("mcap_ros2", "mcap", "MCAP")
+    require_extra("mcap", "MCAP")
     from mcap_ros2.writer import Writer
 
     clock = log_clock(log)

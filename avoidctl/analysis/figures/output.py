@@ -13,7 +13,7 @@ FORMATS = (".png", ".svg", ".gif", ".pdf")
 
 
 def pyplot() -> Any:
-    require_extra("matplotlib", "plot", "a figure")
+    require_extra("plot", "a figure")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -202,7 +202,7 @@ def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) ->
     """Every logged frame of every attempt in one long parquet table, keyed by participant,
     position, condition and attempt (pyarrow, from the ``study`` extra). A torn row is
     not a frame: the whole rows of its log are (the table's ``problem`` says which)."""
-    require_extra("pyarrow", "study", "--frames")
+    require_extra("study", "--frames")
     import pyarrow as pa
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq

@@ -68,7 +68,7 @@ def dds_topic(name: str) -> str:
 
 def require_cyclonedds() -> None:
     """The user's error, saying what to install, when the ``ros2`` extra is not there."""
-    require_extra("cyclonedds", "ros2", "ROS 2")
+    require_extra("ros2", "ROS 2")
 
 
 @functools.cache

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from avoidctl.devices.virtual.pty import PtyDevice
+from avoidctl.errors import InputError, Problem
 from avoidctl.step.rate import FPS
 
 PING_PERIOD_S = 0.06
@@ -74,23 +75,6 @@ class VirtualArduino(PtyDevice):
         self.rewind()
 
     # faults, for tests
-    def fault(self, spec: str) -> None:
-        """One of FAULTS, from now on; ValueError for anything else."""
-        name, _, value = spec.partition(":")
-        try:
-            if name == "silent-after" and float(value) >= 0:
-                self.silent_after_s = float(value)
-                return
-            if name == "count" and 1 <= int(value) <= 9:
-                self.values = int(value)
-                return
-        except ValueError:
-            pass
-        if spec == "garbage":
-            self.garbage = True
-            return
-        raise ValueError(f"{spec!r} is not a fault; one of {FAULTS}")
-
     def stall(self, seconds: float) -> None:
         self.stalled_until = time.monotonic() + seconds
 
@@ -169,3 +153,22 @@ class VirtualArduino(PtyDevice):
                     next_ping = now + self.period_s
             if not self.pty.is_open:
                 time.sleep(0.01)
+
+
+def apply_fault(device: VirtualArduino, spec: str) -> None:
+    """Make ``device`` fail as ``--fault SPEC`` says (one of FAULTS), from now on; a spec
+    it does not know is the user's input to fix (as the virtual myCobot's)."""
+    name, _, value = spec.partition(":")
+    try:
+        if name == "silent-after" and float(value) >= 0:
+            device.silent_after_s = float(value)
+            return
+        if name == "count" and 1 <= int(value) <= 9:
+            device.values = int(value)
+            return
+    except ValueError:
+        pass
+    if spec == "garbage":
+        device.garbage = True
+        return
+    raise InputError(Problem(f"{spec!r} is not a fault; one of {FAULTS}", field="--fault"))
