@@ -136,3 +136,15 @@ def test_a_missing_extra_is_named_not_failed(tmp_path: Path) -> None:
     fit = next(c for c in json.loads(done.stdout)["checks"] if c["check"] == "extra fit")
     assert fit["ok"] and fit["result"].startswith("not installed")
     assert fit["fix"] == "pip install 'avoidctl[fit]'"
+
+
+def test_doctor_holds_the_arm_to_the_profiles_temperature_limit(tmp_path: Path) -> None:
+    """As a run would: a profile allowing 35 degC fails the virtual arm's 31-37 degC."""
+    profile = tmp_path / "cool.yaml"
+    text = DEFAULT_PROFILE.read_text().replace("max_servo_temp_c: 65 ", "max_servo_temp_c: 35 ")
+    profile.write_text(text.replace("name: default", "name: cool"))
+    with VirtualArduino(hand_at(30.0)) as sensor, VirtualMyCobot(angles=NEUTRAL) as arm:
+        code, report = doctor("--sensor", sensor.path, "--arm", arm.path, "-p", str(profile))
+    bad = failed(report)
+    assert code == 1 and [c["check"] for c in bad] == ["temperature"]
+    assert "robot.max_servo_temp_c of 35" in bad[0]["result"]

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.profile import Robot
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.health import Finding
 from avoidctl.devices.sensor import Sensor
@@ -65,7 +66,7 @@ def examine(pipeline: Pipeline, options: RunOptions) -> Report:
             sensor_port, serial_number, arm_port = None, None, options.arm
         if sensor_port is not None:
             findings += sensor_checks(pipeline, options, sensor_port, serial_number)
-        findings += arm_checks(arm_port, options.arm_baud)
+        findings += arm_checks(arm_port, options.arm_baud, pipeline.setup.loaded.profile.robot)
     finally:
         for sim in sims:
             sim.stop()
@@ -149,13 +150,14 @@ def line_rate(sensor: Sensor) -> Finding:
     return Finding("sensor rate", True, f"{result} for the loop's {FPS} frames")
 
 
-def arm_checks(port: str, baud: int) -> list[Finding]:
-    """What the arm's adapter finds on connect, without moving it."""
+def arm_checks(port: str, baud: int, robot: Robot) -> list[Finding]:
+    """What the arm's adapter finds on connect, without moving it, against the profile's
+    limits (its servo temperature), as a run would."""
     if port == "none":
         return [Finding("arm", True, "--arm none: no arm checked")]
     from avoidctl.devices.arm import ArmLost, MyCobotArm
 
-    arm = MyCobotArm(port, baud)
+    arm = MyCobotArm(port, baud, max_servo_temp_c=robot.max_servo_temp_c)
     try:
         arm.open()
         return arm.health(powered=False)
