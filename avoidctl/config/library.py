@@ -28,6 +28,27 @@ def config_dir() -> Path:
     return Path(typer.get_app_dir("avoidctl"))
 
 
+def data_dir() -> Path:
+    """The user's avoidctl data folder, for what runs keep (``AVOIDCTL_DATA_DIR``
+    overrides it)."""
+    return _user_dir("AVOIDCTL_DATA_DIR", "user_data_dir")
+
+
+def cache_dir() -> Path:
+    """The user's avoidctl cache folder, for what can be made again, such as firmware
+    builds (``AVOIDCTL_CACHE_DIR`` overrides it)."""
+    return _user_dir("AVOIDCTL_CACHE_DIR", "user_cache_dir")
+
+
+def _user_dir(variable: str, kind: str) -> Path:
+    override = os.environ.get(variable)
+    if override:
+        return Path(override)
+    import platformdirs
+
+    return Path(getattr(platformdirs, kind)("avoidctl"))
+
+
 def packaged_dir(kind: Kind) -> Path:
     """The shipped files: inside the wheel, or at the top of a source checkout."""
     in_wheel = _PACKAGE / "data" / kind

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from avoidctl.config import library
 from avoidctl.config.input_files import read_input
 from avoidctl.errors import InputError, Problem
 
@@ -43,12 +44,7 @@ class Person:
 
 
 def people_dir() -> Path:
-    override = os.environ.get("AVOIDCTL_DATA_DIR")
-    if override:
-        return Path(override) / "people"
-    import platformdirs
-
-    return Path(platformdirs.user_data_dir("avoidctl")) / "people"
+    return library.data_dir() / "people"
 
 
 def check_id(person_id: str, option: str = "--person") -> str:

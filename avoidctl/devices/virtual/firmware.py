@@ -15,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import hashlib
-import os
 import queue
 import shutil
 import subprocess
@@ -112,13 +111,10 @@ def missing_tools() -> str | None:
 
 
 def cache_root() -> Path:
-    """Where builds are kept (``AVOIDCTL_CACHE_DIR`` overrides the user cache folder)."""
-    override = os.environ.get("AVOIDCTL_CACHE_DIR")
-    if override:
-        return Path(override) / "firmware"
-    import platformdirs
+    """Where builds are kept: the user cache folder's firmware/."""
+    from avoidctl.config.library import cache_dir
 
-    return Path(platformdirs.user_cache_dir("avoidctl")) / "firmware"
+    return cache_dir() / "firmware"
 
 
 def sources_hash(sketch: Sketch) -> str:
