@@ -70,3 +70,24 @@ def test_what_is_not_a_file_is_refused_unread(
     what = "a FIFO (named pipe)" if culprit == "fifo.csv" else "a device"
     assert f"{culprit}: is {what}, not a regular file" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+CSV_COMMANDS = {
+    "replay a log": ["replay", "long.csv"],
+    "sweep": ["sweep", "long.csv", "-r", "friend", "--param", "decay=0.5,0.6"],
+    "export": ["export", "long.csv", "--format", "csv", "--out", "out.csv"],
+    "fit's table": ["fit", "long.csv", "--params", "tolerance"],
+    "calibration pairs": ["calibrate", "sensor", "--from-csv", "long.csv", "--out", "c.json"],
+}
+
+
+@pytest.mark.parametrize("name", CSV_COMMANDS)
+def test_a_line_past_the_cap_is_refused_by_its_number(tmp_path: Path, name: str) -> None:
+    """A 3 MiB row of commas (3M cells for the csv module) after two good rows: exit 2
+    naming line 4, before any reader holds it."""
+    lines = EXAMPLE.read_text(encoding="utf-8").splitlines(keepends=True)[:3]
+    (tmp_path / "long.csv").write_text("".join(lines) + "," * (3 << 20) + "\n")
+    done = run_cli(*CSV_COMMANDS[name], cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "long.csv:4: the line is over 1,048,576 bytes" in done.stderr
+    assert not (tmp_path / "out.csv").exists() and not (tmp_path / "c.json").exists()

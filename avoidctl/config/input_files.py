@@ -2,8 +2,10 @@
 file of its kind can be. ``/dev/zero`` given as a log never ends and a FIFO never opens
 until someone writes to it, so anything that is not a regular file (a device, a FIFO, a
 socket, a folder, or a symlink to one) is refused by name before it is opened, and so is
-a file far larger than any of its kind (a run log of a month is some 250 MB). A file
-that is missing is left to the reader, which says so in its own words.
+a file far larger than any of its kind (a run log of a month is some 250 MB). In a CSV
+(a log, a table) no line may pass MAX_LINE bytes: the readers hold a line whole, and a
+50 MB line of commas took 900 MB as its 50M cells. A file that is missing is left to the
+reader, which says so in its own words.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ LIMITS: dict[Kind, int] = {
     "record": _MIB,  # a saved calibration, a person's strain
     "yaml": _MIB,  # a profile is ~7 KB, a motion ~2 KB
 }
+MAX_LINE = _MIB  # a row of a CSV: thousands of columns of long cells
+_CSV_KINDS: tuple[Kind, ...] = ("log", "table")
 _NAMES: dict[Kind, str] = {
     "log": "log",
     "table": "table",
@@ -56,6 +60,34 @@ def check_input(path: Path, kind: Kind) -> None:
         )
     if info.st_size > LIMITS[kind]:
         raise _too_large(path, info.st_size, kind)
+    if kind in _CSV_KINDS and info.st_size > MAX_LINE:
+        _check_lines(path)
+
+
+def _check_lines(path: Path) -> None:
+    """No line of the file passes MAX_LINE bytes, found at memchr speed: it is read in
+    blocks of half that, so a line inside one block is short enough, and only the line
+    running on from one block into the next (``run``: its bytes so far) is measured."""
+    run = 0
+    offset = 0  # the block's place in the file
+    with path.open("rb") as handle:
+        while block := handle.read(MAX_LINE // 2):
+            first = block.find(b"\n")
+            run += len(block) if first == -1 else first
+            if run > MAX_LINE:
+                handle.seek(0)
+                start = offset + (len(block) if first == -1 else first) - run
+                raise InputError(
+                    Problem(
+                        f"the line is over {MAX_LINE:,} bytes: not a CSV avoidctl reads "
+                        "(a row of a log or table is some tens of bytes)",
+                        source=str(path),
+                        line=handle.read(start).count(b"\n") + 1,
+                    )
+                )
+            if first != -1:
+                run = len(block) - block.rfind(b"\n") - 1
+            offset += len(block)
 
 
 def read_input(path: Path, kind: Kind) -> str:
