@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,33 +31,26 @@ class Problem:
         return ": ".join([*parts, self.message])
 
 
-def check_output_path(path: Path, option: str, *, not_same_as: Path | None = None) -> None:
-    """A file the user asked us to write: not a folder, in a folder that exists, and
-    neither the input it is computed from nor that input's sidecar (``LOG.json``, what a
-    run's log replays under)."""
+def check_output_path(path: Path, option: str, *, inputs: Mapping[Path, str] | None = None) -> None:
+    """A file the user asked us to write: not a folder, in a folder that exists, and none
+    of the command's ``inputs`` (each with what it is, for the message: a log, its
+    sidecar, a profile), which writing it would destroy."""
     if path.is_dir():
         raise InputError(Problem("is a folder; give a file name", source=str(path), field=option))
     if not path.parent.is_dir():
         raise InputError(
             Problem(f"the folder {path.parent} does not exist", source=str(path), field=option)
         )
-    if not_same_as is not None and path.resolve() == not_same_as.resolve():
-        raise InputError(
-            Problem(
-                "is the input file itself; writing it would destroy it",
-                source=str(path),
-                field=option,
+    target = path.resolve()
+    for given, what in (inputs or {}).items():
+        if target == given.resolve():
+            raise InputError(
+                Problem(
+                    f"is {what}: writing it would destroy it; choose another name",
+                    source=str(path),
+                    field=option,
+                )
             )
-        )
-    if not_same_as is not None and path.resolve() == not_same_as.with_suffix(".json").resolve():
-        raise InputError(
-            Problem(
-                f"is the name of {not_same_as.name}'s sidecar: writing it would replace the "
-                "run's settings, or make the log replay under it; choose another name",
-                source=str(path),
-                field=option,
-            )
-        )
 
 
 class InputError(Exception):

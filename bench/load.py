@@ -75,7 +75,7 @@ def bench_run(seconds: float, *, realtime: bool = False, before: bool = False) -
             proc.returncode = os.waitstatus_to_exitcode(status)
         if proc.returncode != 0:
             raise SystemExit(f"avoidctl run failed ({proc.returncode}): {stderr}")
-        side = json.loads(log.with_suffix(".json").read_text())
+        side = json.loads(log.with_suffix(".run.json").read_text())
         durations = json.loads(collections.read_text())
     t = side["timing"]
     notes = [line for line in stderr.splitlines() if "--realtime" in line]

@@ -73,7 +73,7 @@ def bench_loop(seconds: float) -> dict[str, Any]:
             raise SystemExit(
                 f"avoidctl run failed ({proc.returncode}): {proc.stderr.read().decode()}"
             )
-        side = json.loads(log.with_suffix(".json").read_text())
+        side = json.loads(log.with_suffix(".run.json").read_text())
         sends = len(arm.sent_targets())
     t = side["timing"]
     return {

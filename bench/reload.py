@@ -115,7 +115,7 @@ def real_run(seconds: float, edit: Path | None) -> dict[str, Any]:
         _, err = proc.communicate()
         if proc.returncode != 0:
             raise SystemExit(f"avoidctl run failed ({proc.returncode}): {err}")
-        side = json.loads(log.with_suffix(".json").read_text())
+        side = json.loads(log.with_suffix(".run.json").read_text())
     t = side["timing"]
     return {
         "reloads": len(side["reloads"]),

@@ -95,7 +95,7 @@ def bench(seconds: float, rate_hz: float) -> dict[str, Any]:
             raise SystemExit(f"the run failed ({proc.returncode}): {err.decode()[-2000:]}")
         with log.open(newline="") as handle:
             frames = list(csv.DictReader(handle))
-        sidecar = json.loads(log.with_suffix(".json").read_text())
+        sidecar = json.loads(log.with_suffix(".run.json").read_text())
     del reader
     stamps = sorted(received)
     # frame k's stamp is the first received stamp plus the log's time since that frame

@@ -229,7 +229,7 @@ def test_a_fault_mid_run_halts_and_returns_to_neutral(
     assert code == 4, err
     assert f"the arm reports a fault: {words}" in err and "returning to neutral" in err
     assert "Traceback" not in err
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 4 and side["end_reason"].startswith(f"arm fault: {words}")
     assert len(rows(log)) == side["frames"] >= 20
     after = arm.received[at_fault:]
@@ -317,7 +317,7 @@ def test_sim_mycobot_silent_after_and_start_pose(tmp_path: Path) -> None:
     assert "the arm is lost: the arm stopped answering" in err
     frames = rows(log)
     assert frames and float(frames[0]["target_j1"]) == 0.0
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 4 and side["frames"] == len(frames)
 
 

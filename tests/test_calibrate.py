@@ -151,7 +151,7 @@ def test_run_applies_the_saved_calibration_and_replay_reproduces_it(
         saved.write_text(json.dumps({"scale": 1.1, "offset_cm": 3.0}))
         code, _out, err = finish(start_run(sensor.path, arm.path, log, "--duration", "2"))
     assert code == 0, err
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["calibration"]["scale"] == 1.1 and side["calibration"]["offset_cm"] == 3.0
     last = rows(log)[-1]
     assert (last["distance_raw_cm"], last["distance_cm"]) == ("20.0", "25.0")

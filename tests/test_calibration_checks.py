@@ -181,7 +181,7 @@ def test_a_sensor_without_serial_number_is_calibrated_and_found_by_its_port(
     named = f"{path} (distance = 1.1 * raw - 3 cm)"
     assert f"Sensor calibration: {named}; the distances below are true distances." in out
     assert f"sensor calibration: {named}" in out  # the plain view's
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     recorded = side["calibration"]
     assert recorded == {
         "path": str(path),
@@ -208,7 +208,7 @@ def test_an_older_shared_default_json_is_not_applied_and_says_how_to_keep_it(
     own = legacy.with_name(cal.default_path(None, sensor.path).name)
     assert f"rename it to {own}, or give --calibration {legacy}" in err
     assert "Sensor calibration: none" in out
-    assert json.loads(log.with_suffix(".json").read_text())["calibration"] is None
+    assert json.loads(log.with_suffix(".run.json").read_text())["calibration"] is None
     assert rows(log)[-1]["distance_cm"] == "20.0"
 
 

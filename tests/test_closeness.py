@@ -328,7 +328,7 @@ def test_a_run_at_a_closeness_records_it_and_replays_under_it(tmp_path: Path) ->
         proc = start_run(sensor.path, arm.path, log, "-r", "0.5", "--duration", "4")
         code, _out, err = finish(proc)
     assert code == 0, err
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["relationship"] == 0.5
     ran = rows(log)
     assert any(r["event"] == "avoid" for r in ran)
@@ -346,10 +346,10 @@ def test_a_run_at_a_closeness_records_it_and_replays_under_it(tmp_path: Path) ->
     assert other["relationship"] == "friend" and other["max_s"] != shown["max_s"]
     # a sidecar's closeness outside [0, 1] is the sidecar's error, named
     side["relationship"] = 1.5
-    log.with_suffix(".json").write_text(json.dumps(side))
+    log.with_suffix(".run.json").write_text(json.dumps(side))
     broken = run_cli("replay", str(log), cwd=tmp_path)
     assert broken.returncode == 2 and "relationship" in broken.stderr
-    assert str(log.with_suffix(".json")) in broken.stderr
+    assert str(log.with_suffix(".run.json")) in broken.stderr
 
 
 def test_profiles_curves_draws_the_family(tmp_path: Path) -> None:

@@ -70,7 +70,7 @@ def test_sensor_faults_keep_the_run_going_safely(
     assert code == 0, err
     assert_arm_safe(arm)
     frames = rows(log)
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     # 6 s of deadlines, each a frame or, on a machine too busy to keep up, a skipped one
     assert [int(r["frame"]) for r in frames] == list(range(1, len(frames) + 1))
     assert 59 <= len(frames) + side["timing"]["skipped_deadlines"] <= 61
@@ -118,7 +118,7 @@ def test_arm_faults_end_the_run_with_status_4(
     assert time.monotonic() - started < 10
     assert "the arm is lost" in err
     assert len(arm.sent_targets()) - sent_before <= 13  # stopped commanding within ~1 s
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 4 and len(rows(log)) == side["frames"] >= 20
     # what did reach it was inside the envelope, and it was never released
     assert_targets_in_envelope(arm)

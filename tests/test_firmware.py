@@ -242,7 +242,7 @@ def test_a_run_against_the_hcsr04_sketch_gives_the_papers_example(
         sensor.play(hand_at(30.0))  # nobody for 0.5 s, then the hand at 30 cm
         code, _out, err = finish(proc)
     assert code == 0, err
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert (side["relationship"], side["dominance"]) == ("friend", "medium")
     frames = rows(log)
     raw = [r["distance_raw_cm"] for r in frames]

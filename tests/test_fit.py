@@ -241,7 +241,7 @@ def make_study_trials(tmp_path: Path) -> Path:
                 "marks": marks,
                 "study": {"complete": position != 2, "answers": {}},
             }
-            log.with_suffix(".json").write_text(json.dumps(sidecar))
+            log.with_suffix(".run.json").write_text(json.dumps(sidecar))
     return folder
 
 

@@ -233,7 +233,7 @@ def test_a_run_logs_its_audience_and_replays_as_it_ran(tmp_path: Path) -> None:
     ran = rows(log)
     assert {r["audience"] for r in ran} == {"2"}
     assert "masked" in {r["phase"] for r in ran} and "avoidance" in {r["felt_phase"] for r in ran}
-    assert json.loads(log.with_suffix(".json").read_text())["audience"] == 2
+    assert json.loads(log.with_suffix(".run.json").read_text())["audience"] == 2
     again = tmp_path / "again.csv"
     done = run_cli("replay", str(log), "--out", str(again))
     assert done.returncode == 0, done.stderr

@@ -28,7 +28,9 @@ def folder_with_traps(tmp_path: Path) -> Path:
     os.mkfifo(tmp_path / "fifo.csv")
     shutil.copy(EXAMPLE, tmp_path / "walk.csv")
     shutil.copy(EXAMPLE, tmp_path / "run.csv")
-    (tmp_path / "run.json").symlink_to("/dev/zero")
+    (tmp_path / "run.json").symlink_to("/dev/zero")  # as earlier runs named it
+    shutil.copy(EXAMPLE, tmp_path / "new.csv")
+    (tmp_path / "new.run.json").symlink_to("/dev/zero")
     (tmp_path / "trials.csv").write_text(f"log,observed_avoid_s\n{ZERO},1.0\n")
     (tmp_path / "study").mkdir()
     (tmp_path / "study" / "study.yaml").symlink_to("/dev/zero")
@@ -42,7 +44,8 @@ COMMANDS = {
     "replay a log": (["replay", ZERO], ZERO),
     "replay a FIFO": (["replay", "fifo.csv"], "fifo.csv"),
     "replay's calibration": (["replay", "walk.csv", "--calibration", ZERO], ZERO),
-    "a log's sidecar": (["replay", "run.csv"], "run.json"),
+    "a log's sidecar": (["replay", "new.csv"], "new.run.json"),
+    "a log's sidecar of old": (["replay", "run.csv"], "run.json"),
     "replay's profile": (["replay", "walk.csv", "-p", ZERO_YAML], ZERO_YAML),
     "sweep": (["sweep", ZERO, "-r", "friend", "--param", "decay=0.5,0.6"], ZERO),
     "export": (["export", ZERO, "--format", "csv", "--out", "out.csv"], ZERO),

@@ -93,7 +93,7 @@ def test_a_person_brings_their_strain_to_their_next_run(tmp_path: Path) -> None:
         logs.append(log)
     first, second = (_first_avoid(rows(log)) for log in logs)
     assert second < first
-    side = [json.loads(log.with_suffix(".json").read_text()) for log in logs]
+    side = [json.loads(log.with_suffix(".run.json").read_text()) for log in logs]
     assert side[0]["person"] == {"id": "P07", "start_strain": 0.0}
     assert side[1]["person"]["start_strain"] > 0.9 * side[0]["end_strain"] > 0
     again = tmp_path / "again.csv"
@@ -140,7 +140,7 @@ def test_one_run_per_person_and_no_forget_during_it(tmp_path: Path) -> None:
         assert refused.returncode == 2, refused.stderr
         assert f"P11 is in a run (PID {first.pid}, started " in refused.stderr
     assert not (tmp_path / "2.csv").exists()
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     shown = json.loads(run_cli("people", "show", "P11", "--json").stdout)
     assert shown["runs"] == 1 and shown["strain_at_last_run"] == side["end_strain"] > 0
     assert run_cli("people", "forget", "P11").returncode == 0  # the run over: it may

@@ -134,7 +134,7 @@ def test_mcap_of_a_run_log_has_its_wall_clock_and_clamp(tmp_path: Path, frame_lo
     log.write_bytes(frame_log.read_bytes())
     start_s = 1_797_280_945.25
     sidecar = {"first_frame_unix_s": start_s, "profile": {"clamp": {"min_cm": 3, "max_cm": 300}}}
-    log.with_suffix(".json").write_text(json.dumps(sidecar))
+    log.with_suffix(".run.json").write_text(json.dumps(sidecar))
     out = tmp_path / "run.mcap"
     assert run_cli("export", str(log), "--out", str(out)).returncode == 0  # mcap by default
     by_topic = _decoded(out)
@@ -195,7 +195,7 @@ def test_export_mistakes_are_named(tmp_path: Path, frame_log: Path) -> None:
     assert done.returncode == 2 and f"{torn}:4: the row has 18 of the header's" in done.stderr
     assert not out.exists()
     done = run_cli("export", str(frame_log), "--format", "csv", "--out", str(frame_log))
-    assert done.returncode == 2 and "input file itself" in done.stderr
+    assert done.returncode == 2 and "is the input log frames.csv" in done.stderr
     done = run_cli("export", str(tmp_path / "none.csv"), "--out", str(out))
     assert done.returncode == 2 and "no such file" in done.stderr
     assert "Traceback" not in done.stderr

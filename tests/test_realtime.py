@@ -33,7 +33,7 @@ def test_realtime_gets_fifo_or_says_what_it_got_instead(
         )
     assert code == 0, err
     assert_arm_safe(arm)
-    got = json.loads(log.with_suffix(".json").read_text())["realtime"]
+    got = json.loads(log.with_suffix(".run.json").read_text())["realtime"]
     notes = [line for line in err.splitlines() if "--realtime" in line]
     if got.startswith("fifo:"):
         assert got == "fifo:10" and notes == []
@@ -48,7 +48,7 @@ def test_a_run_without_realtime_records_that_it_did_not_ask(tmp_path: Path) -> N
         "run", "--sim", "--duration", "0.5", "--no-live", "--log", "r.csv", cwd=tmp_path
     )
     assert result.returncode == 0, result.stderr
-    assert json.loads((tmp_path / "r.json").read_text())["realtime"] is None
+    assert json.loads((tmp_path / "r.run.json").read_text())["realtime"] is None
     assert "--realtime" not in result.stderr
 
 

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import random
+import shutil
 import signal
 import struct
 import subprocess
@@ -31,7 +32,7 @@ from avoidctl.records.frame_log import (
 )
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import Frames
-from conftest import EXAMPLES, pipeline, run_cli, step_one
+from conftest import EXAMPLES, REPO, pipeline, run_cli, step_one
 
 
 def write_log(path: Path, header: str, rows: list[str]) -> Path:
@@ -231,32 +232,72 @@ def test_bad_output_paths_exit_2(tmp_path: Path, out: str, words: str) -> None:
 def test_out_never_overwrites_its_input(tmp_path: Path) -> None:
     log = tmp_path / "mine.csv"
     log.write_bytes((EXAMPLES / "friend_hand_stays.csv").read_bytes())
+    profile = tmp_path / "mine.yaml"
+    profile.write_bytes((REPO / "personalities" / "default.yaml").read_bytes())
     result = run_cli("replay", str(log), "--out", str(log))
-    assert result.returncode == 2 and "is the input file itself" in result.stderr
+    assert result.returncode == 2 and "is the input log mine.csv" in result.stderr
     assert log.read_bytes() == (EXAMPLES / "friend_hand_stays.csv").read_bytes()
+    result = run_cli("replay", str(log), "-p", str(profile), "--out", str(profile))
+    assert result.returncode == 2 and "mine.yaml: --out: is the profile" in result.stderr
+    assert profile.read_bytes() == (REPO / "personalities" / "default.yaml").read_bytes()
 
 
-@pytest.mark.parametrize(
-    "command",
-    [
-        ["replay", "mine.csv", "--out", "mine.json"],
-        ["export", "mine.csv", "--format", "mcap", "--out", "mine.json"],
-        ["export", "mine.csv", "--format", "csv", "--out", "mine.json"],
-        ["sweep", "mine.csv", "-r", "friend", "--param", "decay=0.5", "--out", "mine.json"],
-    ],
-    ids=" ".join,
-)
-def test_out_is_never_its_logs_sidecar(tmp_path: Path, command: list[str]) -> None:
-    """The obvious name for a log's output, LOG.json, is its sidecar's: a run's settings
-    would be replaced (and a plain log would replay under whatever was written there)."""
-    log, sidecar = tmp_path / "mine.csv", tmp_path / "mine.json"
+SIDECAR_OUTS = [
+    ["replay", "mine.csv", "--out", "{name}"],
+    ["export", "mine.csv", "--format", "mcap", "--out", "{name}"],
+    ["export", "mine.csv", "--format", "csv", "--out", "{name}"],
+    ["sweep", "mine.csv", "-r", "friend", "--param", "decay=0.5", "--out", "{name}"],
+]
+
+
+@pytest.mark.parametrize("name", ["mine.run.json", "mine.json"])
+@pytest.mark.parametrize("command", SIDECAR_OUTS, ids=lambda c: " ".join(c[:2]))
+def test_out_is_never_its_logs_sidecar(tmp_path: Path, command: list[str], name: str) -> None:
+    """A run's sidecar, RUN.run.json (or RUN.json, as earlier runs named it), is never an
+    output: the run's settings would be replaced."""
+    log, sidecar = tmp_path / "mine.csv", tmp_path / name
     done = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--out", str(log))
     assert done.returncode == 0, done.stderr  # a frame log, which export takes too
-    sidecar.write_text('{"the run": "its settings"}')
-    result = run_cli(*command, cwd=tmp_path)
+    sidecar.write_text('{"log": "mine.csv", "the run": "its settings"}')
+    result = run_cli(*[a.format(name=name) for a in command], cwd=tmp_path)
     assert result.returncode == 2, result.stderr
-    assert "mine.json: --out: is the name of mine.csv's sidecar" in result.stderr
-    assert sidecar.read_text() == '{"the run": "its settings"}'
+    assert f"{name}: --out: is " in result.stderr and "mine.csv's sidecar" in result.stderr
+    assert sidecar.read_text() == '{"log": "mine.csv", "the run": "its settings"}'
+
+
+def test_the_obvious_output_names_are_free(tmp_path: Path) -> None:
+    """RUN.json is no run's sidecar: replay's summary saved there by the shell (which makes
+    the file empty before replay reads its log) and replayed again, or the frames written
+    there, leave the log replaying as before."""
+    shutil.copy(EXAMPLES / "friend_hand_stays.csv", tmp_path / "walk.csv")
+    first = run_cli("replay", "walk.csv", "--json", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    for _ in range(2):
+        with (tmp_path / "walk.json").open("w") as saved:
+            done = subprocess.run(
+                [sys.executable, "-m", "avoidctl", "replay", "walk.csv", "--json"],
+                cwd=tmp_path, stdout=saved, stderr=subprocess.PIPE, text=True, check=False,
+            )  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        assert (tmp_path / "walk.json").read_text() == first.stdout
+    done = run_cli("replay", "walk.csv", "--out", "walk.json", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert run_cli("replay", "walk.csv", "--json", cwd=tmp_path).stdout == first.stdout
+
+
+def test_a_run_recorded_with_the_earlier_sidecar_name_replays_from_it(tmp_path: Path) -> None:
+    """A run of an earlier avoidctl has its sidecar at RUN.json: it is read as before."""
+    ran = run_cli(
+        "run", "--sim", "--duration", "1", "--no-live", "--log", "r.csv",
+        "--set", "relationships.friend.tolerance=0.4", cwd=tmp_path,
+    )  # fmt: skip
+    assert ran.returncode == 0, ran.stderr
+    now = run_cli("replay", "r.csv", cwd=tmp_path)
+    assert "e_th 0.4," in now.stdout
+    (tmp_path / "r.run.json").rename(tmp_path / "r.json")
+    before = run_cli("replay", "r.csv", cwd=tmp_path)
+    assert before.returncode == 0, before.stderr
+    assert before.stdout == now.stdout
 
 
 PIPELINES: dict[tuple[str, str, int, float, str], Pipeline] = {}

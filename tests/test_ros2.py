@@ -229,7 +229,7 @@ def test_run_from_a_range_topic_publishes_every_frame(
     for stamp, t in zip(stamps, times, strict=True):
         assert stamp - stamps[0] == pytest.approx(t - times[0], abs=1e-6)
     assert abs(stamps[0] - time.time()) < 60
-    assert json.loads(log.with_suffix(".json").read_text())["ros2_distro"] == distro
+    assert json.loads(log.with_suffix(".run.json").read_text())["ros2_distro"] == distro
     # and the log replays as it ran
     replayed = tmp_path / "replayed.csv"
     done = run_cli("replay", str(log), "-r", "friend", "-d", "high", "--out", str(replayed))

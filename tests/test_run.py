@@ -54,7 +54,7 @@ def test_run_end_to_end_and_replay_matches(tmp_path: Path) -> None:
     for a, b in zip(frames, rows(replayed), strict=True):
         for column in ("n", "s", "phase", "motion", "intensity", "event", "target_j2", "speed"):
             assert a[column] == b[column], (a["frame"], column)
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 0 and side["end_reason"] == "duration"
     assert side["ports"] == {"sensor": sensor.path, "sensor_serial_number": None, "arm": arm.path}
     assert side["profile"]["relationships"]["friend"]["tolerance"] == 0.75
@@ -78,7 +78,7 @@ def test_signals_stop_at_neutral(
     assert code == status, err
     assert "Traceback" not in err
     assert_arm_safe(arm)
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == status and side["end_reason"] == signal.Signals(sig).name
     assert "ended_at" in side and len(rows(log)) == side["frames"] >= 25
 
@@ -132,7 +132,7 @@ def test_replugged_sensor_resumes(tmp_path: Path, arm: VirtualMyCobot) -> None:
         sensor.replug()
         code, _out, err = finish(proc)
     assert code == 0, err
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["sensor"]["reconnects"] == 1
     assert rows(log)[-1]["distance_raw_cm"] == "10.0"
     assert_arm_safe(arm)
@@ -150,7 +150,7 @@ def test_silent_arm_exits_4(tmp_path: Path, arm: VirtualMyCobot) -> None:
     assert "the arm is lost" in err and "stopped answering" in err
     # it stopped commanding within about a second (10 frames), never resending a move
     assert len(arm.sent_targets()) - sent_before <= 13
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 4 and len(rows(log)) == side["frames"]
 
 
@@ -189,7 +189,7 @@ def test_closed_output_stops_the_run_safely_and_says_why(
         _, err = proc.communicate(timeout=30)
     assert proc.returncode == 1, err
     assert "Traceback" not in err
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 1 and "BrokenPipeError" in side["end_reason"]
     assert len(rows(log)) == side["frames"] < 200
     assert_arm_safe(arm)
@@ -347,7 +347,7 @@ def test_unopenable_arm_port_exits_2_before_logging(tmp_path: Path) -> None:
             start_run(sensor.path, str(tmp_path / "no-arm"), log, "--duration", "1")
         )
     assert code == 2 and "cannot open the arm port" in err and "--arm none" in err
-    assert not log.exists() and not log.with_suffix(".json").exists()
+    assert not log.exists() and not log.with_suffix(".run.json").exists()
 
 
 def test_existing_log_is_never_overwritten(tmp_path: Path) -> None:
@@ -376,7 +376,7 @@ def test_reloads_are_recorded_in_the_sidecar(tmp_path: Path, arm: VirtualMyCobot
         profile.write_text(text.replace("    tolerance: 0.75 ", "    tolerance: 2.9  ", 1))
         code, out, _err = finish(proc)
     assert code == 0 and "now: A hand held at 30 cm" in out
-    reloads = json.loads(log.with_suffix(".json").read_text())["reloads"]
+    reloads = json.loads(log.with_suffix(".run.json").read_text())["reloads"]
     assert (
         len(reloads) == 1 and reloads[0]["profile"]["relationships"]["friend"]["tolerance"] == 2.9
     )
@@ -401,7 +401,7 @@ def test_a_stop_signal_on_the_way_back_to_neutral_is_still_a_stop(tmp_path: Path
         code, out, err = finish(proc)
         assert code == 130, err
         assert_arm_safe(arm)
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["end_reason"] == "SIGINT" and side["exit_status"] == 130
     # 3 s of deadlines: a frame each or, on a machine too busy to keep up, a skipped one
     assert len(rows(log)) + side["timing"]["skipped_deadlines"] == 30

@@ -19,7 +19,7 @@ import pytest
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.records.frame_log import FRAME_COLUMNS
-from conftest import run_cli
+from conftest import DEFAULT_PROFILE, run_cli
 from harness import assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
 
 
@@ -43,7 +43,7 @@ def test_two_runs_given_one_log_at_once_never_share_it(tmp_path: Path) -> None:
     assert "already exists" in loser[2] and "Personality" not in loser[1]
     frames = rows(log)
     assert [int(r["frame"]) for r in frames] == list(range(1, len(frames) + 1))
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 0 and side["frames"] == len(frames)
 
 
@@ -55,7 +55,7 @@ def test_default_log_names_never_collide(tmp_path: Path) -> None:
     logs = sorted((tmp_path / "runs").glob("*.csv"))
     assert len(logs) == 2
     for log in logs:
-        side = json.loads(log.with_suffix(".json").read_text())
+        side = json.loads(log.with_suffix(".run.json").read_text())
         assert side["log"] == str(Path("runs") / log.name) and side["frames"] == len(rows(log))
 
 
@@ -68,7 +68,7 @@ def test_a_closed_output_before_the_first_frame_leaves_no_stub(tmp_path: Path) -
     proc.stdout.close()
     code, _, err = proc.wait(timeout=30), None, proc.stderr.read() if proc.stderr else ""
     assert code != 0 and "Traceback" not in err
-    assert not log.exists() and not log.with_suffix(".json").exists()
+    assert not log.exists() and not log.with_suffix(".run.json").exists()
     again = sim_run(tmp_path, "--duration", "1", "--log", str(log))
     assert finish(again)[0] == 0
     assert len(rows(log)) >= 5
@@ -90,7 +90,8 @@ def small_disk(tmp_path: Path) -> Iterator[Path]:
         subprocess.run(["umount", "-l", str(disk)], check=False)
 
 
-def fill(disk: Path) -> None:
+def fill(disk: Path, leave: int = 0) -> None:
+    """The disk full, but for ``leave`` bytes."""
     fd = os.open(disk / "filler", os.O_WRONLY | os.O_CREAT)
     try:
         while True:
@@ -98,6 +99,8 @@ def fill(disk: Path) -> None:
     except OSError:
         pass
     finally:
+        if leave:
+            os.ftruncate(fd, max(0, os.fstat(fd).st_size - leave))
         os.close(fd)
 
 
@@ -121,9 +124,40 @@ def test_a_full_disk_mid_run_stops_at_neutral_with_whole_rows(
     with log.open(newline="") as handle:
         table = list(csv.reader(handle))
     assert all(len(row) == len(FRAME_COLUMNS) for row in table)
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 5 and "No space left" in side["end_reason"]
     assert side["frames"] == len(table) - 1 >= 20
+    (small_disk / "filler").unlink()
+    replayed = run_cli("replay", str(log), "--json")
+    assert replayed.returncode == 0, replayed.stderr
+    assert json.loads(replayed.stdout)["frames"] == side["frames"]
+
+
+def test_a_full_disk_at_a_reload_still_records_how_the_run_ended(
+    small_disk: Path, arm: VirtualMyCobot
+) -> None:
+    """12 KiB left when the profile is edited: the reload's record (the profile and six
+    motions, some 20 KB) does not fit. The run stops at neutral (exit 5) with its end
+    in the sidecar (why, exit status, frames, timing), the reload named as not recorded,
+    and the log replays."""
+    profile = small_disk.parent / "mine.yaml"
+    text = DEFAULT_PROFILE.read_text()
+    profile.write_text(text)
+    log = small_disk / "run.csv"
+    with VirtualArduino(hand_at(300.0)) as sensor:
+        proc = start_run(sensor.path, arm.path, log, "--profile", str(profile))
+        wait_rows(log, 20)
+        fill(small_disk, leave=12 * 1024)
+        profile.write_text(text.replace("    tolerance: 0.75 ", "    tolerance: 2.9  ", 1))
+        code, _out, err = finish(proc)
+    assert code == 5, err
+    assert "No space left" in err and "Traceback" not in err
+    assert_arm_safe(arm)
+    side = json.loads(log.with_suffix(".run.json").read_text())
+    assert side["exit_status"] == 5 and "No space left" in side["end_reason"]
+    assert side["frames"] == len(rows(log)) >= 20 and side["timing"]["achieved_hz"] > 0
+    assert side["not_recorded"] == {"reloads": "No space left on device"}
+    assert "reloads" not in side  # the first reload: none is on disk
     (small_disk / "filler").unlink()
     replayed = run_cli("replay", str(log), "--json")
     assert replayed.returncode == 0, replayed.stderr
@@ -179,7 +213,7 @@ def test_under_nohup_a_hang_up_is_ignored(tmp_path: Path, arm: VirtualMyCobot) -
         proc.send_signal(signal.SIGINT)
         code, _out, err = finish(proc)
     assert code == 130, err
-    assert json.loads(log.with_suffix(".json").read_text())["end_reason"] == "SIGINT"
+    assert json.loads(log.with_suffix(".run.json").read_text())["end_reason"] == "SIGINT"
 
 
 def test_sim_applies_a_calibration_given_to_it(tmp_path: Path) -> None:
@@ -192,7 +226,7 @@ def test_sim_applies_a_calibration_given_to_it(tmp_path: Path) -> None:
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert str(calibration) in result.stdout  # named in the briefing
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["calibration"]["scale"] == 1.1 and side["calibration"]["offset_cm"] == -3.0
     missing = run_cli(
         "run", "--sim", "--duration", "1", "--log", str(tmp_path / "b.csv"),

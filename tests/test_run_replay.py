@@ -93,7 +93,7 @@ def replay_to(
 
 
 def sidecar_of(log: Path) -> dict:
-    return json.loads(log.with_suffix(".json").read_text())
+    return json.loads(log.with_suffix(".run.json").read_text())
 
 
 def test_the_sidecar_stores_the_files_as_run(recorded: Path) -> None:
@@ -176,7 +176,7 @@ def test_profile_and_set_on_the_command_line_replay_under_other_settings(
 
 
 def broken(log: Path, edit: object) -> Path:
-    sidecar = log.with_suffix(".json")
+    sidecar = log.with_suffix(".run.json")
     if callable(edit):
         side = json.loads(sidecar.read_text())
         edit(side)
@@ -229,7 +229,7 @@ def test_a_corrupt_or_mismatched_sidecar_is_an_error(
 ) -> None:
     log = copy_run(recorded, tmp_path / "run")
     if edit == "truncated":
-        text = log.with_suffix(".json").read_text().rstrip()
+        text = log.with_suffix(".run.json").read_text().rstrip()
         edit = text[: len(text) // 2]
     sidecar = broken(log, edit)
     result = run_cli("replay", str(log), "--json", cwd=log.parent)
@@ -252,16 +252,16 @@ def test_a_run_renamed_with_its_sidecar_replays_and_another_logs_does_not(
     moved = tmp_path / "study" / "p01.csv"
     moved.parent.mkdir()
     log.rename(moved)
-    log.with_suffix(".json").rename(moved.with_suffix(".json"))
+    log.with_suffix(".run.json").rename(moved.with_suffix(".run.json"))
     result = run_cli("replay", str(moved), "--json", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["frames"] == len(rows(moved))
     short = moved.with_name("p02.csv")
     short.write_text("".join(moved.read_text().splitlines(keepends=True)[:-5]))
-    shutil.copy(moved.with_suffix(".json"), short.with_suffix(".json"))
+    shutil.copy(moved.with_suffix(".run.json"), short.with_suffix(".run.json"))
     result = run_cli("replay", str(short), cwd=tmp_path)
     assert result.returncode == 2
-    assert "p02.json" in result.stderr and "frames" in result.stderr
+    assert "p02.run.json" in result.stderr and "frames" in result.stderr
     assert run_cli("replay", str(short), "--ignore-sidecar").returncode == 0
 
 
@@ -386,7 +386,7 @@ def test_a_sidecar_with_a_calibration_no_file_could_hold_is_an_error(
     recorded: Path, tmp_path: Path, calibration: str
 ) -> None:
     log = copy_run(recorded, tmp_path / "run")
-    side = log.with_suffix(".json")
+    side = log.with_suffix(".run.json")
     data = json.loads(side.read_text())
     data["calibration"] = "@"
     side.write_text(json.dumps(data).replace('"@"', calibration))
@@ -398,7 +398,7 @@ def test_a_sidecar_with_a_calibration_no_file_could_hold_is_an_error(
 def test_set_on_replay_adds_to_the_runs_own_set_values(recorded: Path, tmp_path: Path) -> None:
     """The run ran with --set decay=0.8: a replay asking "and if e_th were 0.9" keeps it."""
     log = copy_run(recorded, tmp_path / "run")
-    side = log.with_suffix(".json")
+    side = log.with_suffix(".run.json")
     data = json.loads(side.read_text())
     data["overrides"] = ["decay=0.8"]
     side.write_text(json.dumps(data))
@@ -410,7 +410,7 @@ def test_set_on_replay_adds_to_the_runs_own_set_values(recorded: Path, tmp_path:
 def test_another_runs_sidecar_by_name_is_said(recorded: Path, tmp_path: Path) -> None:
     """Same frame count, another log's name inside: replay goes on, and says so."""
     log = copy_run(recorded, tmp_path / "run")
-    side = log.with_suffix(".json")
+    side = log.with_suffix(".run.json")
     data = json.loads(side.read_text())
     data["log"] = "runs/someone-else.csv"
     side.write_text(json.dumps(data))

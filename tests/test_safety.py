@@ -186,5 +186,5 @@ def test_a_run_starting_outside_the_limits_says_so_and_steps_inside(tmp_path: Pa
     for angles, _speed in sent:
         assert max(abs(a - b) for a, b in zip(angles, previous, strict=True)) <= MAX_STEP + 0.011
         previous = angles
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["start_outside_limits"] == ["J1 120 deg (limits -50..50)"]

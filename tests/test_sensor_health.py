@@ -97,7 +97,7 @@ def test_a_sensor_the_profile_cannot_read_stops_the_run_before_the_arm_moves(
         assert word in err, err
     assert "Traceback" not in err
     assert arm.commands() == []  # not even powered on
-    assert not log.exists() and not log.with_suffix(".json").exists()
+    assert not log.exists() and not log.with_suffix(".run.json").exists()
 
 
 def test_a_profile_of_three_sensors_on_a_one_sensor_arduino(
@@ -115,7 +115,8 @@ def test_a_profile_of_three_sensors_on_a_one_sensor_arduino(
 
 
 def _events(log: Path) -> list[dict[str, Any]]:
-    events: list[dict[str, Any]] = json.loads(log.with_suffix(".json").read_text())["sensor_events"]
+    side = json.loads(log.with_suffix(".run.json").read_text())
+    events: list[dict[str, Any]] = side["sensor_events"]
     return events
 
 
@@ -141,7 +142,7 @@ def test_a_sensor_that_goes_quiet_mid_run_is_stale_then_lost(
     why = "no line on" if quiet == "silent" else "none a reading"
     assert all(why in e["why"] for e in events)
     assert "sensor stale: no reading for" in out  # shown while it ran
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["exit_status"] == 3 and side["end_reason"].startswith("sensor lost")
     frames = rows(log)
     assert len(frames) == side["frames"] and int(frames[-1]["frame"]) == events[1]["frame"]
@@ -188,7 +189,7 @@ def test_an_implausible_calibration_is_refused_by_run_unless_forced(
         code, _out, err = finish(proc)
     assert code == 0, err
     assert "warning: " in err and "used all the same (--force-calibration)" in err
-    recorded = json.loads(log.with_suffix(".json").read_text())["calibration"]
+    recorded = json.loads(log.with_suffix(".run.json").read_text())["calibration"]
     assert recorded["scale"] == 1000.0 and len(recorded["forced"]) == 2
     assert {float(r["distance_cm"]) for r in rows(log)} == {700.0}  # as applied: far off
 

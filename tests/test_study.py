@@ -82,7 +82,7 @@ def test_template_runs_as_it_is_under_sim(tmp_path: Path) -> None:
     logs = sorted((study / "data" / "P02").glob("*.csv"))
     assert [re.sub(r"^\d+-", "", p.stem) for p in logs] == plan["P02"]
     for log in logs:
-        side = json.loads(log.with_suffix(".json").read_text())
+        side = json.loads(log.with_suffix(".run.json").read_text())
         assert side["simulated"] is True and side["study"]["complete"] is True
         assert set(side["study"]["answers"]) == {
             "humanlike", "conscious", "alive", "lifelike", "responsive", "relaxed", "described"
@@ -200,7 +200,7 @@ def test_a_trial_run_but_not_answered_gets_only_its_questions(tmp_path: Path) ->
         done = run_cli("study", "run", str(study), "-P", "P01", *devices, *again)
         assert done.returncode == 0, done.stderr
     [log] = (study / "data" / "P01").glob("*.csv")  # not run again
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["study"]["complete"] is True and side["study"]["answers"] == {"alive": 3}
 
 

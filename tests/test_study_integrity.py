@@ -70,7 +70,7 @@ def test_one_participant_is_run_by_one_runner(tmp_path: Path) -> None:
     finally:
         away.stop()
     # nothing of the refused runners: one attempt, in one folder
-    assert files == [".p3.lock", f"01-{opening}.csv", f"01-{opening}.json"]
+    assert files == [".p3.lock", f"01-{opening}.csv", f"01-{opening}.run.json"]
     assert [p.name for p in (study / "data").iterdir() if p.is_dir()] == ["P03"]
     assert lock_path(study / "data", "P03").read_text() == ""  # released, as it ended
 
@@ -214,7 +214,7 @@ def test_a_torn_trial_and_one_without_its_sidecar_are_exported_not_dropped(
     code, _, err = run_with_hand_at(study, "P01", 10.0)
     assert code == 0, err
     assert (folder / "01-near-2.csv").exists() and (folder / "02-far-2.csv").exists()
-    assert stray.read_text() == stray_text and not stray.with_suffix(".json").exists()
+    assert stray.read_text() == stray_text and not stray.with_suffix(".run.json").exists()
 
 
 def test_a_simulated_participant_marks_where_its_robot_would_avoid(tmp_path: Path) -> None:
@@ -244,7 +244,7 @@ def test_a_simulated_participant_marks_where_its_robot_would_avoid(tmp_path: Pat
     logs = sorted((study / "data").glob("P0*/*.csv"))
     assert [p.parent.name for p in logs] == ["P01", "P01", "P02", "P02"]
     for log in logs:
-        side = json.loads(log.with_suffix(".json").read_text())
+        side = json.loads(log.with_suffix(".run.json").read_text())
         record = side["study"]["sim_participant"]
         assert record["values"] == {"tolerance": 0.9} and record["reaction_s"] == 0.3
         assert record["seed"] == f"{log.parent.name}/{side['study']['position']}/1"

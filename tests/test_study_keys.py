@@ -81,7 +81,7 @@ def test_keys_at_a_terminal(tmp_path: Path) -> None:
             n = len(rows(log))
             wait_rows(log, n + 3)
             os.write(master, b"e")
-            wait_for(lambda: ended(log.with_suffix(".json")))
+            wait_for(lambda: ended(log.with_suffix(".run.json")))
             assert termios.tcgetattr(slave) == before  # echo and line editing back
             os.write(master, b"9\n4\nit jumped\nbye\n")  # 9 is refused: asked again
             out, err = proc.communicate(timeout=30)
@@ -91,7 +91,7 @@ def test_keys_at_a_terminal(tmp_path: Path) -> None:
         assert proc.returncode == 0, err
         assert_arm_safe(arm)
     os.close(slave)
-    side = json.loads(log.with_suffix(".json").read_text())
+    side = json.loads(log.with_suffix(".run.json").read_text())
     assert side["end_reason"] == "the experimenter's key"
     [mark] = side["marks"]
     assert mark["frame"] >= 3 and mark["time_s"] > 0.2

@@ -92,7 +92,7 @@ def test_four_participants_interrupted_resumed_and_exported(tmp_path: Path) -> N
         status = json.loads(run_cli("study", "status", str(study), "--json").stdout)
         states = {p["id"]: p["trials"] for p in status["participants"]}
         assert states["P04"] == ["incomplete", "to do", "to do", "to do"]
-        interrupted = json.loads(first.with_suffix(".json").read_text())
+        interrupted = json.loads(first.with_suffix(".run.json").read_text())
         assert interrupted["study"]["complete"] is False and interrupted["exit_status"] == 130
         # resumed: the interrupted trial is redone under a new name, the rest follow
         sensors[3].hold(10.0)
@@ -105,7 +105,7 @@ def test_four_participants_interrupted_resumed_and_exported(tmp_path: Path) -> N
             sensor.stop()
     assert first.exists() and rows(first)  # kept as it was
     redo = first.with_name(first.stem + "-2.csv")
-    assert json.loads(redo.with_suffix(".json").read_text())["study"]["complete"] is True
+    assert json.loads(redo.with_suffix(".run.json").read_text())["study"]["complete"] is True
 
     done = run_cli("study", "export", str(study), "--out", str(tmp_path / "trials.csv"))
     assert done.returncode == 0, done.stderr

@@ -61,9 +61,10 @@ def export(
         raise usage_error("--ros2-distro is for --format mcap; a CSV has no ROS 2 layout")
     from avoidctl.cli.options import output_option
     from avoidctl.records.frame_log import names_a_stream
+    from avoidctl.records.run_files import read_files
 
     out = output_option(out) or out
-    check_output_path(out, "--out", not_same_as=log)
+    check_output_path(out, "--out", inputs=read_files([log], {}))
     if format_ is Format.mcap:
         frames = write_mcap(log, out, distro_of(ros2_distro))
     else:

@@ -57,7 +57,7 @@ def replay(
         str | None,
         profile_option(
             help="Profile name or YAML path; default: the run's own, as it ran (stored in the "
-            "log's sidecar .json), else default."
+            "log's sidecar LOG.run.json), else default."
         ),
     ] = None,
     relationship: RelOpt = None,
@@ -108,8 +108,8 @@ def replay(
         bool,
         typer.Option(
             "--ignore-sidecar",
-            help="Do not read the run's sidecar .json beside the log (replay it as a plain "
-            "distance log).",
+            help="Do not read the run's sidecar (LOG.run.json) beside the log (replay it as a "
+            "plain distance log).",
         ),
     ] = False,
     audience: AudienceOpt = None,
@@ -119,7 +119,7 @@ def replay(
 
     A run's log replays as it ran: the profile and motion files as the run read them (and
     each hot reload, at its frame), its --set values, relationship, Dominance and sensor
-    calibration, all from its sidecar .json, for any of them not given here. A sidecar
+    calibration, all from its sidecar LOG.run.json, for any of them not given here. A sidecar
     that is corrupt or belongs to another log is an error (exit 2). The people watching
     come from the log's `audience` column (a run logs it every frame), unless --audience
     gives one number for the whole log.
@@ -127,6 +127,7 @@ def replay(
     from avoidctl.errors import check_output_path
     from avoidctl.records.distance_log import read_distance_log
     from avoidctl.records.frame_log import names_a_stream
+    from avoidctl.records.run_files import read_files
 
     if plot is not None:
         from avoidctl.analysis.figures.output import check_output
@@ -134,7 +135,8 @@ def replay(
         check_output(plot, "--plot")
     out = output_option(out)
     if out is not None:
-        check_output_path(out, "--out", not_same_as=log)
+        others = {"the profile": profile, "the --calibration file": calibration}
+        check_output_path(out, "--out", inputs=read_files([log], others))
         if as_json and names_a_stream(out):
             raise usage_error(
                 f"--out {out} writes the frames on standard output, where --json would go "

@@ -44,7 +44,7 @@ def run(
         Path | None,
         typer.Option(
             help=(
-                "Frame CSV to write (a sidecar .json goes beside it); "
+                "Frame CSV to write (its sidecar LOG.run.json goes beside it); "
                 "default runs/<time>-<rel>-<dom>.csv."
             )
         ),

@@ -295,17 +295,22 @@ def study_export(
     """Write one row per trial attempt: participant, position, condition, its settings,
     the figures `replay --json` gives for its log, marks, answers, and the log's path."""
     from avoidctl.analysis.study import export as export
-    from avoidctl.config.study import load_study
+    from avoidctl.config.study import load_study, study_file
     from avoidctl.errors import check_output_path
 
-    check_output_path(out, "--out")
+    loaded = load_study(name, check_conditions=False)
+    study_files = {study_file(name): "the study file"} | {
+        path: f"a trial's file ({path.relative_to(loaded.folder)})"
+        for path in loaded.data_dir.rglob("*")
+        if path.is_file()
+    }
+    check_output_path(out, "--out", inputs=study_files)
     if frames is not None:
-        check_output_path(frames, "--frames")
+        check_output_path(frames, "--frames", inputs=study_files)
     if plot is not None:
         from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
-    loaded = load_study(name, check_conditions=False)
     table, notes = export.rows(loaded)
     for note in notes:
         print(f"avoidctl: {note}", file=sys.stderr)

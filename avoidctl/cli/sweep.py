@@ -116,9 +116,9 @@ def sweep(
         )
     if out is not None:
         from avoidctl.errors import check_output_path
+        from avoidctl.records.run_files import read_files
 
-        for path in logs:
-            check_output_path(out, "--out", not_same_as=path)
+        check_output_path(out, "--out", inputs=read_files(logs, {"the profile": profile}))
     if plot is not None:
         from avoidctl.analysis.figures.output import check_output
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.frame_log import FRAME_COLUMNS, frame_lines
+from avoidctl.records.run_files import sidecar_for
 from avoidctl.step.envelope import Commands
 from avoidctl.step.model import Frames
 
@@ -32,7 +33,11 @@ RESERVE_BYTES = 16 * 1024  # room in the sidecar for how the run ended, even on 
 
 class LogFailed(Exception):
     """Writing the run log or its sidecar failed mid-run: the machine's fault, not the
-    user's input."""
+    user's input; ``why``: the system's words (No space left on device)."""
+
+    def __init__(self, message: str, why: str) -> None:
+        super().__init__(message)
+        self.why = why
 
 
 def default_stem(relationship: str | float, dominance: str) -> str:
@@ -49,8 +54,9 @@ class RunRecord:
 
     def __init__(self, log: Path, log_fd: int, columns: tuple[str, ...] = FRAME_COLUMNS) -> None:
         self.log = log
-        self.sidecar = log.with_suffix(".json")
+        self.sidecar = sidecar_for(log)
         self.data: dict[str, Any] = {}
+        self._unrecorded: dict[str, str] = {}  # fields whose write failed: why
         self.rows = 0
         self._fd: int | None = log_fd
         self._size = 0
@@ -91,7 +97,7 @@ class RunRecord:
             ) from None
         except OSError as exc:
             raise refused(f"cannot write the run log: {exc.strerror}") from None
-        sidecar = path.with_suffix(".json")
+        sidecar = sidecar_for(path)
         try:
             os.close(_create(sidecar))
         except OSError as exc:
@@ -114,7 +120,8 @@ class RunRecord:
         except OSError as exc:
             with contextlib.suppress(OSError):
                 os.ftruncate(self._fd, self._size)
-            raise LogFailed(f"cannot write the run log {self.log}: {exc.strerror}") from None
+            why = exc.strerror or str(exc)
+            raise LogFailed(f"cannot write the run log {self.log}: {why}", why) from None
         self._size += len(data)
 
     def write_frames(
@@ -127,34 +134,60 @@ class RunRecord:
         self._append(frame_lines(times_s, frames, commands, each))
         self.rows += len(frames)
 
-    def write_sidecar(self, *, final: bool = False, **fields: Any) -> None:
+    def write_sidecar(self, **fields: Any) -> None:
         """Set fields of the sidecar and replace it whole (never half written).
 
-        Until the ``final`` write it is padded with ``RESERVE_BYTES`` of spaces (JSON
-        allows them) so that, when the disk is full, the record of why the run stopped
-        can still be written over the space the file already holds."""
-        self.data.update(fields)
-        text = json.dumps(self.data, indent=2, default=str).encode() + b"\n"
-        body = text if final else text + b" " * RESERVE_BYTES
+        It is padded with ``RESERVE_BYTES`` of spaces (JSON allows them) so that, when the
+        disk is full, the record of how the run ended can still be written over the space
+        the file already holds. A write that fails leaves the record as it was, here as
+        on disk, and its fields are named in the end's ``not_recorded``: a reload's ~20 KB
+        kept in the record on a nearly full disk left no room for the end."""
+        data = {**self.data, **fields}
+        try:
+            self._replace(data, RESERVE_BYTES)
+        except LogFailed as exc:
+            self._unrecorded |= {k: exc.why for k, v in fields.items() if self.data.get(k) != v}
+            raise
+        self.data = data
+
+    def write_end(self, end: dict[str, Any], **kept: Any) -> None:
+        """How the run ended (``end``), with what the run kept as it went (``kept``, such as
+        every reload), as the sidecar's last write. The end is always written: when the
+        disk has no room for ``kept``, the end goes over the reserve beside the record as
+        last written, and ``not_recorded`` names what is not in it and why."""
+        unrecorded = {k: why for k, why in self._unrecorded.items() if k not in kept}
+        data = {**self.data, **kept, **end}
+        try:
+            self._replace(_noted(data, unrecorded), 0)
+        except LogFailed as exc:
+            left = unrecorded | {k: exc.why for k, v in kept.items() if self.data.get(k) != v}
+            data = {**self.data, **end}
+            self._replace(_noted(data, left), 0)
+        self.data = data
+
+    def _replace(self, data: dict[str, Any], reserve: int) -> None:
+        """The sidecar replaced by ``data`` and ``reserve`` bytes of spaces, through a new
+        file; on a full disk, over the file's own space if ``data`` and the reserve fit."""
+        text = json.dumps(data, indent=2, default=str).encode() + b"\n"
         tmp = self.sidecar.with_name(self.sidecar.name + ".tmp")
         try:
-            tmp.write_bytes(body)
+            tmp.write_bytes(text + b" " * reserve)
             os.replace(tmp, self.sidecar)
         except OSError as exc:
             with contextlib.suppress(OSError):
                 tmp.unlink()
-            if not self._write_in_place(text):
-                raise LogFailed(
-                    f"cannot write the sidecar {self.sidecar}: {exc.strerror}"
-                ) from None
+            if not self._write_in_place(text, reserve):
+                why = exc.strerror or str(exc)
+                raise LogFailed(f"cannot write the sidecar {self.sidecar}: {why}", why) from None
 
-    def _write_in_place(self, text: bytes) -> bool:
+    def _write_in_place(self, text: bytes, reserve: int) -> bool:
         """Write ``text`` over the sidecar's own space (no new blocks needed), padded to
-        the size it had; False if it does not fit or cannot be written."""
+        the size it had; False if it does not fit with ``reserve`` left over, or cannot
+        be written."""
         try:
             with self.sidecar.open("r+b") as handle:
                 size = handle.seek(0, os.SEEK_END)
-                if len(text) > size:
+                if len(text) + reserve > size:
                     return False
                 handle.seek(0)
                 handle.write(text.ljust(size))
@@ -180,3 +213,8 @@ def versions() -> dict[str, str]:
         with contextlib.suppress(metadata.PackageNotFoundError):
             out[name] = metadata.version(name)
     return out
+
+
+def _noted(data: dict[str, Any], unrecorded: dict[str, str]) -> dict[str, Any]:
+    """``data`` with ``not_recorded`` (each field left out, and why) when any was."""
+    return {**data, "not_recorded": unrecorded} if unrecorded else data

@@ -199,19 +199,18 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             say(f"{reason}; the arm is at neutral, {record.rows} frames are in the log")
         if record.data:
             try:
-                record.write_sidecar(
-                    final=True,
-                    ended_at=datetime.now(UTC).isoformat(),
-                    end_reason=reason,
-                    exit_status=code,
-                    frames=record.rows,
-                    avoidances=len(summary.avoidances),
-                    timing={**timing.summary(), "skipped_deadlines": ticker.skipped},
-                    first_frame_unix_s=ticker.t0 + time.time() - time.monotonic(),
-                    sensor=sensor.reader.stats.as_json() if sensor is not None else None,
-                    reloads=reloads,
-                    end_strain=summary.end_strain,
-                )
+                end = {
+                    "ended_at": datetime.now(UTC).isoformat(),
+                    "end_reason": reason,
+                    "exit_status": code,
+                    "frames": record.rows,
+                    "avoidances": len(summary.avoidances),
+                    "timing": {**timing.summary(), "skipped_deadlines": ticker.skipped},
+                    "first_frame_unix_s": ticker.t0 + time.time() - time.monotonic(),
+                    "sensor": sensor.reader.stats.as_json() if sensor is not None else None,
+                    "end_strain": summary.end_strain,
+                }
+                record.write_end(end, reloads=reloads)
             except LogFailed as exc:
                 say(str(exc))
 

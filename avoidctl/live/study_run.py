@@ -29,6 +29,7 @@ from avoidctl.live.run import run
 from avoidctl.live.setup import RunOptions
 from avoidctl.live.sim_participant import SimParticipant
 from avoidctl.records.participant_lock import participant_lock, spelled_otherwise
+from avoidctl.records.run_files import existing_sidecar, sidecar_for
 from avoidctl.records.study_trials import (
     END_FILE,
     Trial,
@@ -310,7 +311,7 @@ def _say(text: str) -> None:
 def _amend(log: Path, marks: list[dict[str, Any]] | None = None, **fields: Any) -> None:
     """Set fields of the trial's ``study`` block in its sidecar (and add ``marks`` to the
     run's own), replaced whole."""
-    sidecar = log.with_suffix(".json")
+    sidecar = existing_sidecar(log) or sidecar_for(log)
     data = read_json(sidecar)
     data["study"] = {**data.get("study", {}), **fields}
     if marks:

@@ -20,6 +20,7 @@ from avoidctl.config.input_files import read_input
 from avoidctl.config.pipeline import Setup, Sources, setup_from_sources
 from avoidctl.config.yamlfile import read_text
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.run_files import existing_sidecar
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
 
@@ -139,11 +140,12 @@ class RunSettings:
 
 
 def read_sidecar(log: Path) -> RunSettings | None:
-    """The settings in ``LOG.json`` beside a log, or None when there is no sidecar; an error
-    naming the sidecar when it is corrupt (its fit to the log's length is
+    """The settings in the sidecar beside a log (``LOG.run.json``, or an earlier run's
+    ``LOG.json``: ``existing_sidecar``), or None when there is none; an error naming the
+    sidecar when it is corrupt (its fit to the log's length is
     ``RunSettings.check_length``)."""
-    path = log.with_suffix(".json")
-    if not path.exists():
+    path = existing_sidecar(log)
+    if path is None:
         return None
     source = str(path)
     try:

@@ -25,6 +25,7 @@ from typing import Any
 from avoidctl.config.input_files import read_input
 from avoidctl.config.study import LoadedStudy
 from avoidctl.errors import InputError, Problem
+from avoidctl.records.run_files import existing_sidecar, legacy_sidecar, sidecar_for
 
 END_FILE = "end.json"  # the answers asked once, after the last trial
 
@@ -45,6 +46,7 @@ class Attempt:
     attempt: int
     sidecar: dict[str, Any]
     condition: str
+    sidecar_path: Path
 
     @property
     def study(self) -> dict[str, Any]:
@@ -114,7 +116,7 @@ class Trial:
         number = max((a.attempt for a in self.attempts), default=0) + 1
         while True:
             log = folder / (stem + ("" if number == 1 else f"-{number}") + ".csv")
-            if not (log.exists() or log.with_suffix(".json").exists()):
+            if not (log.exists() or sidecar_for(log).exists() or legacy_sidecar(log).exists()):
                 return log
             number += 1
 
@@ -168,9 +170,10 @@ def _attempts(folder: Path, sequence: list[str], width: int) -> list[tuple[int, 
         return []
     out = []
     for log in sorted(folder.glob("*.csv")):
-        if not log.with_suffix(".json").is_file():
+        path = existing_sidecar(log)
+        if path is None or not path.is_file():
             continue
-        sidecar = _sidecar(log.with_suffix(".json"))
+        sidecar = _sidecar(path)
         block = sidecar.get("study")
         block = block if isinstance(block, dict) else {}
         position, condition, number = (block.get(k) for k in ("position", "condition", "attempt"))
@@ -182,7 +185,7 @@ def _attempts(folder: Path, sequence: list[str], width: int) -> list[tuple[int, 
         if not isinstance(number, int):
             found = TRIAL_FILE.fullmatch(log.name)
             number = int(found.group(3) or 1) if found else 1
-        out.append((position, Attempt(log, number, sidecar, condition)))
+        out.append((position, Attempt(log, number, sidecar, condition, path)))
     return out
 
 
@@ -207,7 +210,7 @@ def without_sidecar(loaded: LoadedStudy, participant: str) -> list[tuple[int, st
     sequence, width = _plan(loaded, participant)
     out = []
     for log in sorted(folder.glob("*.csv")):
-        named = None if log.with_suffix(".json").exists() else _named(log.name, sequence, width)
+        named = None if existing_sidecar(log) else _named(log.name, sequence, width)
         if named is not None:
             out.append((*named, log))
     return out

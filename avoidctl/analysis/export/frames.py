@@ -16,6 +16,7 @@ from avoidctl.errors import InputError, Problem
 from avoidctl.records.csvfile import check_width
 from avoidctl.records.frame_log import is_frame_log
 from avoidctl.records.ros2_topics import FrameValues
+from avoidctl.records.run_files import existing_sidecar
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,8 +30,8 @@ class LogClock:
 
 def log_clock(log: Path) -> LogClock:
     default = Clamp()
-    sidecar = log.with_suffix(".json")
-    if not sidecar.is_file():
+    sidecar = existing_sidecar(log)
+    if sidecar is None or not sidecar.is_file():
         return LogClock(0, (default.min_cm, default.max_cm))
     try:
         data = json.loads(read_input(sidecar, "sidecar"))

@@ -75,7 +75,7 @@ def study_trials(name: Path, observed: Observed) -> tuple[LoadedStudy, list[Tria
                     left_out.append(f"{attempt.log}: did not run to its end")
                     continue
                 marks = attempt.sidecar.get("marks")
-                time_s = _mark(marks, observed.mark, attempt.log.with_suffix(".json"))
+                time_s = _mark(marks, observed.mark, attempt.sidecar_path)
                 found = _run_trial(attempt.log, time_s, participant, observed)
                 if isinstance(found, str):
                     left_out.append(found)

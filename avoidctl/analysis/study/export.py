@@ -46,7 +46,7 @@ def replayed(log: Path) -> tuple[Summary, str | None]:
     the export nor drops out of it."""
     run = read_sidecar(log)
     if run is None:
-        raise InputError(Problem("has no sidecar .json: not a trial avoidctl ran", str(log)))
+        raise InputError(Problem("has no sidecar (.run.json): not a trial avoidctl ran", str(log)))
     settings = as_run(run)
     try:
         return settings.replay(read_distance_log(log)), None
