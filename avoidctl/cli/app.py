@@ -12,7 +12,7 @@ from avoidctl.cli.doctor import doctor
 from avoidctl.cli.export import export
 from avoidctl.cli.fit import fit
 from avoidctl.cli.motions import motions_app
-from avoidctl.cli.options import PlainHelpGroup
+from avoidctl.cli.options import PlainHelpGroup, with_optional_values
 from avoidctl.cli.people import people_app
 from avoidctl.cli.profiles import profiles_app
 from avoidctl.cli.replay import replay
@@ -75,7 +75,7 @@ def main() -> None:
     from avoidctl.errors import InputError, drop_stdout
 
     try:
-        app()
+        app(args=with_optional_values(sys.argv[1:]))
     except InputError as exc:
         print(f"avoidctl: error: {exc}", file=sys.stderr)
         sys.exit(2)

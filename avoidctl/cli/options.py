@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar, get_args
 import typer
 from typer.core import TyperArgument, TyperGroup, TyperOption
 
-from avoidctl.step.names import MAX_AUDIENCE, Dominance, RelationshipChoice, RelationshipName
+from avoidctl.step.names import (
+    FOXGLOVE_ADDRESS,
+    MAX_AUDIENCE,
+    Dominance,
+    RelationshipChoice,
+    RelationshipName,
+)
 
 if TYPE_CHECKING:
     from avoidctl.config.library import Kind
@@ -358,6 +364,22 @@ def validate_each(files: list[Path], check: Callable[[Path], object]) -> None:
             print(exc, file=sys.stderr)
     if failed:
         raise typer.Exit(2)
+
+
+# Options whose value may be left out, and the value then (typer's parser has no optional
+# values): ``--foxglove`` last or before another option is ``--foxglove=127.0.0.1:8765``.
+OPTIONAL_VALUES = {"--foxglove": FOXGLOVE_ADDRESS}
+
+
+def with_optional_values(argv: list[str]) -> list[str]:
+    """The command line with each option of OPTIONAL_VALUES given its value where the
+    user left it out."""
+    given = []
+    for i, arg in enumerate(argv):
+        if arg in OPTIONAL_VALUES and (i + 1 == len(argv) or argv[i + 1].startswith("-")):
+            arg = f"{arg}={OPTIONAL_VALUES[arg]}"
+        given.append(arg)
+    return given
 
 
 def usage_error(message: str) -> Exception:

@@ -22,7 +22,7 @@ from avoidctl.cli.options import (
     split_audience,
     usage_error,
 )
-from avoidctl.step.names import PI_ARM_PORT
+from avoidctl.step.names import FOXGLOVE_ADDRESS, PI_ARM_PORT
 
 
 def run(
@@ -122,6 +122,17 @@ def run(
             "kilted, lyrical or rolling (with it); default ROS_DISTRO, or jazzy.",
         ),
     ] = None,
+    foxglove: Annotated[
+        str | None,
+        typer.Option(
+            "--foxglove",
+            metavar="[HOST:PORT]",
+            help="Serve each frame to the Foxglove app over its WebSocket protocol, no ROS "
+            f"needed: the range, s with e_th and e_max, n, the phase, the arm, the events; "
+            f"HOST:PORT default {FOXGLOVE_ADDRESS}, port 0 any free one (needs pip install "
+            "'avoidctl[foxglove]'; layout: foxglove/avoidctl-layout.json).",
+        ),
+    ] = None,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -159,6 +170,7 @@ def run(
         ros2=ros2,
         ros2_domain=ros2_domain,
         ros2_distro=ros2_distro,
+        foxglove=foxglove,
         audience=count,
         audience_topic=topic,
         person=person,

@@ -20,6 +20,7 @@ from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.arm import Arm, ArmFault, ArmLost, MyCobotArm, NoArm
+from avoidctl.devices.foxglove_sink import FoxgloveSink
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.sink import Ros2FrameSink
 from avoidctl.devices.sensor import Sensor, SensorLost
@@ -39,6 +40,7 @@ from avoidctl.live.setup import (
     calibrated,
     first_contact,
     open_audience,
+    open_foxglove,
     open_sensor,
     open_sink,
     ports,
@@ -87,11 +89,13 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     timing = Timing()
     ticker = Ticker()
     reloads: list[dict[str, Any]] = []
+    foxglove: FoxgloveSink | None = None
     try:
         sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
         sensor = open_sensor(options, sensor_port, sensor_serial, fusion)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
         sink = open_sink(options, pipeline)
+        foxglove = open_foxglove(options, pipeline)
         listener = open_audience(options)
         if arm_port != "none":
             arm = MyCobotArm(
@@ -155,6 +159,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             reloads,
             sent,
             sink,
+            foxglove,
             memory,
             listener,
         )
@@ -216,6 +221,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 say(str(exc))
 
         record.close()
+        if foxglove is not None:
+            foxglove.close()
         if sensor is not None:
             sensor.close()
         arm.close()
@@ -251,6 +258,7 @@ def _loop(
     reloads: list[dict[str, Any]],
     sent: Sent,
     sink: Ros2FrameSink | None,
+    foxglove: FoxgloveSink | None,
     memory: Memory | None,
     listener: Ros2Audience | None,
 ) -> tuple[int, str]:
@@ -314,6 +322,8 @@ def _loop(
             record.write_frames(times, frames, commands, each)
             if sink is not None:
                 sink.publish(start, frame, command)
+            if foxglove is not None:
+                foxglove.publish(start, frame, command, each, pipeline.params)
             summary.add(times, frames)
             change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
             if change is not None:
@@ -324,6 +334,8 @@ def _loop(
                 view.message(silence.said(change, sensor.port))
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())
+                if foxglove is not None:
+                    foxglove.keys(start, keys.record())
             options.audience = keys.audience
             if frame.frame % RELOAD_EVERY_FRAMES == 0:
                 watcher.poll()

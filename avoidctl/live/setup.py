@@ -15,6 +15,7 @@ from typing import Any
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
+from avoidctl.devices.foxglove_sink import FoxgloveSink
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
 from avoidctl.devices.ros2.sink import Ros2FrameSink
@@ -55,6 +56,7 @@ class RunOptions:
     ros2: bool = False  # publish each frame on ROS 2 topics (avoidctl.devices.ros2.sink)
     ros2_domain: int | None = None  # None: ROS_DOMAIN_ID, else 0
     ros2_distro: str | None = None  # the peers' ROS 2 release; None: ROS_DISTRO, else jazzy
+    foxglove: str | None = None  # HOST:PORT to serve each frame to Foxglove on
 
 
 def calibrated(
@@ -150,6 +152,20 @@ def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:
         f"publishing each frame on ROS 2 domain {domain} ({distro.name}'s layouts): "
         "/avoidctl/range, /avoidctl/dislike, /avoidctl/momentary, /avoidctl/phase, "
         "/avoidctl/joint_targets"
+    )
+    return sink
+
+
+def open_foxglove(options: RunOptions, pipeline: Pipeline) -> FoxgloveSink | None:
+    """With --foxglove, the WebSocket server of each frame; the ranges' limits are the
+    clamp's."""
+    if options.foxglove is None:
+        return None
+    params = pipeline.params
+    sink = FoxgloveSink(options.foxglove, (params.min_cm, params.max_cm))
+    say(
+        f"serving each frame to Foxglove on {sink.url} (in the app: Open connection, "
+        "Foxglove WebSocket; the layout foxglove/avoidctl-layout.json shows them)"
     )
     return sink
 

@@ -69,3 +69,4 @@ HALL_ZONES_CM: dict[str, tuple[float, float]] = {
 
 # The myCobot 280 Pi talks to its Atom controller on this port (pymycobot's PI_PORT).
 PI_ARM_PORT = "/dev/ttyAMA0"
+FOXGLOVE_ADDRESS = "127.0.0.1:8765"  # run --foxglove: the Foxglove app's usual address
