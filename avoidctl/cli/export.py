@@ -17,6 +17,11 @@ class Format(StrEnum):
     csv = "csv"
 
 
+class Schemas(StrEnum):
+    ros2 = "ros2"
+    foxglove = "foxglove"
+
+
 def export(
     log: Annotated[Path, typer.Argument(metavar="LOG", help="A frame log (CSV) of run or replay.")],
     out: Annotated[
@@ -34,6 +39,16 @@ def export(
             "time; csv: the frame log's columns as read.",
         ),
     ] = Format.mcap,
+    schemas: Annotated[
+        Schemas,
+        choice_option(
+            Schemas,
+            "--schemas",
+            help="With mcap: ros2, the ROS 2 topics of run --ros2 (ros2msg schemas, CDR); "
+            "foxglove, the channels of run --foxglove in Foxglove's schemas (JSON and "
+            "protobuf, no ROS message definitions; needs pip install 'avoidctl[foxglove]').",
+        ),
+    ] = Schemas.ros2,
     ros2_distro: Annotated[
         str | None,
         typer.Option(
@@ -53,18 +68,24 @@ def export(
     (sensor_msgs/JointState, radians), stamped with the frame's time: a run's wall-clock
     time from its sidecar, else seconds from the log's start.
     """
-    from avoidctl.analysis.export.writers import write_csv, write_mcap
+    from avoidctl.analysis.export.writers import write_csv, write_foxglove_mcap, write_mcap
     from avoidctl.errors import check_output_path
     from avoidctl.records.ros2_topics import ros2_distro as distro_of
 
     if format_ is Format.csv and ros2_distro is not None:
         raise usage_error("--ros2-distro is for --format mcap; a CSV has no ROS 2 layout")
+    if format_ is Format.csv and schemas is Schemas.foxglove:
+        raise usage_error("--schemas is for --format mcap; a CSV has the log's own columns")
+    if schemas is Schemas.foxglove and ros2_distro is not None:
+        raise usage_error("--ros2-distro is for --schemas ros2; Foxglove's schemas have no ROS")
     from avoidctl.cli.options import output_option
     from avoidctl.records.frame_log import names_a_stream
 
     out = output_option(out) or out
     check_output_path(out, "--out", not_same_as=log)
-    if format_ is Format.mcap:
+    if format_ is Format.mcap and schemas is Schemas.foxglove:
+        frames = write_foxglove_mcap(log, out)
+    elif format_ is Format.mcap:
         frames = write_mcap(log, out, distro_of(ros2_distro))
     else:
         frames = write_csv(log, out)

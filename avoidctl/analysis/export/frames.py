@@ -6,7 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,8 +14,11 @@ from avoidctl.config.input_files import check_input, read_input
 from avoidctl.config.profile import Clamp
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.csvfile import check_width
+from avoidctl.records.foxglove_channels import FoxgloveFrame
 from avoidctl.records.frame_log import is_frame_log
 from avoidctl.records.ros2_topics import FrameValues
+
+Thresholds = Callable[[int], tuple[float, float]]  # a frame's number -> its e_th and e_max
 
 
 @dataclass(frozen=True, slots=True)
@@ -25,6 +28,10 @@ class LogClock:
 
     first_frame_ns: int
     clamp_cm: tuple[float, float]
+
+    def stamp_ns(self, row: Row) -> int:
+        """The frame's time on the run's clock."""
+        return self.first_frame_ns + round(row.number("time_s") * 1e9)
 
 
 def log_clock(log: Path) -> LogClock:
@@ -53,10 +60,38 @@ def log_clock(log: Path) -> LogClock:
     )
 
 
-def frame_values(log: Path, clock: LogClock) -> Iterator[FrameValues]:
+@dataclass(frozen=True, slots=True)
+class Row:
+    """One frame of a log, its cells by column name, read as replay reads a frame log:
+    a cell that is not a number where one is needed is the user's error, naming its line."""
+
+    cells: dict[str, str]
+    source: str
+    line: int
+
+    def number(self, column: str) -> float:
+        value = self._float(column)
+        if not math.isfinite(value):
+            raise InputError(Problem("expected a finite number", self.source, self.line, column))
+        return value
+
+    def reading(self, column: str) -> float:
+        """A number, or NaN for a blank cell (a missing reading; a value not known)."""
+        return math.nan if self.cells[column] in ("", "null") else self._float(column)
+
+    def _float(self, column: str) -> float:
+        cell = self.cells[column]
+        try:
+            return float(cell)
+        except ValueError:
+            raise InputError(
+                Problem(f"expected a number, not {cell!r}", self.source, self.line, column)
+            ) from None
+
+
+def frame_rows(log: Path) -> Iterator[Row]:
     """The log's frames, by column name (a log with more columns reads the same), each
-    row whole and each cell checked, as replay reads a frame log: a row cut short or a
-    cell that is not a number is the user's error, naming its line."""
+    row whole: a row cut short is the user's error, naming its line."""
     header = check_frame_log(log)
     source = str(log)
     with log.open(newline="", encoding="utf-8") as handle:
@@ -67,27 +102,52 @@ def frame_values(log: Path, clock: LogClock) -> Iterator[FrameValues]:
             if not cells:  # an empty line holds no frame (DictReader's rule, kept)
                 continue
             check_width(cells, len(header), [], source, line, whole=True)
-            row = dict(zip(header, cells, strict=True))
+            yield Row(dict(zip(header, cells, strict=True)), source, line)
 
-            def number(column: str, row: dict[str, str] = row, line: int = line) -> float:
-                try:
-                    value = float(row[column])
-                except ValueError:
-                    raise InputError(
-                        Problem(f"expected a number, not {row[column]!r}", source, line, column)
-                    ) from None
-                if not math.isfinite(value):
-                    raise InputError(Problem("expected a finite number", source, line, column))
-                return value
 
-            yield FrameValues(
-                clock.first_frame_ns + round(number("time_s") * 1e9),
-                number("distance_cm"),
-                number("s"),
-                number("n"),
-                row["phase"],
-                tuple(number(f"target_j{j}") for j in range(1, 7)),
-            )
+def targets_deg(row: Row) -> tuple[float, ...]:
+    return tuple(row.number(f"target_j{j}") for j in range(1, 7))
+
+
+def frame_values(log: Path, clock: LogClock) -> Iterator[FrameValues]:
+    """The log's frames as the ROS 2 topics publish them."""
+    for row in frame_rows(log):
+        yield FrameValues(
+            clock.stamp_ns(row),
+            row.number("distance_cm"),
+            row.number("s"),
+            row.number("n"),
+            row.cells["phase"],
+            targets_deg(row),
+        )
+
+
+def foxglove_frames(log: Path, clock: LogClock, thresholds: Thresholds) -> Iterator[FoxgloveFrame]:
+    """The log's frames as the Foxglove channels show them; ``thresholds`` are those of
+    the profile each frame ran under. Columns a log of an earlier version lacks are read
+    as a run then wrote them: the felt phase as the phase shown, e_th_eff not known."""
+    for row in frame_rows(log):
+        frame = int(row.number("frame"))
+        e_th, e_max = thresholds(frame)
+        each = [c for c in row.cells if c.startswith("distance_raw_cm_")]  # 1..K
+        tolerance_eff = row.reading("tolerance_eff") if "tolerance_eff" in row.cells else math.nan
+        yield FoxgloveFrame(
+            clock.stamp_ns(row),
+            frame,
+            row.number("distance_cm"),
+            tuple(row.reading(c) for c in sorted(each, key=lambda c: int(c.rpartition("_")[2]))),
+            row.number("n"),
+            row.number("s"),
+            e_th,
+            None if math.isnan(tolerance_eff) else tolerance_eff,
+            e_max,
+            row.cells["phase"],
+            row.cells.get("felt_phase") or row.cells["phase"],
+            row.cells["motion"],
+            row.number("intensity"),
+            row.cells["event"],
+            targets_deg(row),
+        )
 
 
 def check_frame_log(log: Path) -> list[str]:

@@ -14,12 +14,20 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
-from avoidctl.analysis.export.frames import check_frame_log, frame_values, log_clock
+from avoidctl.analysis.export.frames import (
+    check_frame_log,
+    foxglove_frames,
+    frame_values,
+    log_clock,
+)
+from avoidctl.analysis.replay.settings import settings_for
 from avoidctl.errors import InputError, Problem, require_extra
+from avoidctl.records.foxglove_channels import FoxgloveChannels
 from avoidctl.records.frame_log import read_frames, writing_path
 from avoidctl.records.ros2_topics import Distro, messages
+from avoidctl.step.params import Params
 
 
 @contextmanager
@@ -63,6 +71,75 @@ def write_mcap(log: Path, out: Path, distro: Distro) -> int:
             frames += 1
         writer.finish()  # type: ignore[no-untyped-call]
     return frames
+
+
+def write_foxglove_mcap(log: Path, out: Path) -> int:
+    """The log as an MCAP file at ``out`` of the channels ``run --foxglove`` serves, in
+    Foxglove's schemas, written by the Foxglove SDK; the number of frames. The thresholds
+    are those each frame ran under: the run's profile, and each hot reload from its frame
+    on, as a replay of the log has them."""
+    require_extra("foxglove", "export --schemas foxglove")
+    import foxglove
+    from foxglove.mcap import MCAPWriteOptions
+
+    clock = log_clock(log)
+    settings = settings_for(log)
+    changes = [(0, settings.pipeline.params)] + [(f, p.params) for f, p in settings.switches]
+
+    def thresholds(frame: int) -> tuple[float, float]:
+        params: Params = next(p for first, p in reversed(changes) if first <= frame)
+        return params.tolerance, params.max_dislike
+
+    frames = 0
+    context = foxglove.Context()
+    with _output(out) as handle:
+        forward = _Forward(handle)
+        options = MCAPWriteOptions(disable_seeking=True)
+        writer = foxglove.open_mcap(forward, context=context, writer_options=options)
+        channels = FoxgloveChannels(context, clock.clamp_cm)
+        for values in foxglove_frames(log, clock, thresholds):
+            channels.log(values)
+            frames += 1
+        try:
+            writer.close()
+        except RuntimeError:  # the SDK's FoxgloveError; the stream's own error says why
+            if forward.failed is None:
+                raise
+        if forward.failed is not None:
+            raise forward.failed
+    return frames
+
+
+class _Forward:
+    """A file or stream (a pipe: --out -) as the SDK's MCAP writer writes one with seeking
+    disabled: forward only, asking where it is. What the stream raised is kept, for the
+    SDK only logs it."""
+
+    def __init__(self, handle: BinaryIO) -> None:
+        self.handle = handle
+        self.at = 0
+        self.failed: OSError | None = None
+
+    def write(self, data: Any) -> int:
+        try:
+            written = self.handle.write(data)
+        except OSError as exc:
+            self.failed = self.failed or exc
+            raise
+        self.at += written
+        return written
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        if (offset, whence) in ((0, os.SEEK_CUR), (self.at, os.SEEK_SET)):
+            return self.at
+        raise io.UnsupportedOperation("written forward only")
+
+    def flush(self) -> None:
+        try:
+            self.handle.flush()
+        except OSError as exc:
+            self.failed = self.failed or exc
+            raise
 
 
 def write_csv(log: Path, out: Path) -> int:
