@@ -57,8 +57,8 @@ JSON_SCHEMAS: dict[str, dict[str, Any]] = {
     ),
     "avoidctl.Dislike": _schema(
         "s, the accumulated dislike, and its thresholds: e_th (tolerance), e_th_eff (as "
-        "lowered by the long-term strain; null: not known) and e_max",
-        {"s": _NUMBER, "e_th": _NUMBER, "e_th_eff": _MAYBE, "e_max": _NUMBER},
+        "lowered by the long-term strain) and e_max; null: not known",
+        {"s": _NUMBER, "e_th": _MAYBE, "e_th_eff": _MAYBE, "e_max": _MAYBE},
     ),
     "avoidctl.Momentary": _schema("n, the momentary dislike", {"n": _NUMBER}),
     "avoidctl.Phase": _schema(
@@ -136,8 +136,8 @@ def arm_links(targets_deg: tuple[float, ...]) -> list[Link]:
 class FoxgloveFrame:
     """What one frame shows in Foxglove: its time and number, the filtered distance and
     each sensor's raw reading (a profile's sensors; NaN: none), n, s and the thresholds of
-    the profile it ran under, the phase, and the joint targets sent (degrees, as the log
-    has them)."""
+    the profile it ran under (None: not known, a log without its sidecar), the phase, and
+    the joint targets sent (degrees, as the log has them)."""
 
     stamp_ns: int
     frame: int
@@ -145,9 +145,9 @@ class FoxgloveFrame:
     each_raw_cm: tuple[float, ...]
     n: float
     s: float
-    e_th: float
+    e_th: float | None
     e_th_eff: float | None
-    e_max: float
+    e_max: float | None
     phase: str
     felt_phase: str
     motion: str

@@ -18,7 +18,8 @@ from avoidctl.records.foxglove_channels import FoxgloveFrame
 from avoidctl.records.frame_log import is_frame_log
 from avoidctl.records.ros2_topics import FrameValues
 
-Thresholds = Callable[[int], tuple[float, float]]  # a frame's number -> its e_th and e_max
+# a frame's number -> its e_th and e_max (None: not known)
+Thresholds = Callable[[int], tuple[float | None, float | None]]
 
 
 @dataclass(frozen=True, slots=True)

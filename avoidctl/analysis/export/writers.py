@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from avoidctl.analysis.export.frames import (
+    Thresholds,
     check_frame_log,
     foxglove_frames,
     frame_values,
@@ -27,7 +28,6 @@ from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.foxglove_channels import FoxgloveChannels
 from avoidctl.records.frame_log import read_frames, writing_path
 from avoidctl.records.ros2_topics import Distro, messages
-from avoidctl.step.params import Params
 
 
 @contextmanager
@@ -76,21 +76,14 @@ def write_mcap(log: Path, out: Path, distro: Distro) -> int:
 def write_foxglove_mcap(log: Path, out: Path) -> int:
     """The log as an MCAP file at ``out`` of the channels ``run --foxglove`` serves, in
     Foxglove's schemas, written by the Foxglove SDK; the number of frames. The thresholds
-    are those each frame ran under: the run's profile, and each hot reload from its frame
-    on, as a replay of the log has them."""
+    are those each frame ran under (``_thresholds``)."""
     require_extra("foxglove", "export --schemas foxglove")
     import foxglove
     from foxglove.mcap import MCAPWriteOptions
 
     clock = log_clock(log)
-    settings = settings_for(log)
-    changes = [(0, settings.pipeline.params)] + [(f, p.params) for f, p in settings.switches]
-
-    def thresholds(frame: int) -> tuple[float, float]:
-        params: Params = next(p for first, p in reversed(changes) if first <= frame)
-        return params.tolerance, params.max_dislike
-
     frames = 0
+    thresholds = _thresholds(log)
     context = foxglove.Context()
     with _output(out) as handle:
         forward = _Forward(handle)
@@ -108,6 +101,23 @@ def write_foxglove_mcap(log: Path, out: Path) -> int:
         if forward.failed is not None:
             raise forward.failed
     return frames
+
+
+def _thresholds(log: Path) -> Thresholds:
+    """Each frame's e_th and e_max: those of the run's profile, and of each hot reload
+    from its frame on, as a replay of the log has them; not known for a log without its
+    run's sidecar (a replay's frames), which does not say what profile made it."""
+    if not log.with_suffix(".json").is_file():
+        return lambda _: (None, None)
+    settings = settings_for(log)
+    reloads = [(f, p.params) for f, p in reversed(settings.switches)]
+
+    def at(frame: int) -> tuple[float | None, float | None]:
+        # a reload read at frame F is in force from frame F + 1, as the live loop has it
+        params = next((p for f, p in reloads if f < frame), settings.pipeline.params)
+        return params.tolerance, params.max_dislike
+
+    return at
 
 
 class _Forward:
