@@ -31,8 +31,8 @@ from mcap_protobuf.decoder import DecoderFactory
 from websockets.sync.client import connect
 
 from avoidctl.cli.options import with_optional_values
-from avoidctl.records.foxglove_channels import ARM_CHAIN
-from conftest import DEFAULT_PROFILE, EXAMPLES, run_cli
+from avoidctl.records.foxglove_channels import ARM_CHAIN, JSON_SCHEMAS
+from conftest import DEFAULT_PROFILE, EXAMPLES, REPO, run_cli
 from harness import rows
 
 JOINTS = [joint for joint, *_ in ARM_CHAIN]
@@ -377,3 +377,26 @@ def test_foxglove_alone_is_the_default_address() -> None:
     assert with_optional_values(["run", "--foxglove", "--sim"]) == ["run", default, "--sim"]
     given = ["run", "--foxglove", "0.0.0.0:9000", "--sim"]
     assert with_optional_values(given) == given
+
+
+def test_the_layout_shows_channels_the_run_serves() -> None:
+    """Each panel of foxglove/avoidctl-layout.json reads a topic and field that the
+    channels have (a renamed field would leave a plot empty), and every panel is placed."""
+    layout = json.loads((REPO / "foxglove" / "avoidctl-layout.json").read_text())
+    served = {topic: JSON_SCHEMAS[name]["properties"] for topic, name in JSON_CHANNELS.items()}
+    paths = [
+        p["value"] for config in layout["configById"].values() for p in config.get("paths", [])
+    ]
+    assert len(paths) == 8
+    for value in paths:
+        topic, _, field = value.partition(".")
+        assert field in served[topic], value
+    configs = layout["configById"]
+    assert configs["RosOut!events"]["topicToRender"] == "/avoidctl/events"
+    assert set(configs["3D!arm"]["topics"]) == {"/tf"}
+    assert configs["3D!arm"]["followTf"] == ARM_CHAIN[0][1]
+
+    def placed(node: Any) -> list[str]:
+        return [node] if isinstance(node, str) else placed(node["first"]) + placed(node["second"])
+
+    assert sorted(placed(layout["layout"])) == sorted(configs)
