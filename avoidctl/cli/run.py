@@ -126,11 +126,11 @@ def run(
         str | None,
         typer.Option(
             "--foxglove",
-            metavar="[HOST:PORT]",
+            metavar="HOST:PORT",
             help="Serve each frame to the Foxglove app over its WebSocket protocol, no ROS "
-            f"needed: the range, s with e_th and e_max, n, the phase, the arm, the events; "
-            f"HOST:PORT default {FOXGLOVE_ADDRESS}, port 0 any free one (needs pip install "
-            "'avoidctl[foxglove]'; layout: foxglove/avoidctl-layout.json).",
+            "needed: the range, s with e_th and e_max, n, the phase, the arm, the events; "
+            f"HOST:PORT may be left out ({FOXGLOVE_ADDRESS}), port 0 is any free one "
+            "(needs pip install 'avoidctl[foxglove]'; layout: foxglove/avoidctl-layout.json).",
         ),
     ] = None,
 ) -> None:

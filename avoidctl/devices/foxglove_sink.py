@@ -58,6 +58,7 @@ class FoxgloveSink:
         self.channels = FoxgloveChannels(context, clamp_cm)
         self.offset_s = unix_offset_s()
         self._said: dict[str, int] = {"marks": 0, "notes": 0}
+        self._stamps: dict[int, int] = {}  # the last frame's number -> its stamp
 
     def stamp_ns(self, monotonic_s: float) -> int:
         return round((monotonic_s + self.offset_s) * 1e9)
@@ -69,13 +70,24 @@ class FoxgloveSink:
         command: Command,
         each: Any,
         params: Params,
+        keys: dict[str, Any],
     ) -> None:
         """The frame that started at ``started_at`` (monotonic seconds), the targets sent
         for it, each sensor's raw reading (a profile's sensors: 1 x K, NaN missing; else
-        None) and the thresholds of the profile it ran under."""
+        None), the thresholds of the profile it ran under, and the experimenter's marks
+        and notes so far (Keys.record()): those made since the frame before are logged at
+        the frame they were made in."""
+        for kind in ("marks", "notes"):
+            for entry in keys[kind][self._said[kind] :]:
+                text = entry.get("text")
+                line = f"frame {entry['frame']}: {kind[:-1]}" + (f": {text}" if text else "")
+                self.channels.note(self._stamps.get(entry["frame"], 0), line)
+            self._said[kind] = len(keys[kind])
+        stamp = self.stamp_ns(started_at)
+        self._stamps = {frame.frame: stamp}  # the frame that marks made now are made in
         self.channels.log(
             FoxgloveFrame(
-                self.stamp_ns(started_at),
+                stamp,
                 frame.frame,
                 frame.distance_cm,
                 () if each is None else tuple(float(x) for x in each[0]),
@@ -92,15 +104,6 @@ class FoxgloveSink:
                 tuple(command.target),
             )
         )
-
-    def keys(self, started_at: float, done: dict[str, Any]) -> None:
-        """The marks and notes (Keys.record()) not yet in the events log."""
-        for kind in ("marks", "notes"):
-            for entry in done[kind][self._said[kind] :]:
-                text = entry.get("text")
-                line = f"frame {entry['frame']}: {kind[:-1]}" + (f": {text}" if text else "")
-                self.channels.note(self.stamp_ns(started_at), line)
-            self._said[kind] = len(done[kind])
 
     def close(self) -> None:
         self._server.stop()

@@ -323,7 +323,7 @@ def _loop(
             if sink is not None:
                 sink.publish(start, frame, command)
             if foxglove is not None:
-                foxglove.publish(start, frame, command, each, pipeline.params)
+                foxglove.publish(start, frame, command, each, pipeline.params, keys.record())
             summary.add(times, frames)
             change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
             if change is not None:
@@ -334,8 +334,6 @@ def _loop(
                 view.message(silence.said(change, sensor.port))
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())
-                if foxglove is not None:
-                    foxglove.keys(start, keys.record())
             options.audience = keys.audience
             if frame.frame % RELOAD_EVERY_FRAMES == 0:
                 watcher.poll()
