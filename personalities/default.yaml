@@ -38,6 +38,11 @@ robot:
   # bus servos like the 280's (e.g. Feetech STS/SCS) cut out at their own 70 degC limit
   # by default, and 65 stops the run with a margin before one would go limp.
   max_servo_temp_c: 65    # degC; halt, back to neutral, held, exit 4
+  # Where the distance sensor sits relative to the arm's base (g_base in the myCobot 280
+  # URDF), facing the user's approach; `run --ros2` publishes it on /tf_static.
+  sensor_mount:
+    xyz_m: [0.2, 0, 0.05]   # 20 cm ahead of the base on the sensor side, 5 cm up
+    rpy_deg: [0, 0, 0]      # facing +x, away from the arm
 
 safety:
   # The myCobot 280's limits (J1 +-168, J2 +-140, J3 +-150, J4 +-150, J5 -155..160,

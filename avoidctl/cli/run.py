@@ -22,6 +22,7 @@ from avoidctl.cli.options import (
     split_audience,
     usage_error,
 )
+from avoidctl.records.ros2_names import STOP
 from avoidctl.step.names import PI_ARM_PORT
 
 
@@ -97,9 +98,9 @@ def run(
         bool,
         typer.Option(
             "--ros2",
-            help="Publish each frame on ROS 2: /avoidctl/range, /avoidctl/dislike, "
-            "/avoidctl/momentary, /avoidctl/phase, /avoidctl/joint_targets (needs "
-            "pip install 'avoidctl[ros2]').",
+            help="Publish each frame on ROS 2 as node /avoidctl: its range, dislike, "
+            "momentary, phase, joint_targets and events; joint_states, tf_static and "
+            "diagnostics (needs pip install 'avoidctl[ros2]'). See README, ROS 2.",
         ),
     ] = False,
     ros2_domain: Annotated[
@@ -122,6 +123,33 @@ def run(
             "kilted, lyrical or rolling (with it); default ROS_DISTRO, or jazzy.",
         ),
     ] = None,
+    ros2_name: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-name",
+            metavar="NAME",
+            help="The ROS 2 node's name (ros2 node list); its own topics are under it. "
+            "Default avoidctl.",
+        ),
+    ] = None,
+    ros2_namespace: Annotated[
+        str | None,
+        typer.Option(
+            "--ros2-namespace",
+            metavar="NS",
+            help="The ROS 2 node's namespace: every topic of the run is under it, and a "
+            "relative ros2:TOPIC is read in it. Default /.",
+        ),
+    ] = None,
+    ros2_stop: Annotated[
+        str,
+        typer.Option(
+            "--ros2-stop",
+            metavar="TOPIC",
+            help="Where a std_msgs/Empty stops the run (exit 0, arm to neutral); ~/ is the "
+            "node's own.",
+        ),
+    ] = STOP,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -159,6 +187,9 @@ def run(
         ros2=ros2,
         ros2_domain=ros2_domain,
         ros2_distro=ros2_distro,
+        ros2_name=ros2_name,
+        ros2_namespace=ros2_namespace,
+        ros2_stop=ros2_stop,
         audience=count,
         audience_topic=topic,
         person=person,

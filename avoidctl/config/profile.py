@@ -132,6 +132,25 @@ class Safety(StrictModel):
         return limits
 
 
+Metres = Annotated[float, Field(ge=-5, le=5)]
+Degrees = Annotated[float, Field(ge=-360, le=360)]
+
+
+class SensorMount(StrictModel):
+    """Where the distance sensor sits on the arm's base: the frame ``avoidctl_sensor``
+    (its x axis along the beam, as sensor_msgs/Range has it) relative to ``g_base``, the
+    base link of elephantrobotics' myCobot 280 URDF, published on ROS 2's /tf_static so
+    that RViz and Foxglove place the Range."""
+
+    xyz_m: tuple[Metres, Metres, Metres] = Field(
+        (0.2, 0.0, 0.05), description="the sensor's position in m: x ahead, y left, z up"
+    )
+    rpy_deg: tuple[Degrees, Degrees, Degrees] = Field(
+        (0.0, 0.0, 0.0),
+        description="its roll, pitch, yaw in degrees (fixed axes x, y, z; 0 0 0 faces +x)",
+    )
+
+
 class Robot(StrictModel):
     neutral_deg: Joints = Field(description="the neutral waiting pose, J1..J6 in degrees")
     neutral_speed_pct: Annotated[int, Field(ge=1, le=100)] = Field(
@@ -141,6 +160,9 @@ class Robot(StrictModel):
         65.0,
         description="a servo hotter than this (degC) stops the run: halt, back to neutral, "
         "held, exit 4",
+    )
+    sensor_mount: SensorMount = Field(
+        SensorMount(), description="where the distance sensor sits relative to the arm's base"
     )
 
 

@@ -10,7 +10,9 @@ The arm counts as lost when a command has gone unanswered for ``reply_timeout_s`
 Before anything moves, ``health`` reads what the firmware answers (version, power,
 angles, servos, temperatures, voltages, error information) and turns each failure users
 of the 280 meet into one line with its fix; connect refuses an arm that fails one. While
-the loop runs, ``poll_health`` asks again once a second without waiting for the answer.
+the loop runs, ``poll_health`` asks again once a second without waiting for the answer;
+with ``measure``, it asks the angles each frame too, and ``take_measured`` hands them over
+as they come (for ROS 2's /joint_states).
 """
 
 from __future__ import annotations
@@ -47,6 +49,9 @@ NOT_ANSWERING = (
 )
 
 
+Measured = tuple[float, list[float]]  # when they were asked for (monotonic s), degrees
+
+
 class ArmLost(Exception):
     """The arm stopped answering, vanished, or reports its power off."""
 
@@ -77,6 +82,7 @@ class Arm(Protocol):
     def send(self, command: Command) -> None: ...
     def check(self) -> None: ...
     def poll_health(self) -> None: ...
+    def take_measured(self) -> Measured | None: ...
     def halt(self) -> None: ...
     def wait_until(self, target: Joints) -> None: ...
     def close(self) -> None: ...
@@ -102,6 +108,9 @@ class NoArm:
     def poll_health(self) -> None:
         pass
 
+    def take_measured(self) -> Measured | None:
+        return None
+
     def halt(self) -> None:
         pass
 
@@ -121,8 +130,10 @@ class MyCobotArm:
         reply_timeout_s: float = 1.0,
         reach_timeout_s: float = 15.0,
         max_servo_temp_c: float = MAX_SERVO_TEMP_C,
+        measure: bool = False,
     ) -> None:
         self.port: str | None = port
+        self.measure = measure
         self.baud = baud
         self.reply_timeout_s = reply_timeout_s
         self.reach_timeout_s = reach_timeout_s
@@ -133,6 +144,7 @@ class MyCobotArm:
         self._arrived: dict[int, bytes] = {}  # polled replies not yet judged
         self._next_poll = 0.0
         self._angles: list[float] = []  # as health read them
+        self._measured: Measured | None = None  # asked for by poll_health, not yet taken
         self._buffer = b""
         self._pending: list[tuple[int, float]] = []  # (cmd, time sent), oldest first
         self._last: Command | None = None
@@ -169,8 +181,10 @@ class MyCobotArm:
             index = next((i for i, (c, _) in enumerate(self._pending) if c == cmd), None)
             if index is None:  # a reply to nothing pending: not ours to take
                 continue
-            del self._pending[index]
+            asked_at = self._pending.pop(index)[1]
             replies.append((cmd, payload))
+            if cmd == atom.GET_ANGLES and len(payload) >= 12:
+                self._measured = (asked_at, atom.decode_angles(payload))
             if cmd == awaiting:
                 continue
             if cmd == atom.IS_POWER_ON and payload[:1] == b"\x00":
@@ -298,6 +312,14 @@ class MyCobotArm:
             for cmd in self._polled:
                 self._mesg(cmd)
             self._next_poll = now + HEALTH_POLL_S
+        if self.measure and all(c != atom.GET_ANGLES for c, _ in self._pending):
+            self._mesg(atom.GET_ANGLES)
+
+    def take_measured(self) -> Measured | None:
+        """The newest angles that arrived since the last call, and when they were asked
+        for (the Atom answers within milliseconds); None when none did."""
+        measured, self._measured = self._measured, None
+        return measured
 
     def _judge_angles(self, payload: bytes) -> Finding:
         finding, angles = angles_finding(payload)

@@ -21,7 +21,7 @@ from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.arm import Arm, ArmFault, ArmLost, MyCobotArm, NoArm
 from avoidctl.devices.ros2.audience import Ros2Audience
-from avoidctl.devices.ros2.sink import Ros2FrameSink
+from avoidctl.devices.ros2.stop import END_REASON
 from avoidctl.devices.sensor import Sensor, SensorLost
 from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
@@ -32,6 +32,7 @@ from avoidctl.live.person import Memory, recall
 from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
 from avoidctl.live.reload import ProfileWatcher
+from avoidctl.live.ros2_node import NodeRun
 from avoidctl.live.sensor_watch import SilenceWatch
 from avoidctl.live.setup import (
     RunOptions,
@@ -39,8 +40,8 @@ from avoidctl.live.setup import (
     calibrated,
     first_contact,
     open_audience,
+    open_node,
     open_sensor,
-    open_sink,
     ports,
     say,
 )
@@ -75,6 +76,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     )
     sims: list[Any] = []
     sensor: Source | None = None
+    node: NodeRun | None = None
     arm: Arm = NoArm()
     stop = Stop()
     previous = stop.catch()
@@ -91,14 +93,15 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
         sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
         sensor = open_sensor(options, sensor_port, sensor_serial, fusion)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
-        sink = open_sink(options, pipeline)
         listener = open_audience(options)
+        node = open_node(options, pipeline, sensor, arm_port)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port,
                 options.arm_baud,
                 reply_timeout_s=options.arm_reply_timeout_s,
                 max_servo_temp_c=pipeline.setup.loaded.profile.robot.max_servo_temp_c,
+                measure=options.ros2,  # for /joint_states
             )
         arm.open()
         first_contact(sensor, pipeline.setup.loaded.profile.sensor.lost_after_s)
@@ -154,7 +157,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             stop,
             reloads,
             sent,
-            sink,
+            node,
             memory,
             listener,
         )
@@ -216,6 +219,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 say(str(exc))
 
         record.close()
+        if node is not None:
+            node.close()
         if sensor is not None:
             sensor.close()
         arm.close()
@@ -250,7 +255,7 @@ def _loop(
     stop: Stop,
     reloads: list[dict[str, Any]],
     sent: Sent,
-    sink: Ros2FrameSink | None,
+    node: NodeRun | None,
     memory: Memory | None,
     listener: Ros2Audience | None,
 ) -> tuple[int, str]:
@@ -271,6 +276,8 @@ def _loop(
             deadline, start = ticker.wait()
             cpu = time.process_time()
             time_s = start - ticker.t0
+            if node is not None and node.stop.asked():
+                return EXIT_OK, END_REASON
             if stop.code is not None:
                 return stop.code, stop.reason
             if options.duration_s is not None and time_s >= options.duration_s:
@@ -312,8 +319,8 @@ def _loop(
             times = np.array([time_s])
             each = sensor.take_each() if isinstance(sensor, Sensor) else None  # per-sensor raw
             record.write_frames(times, frames, commands, each)
-            if sink is not None:
-                sink.publish(start, frame, command)
+            if node is not None:
+                node.publish(start, frame, command, each, arm.take_measured())
             summary.add(times, frames)
             change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
             if change is not None:
@@ -325,6 +332,8 @@ def _loop(
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())
             options.audience = keys.audience
+            if node is not None:
+                node.after_frame(time_s, summary, keys, silence, timing, ticker, lost_since)
             if frame.frame % RELOAD_EVERY_FRAMES == 0:
                 watcher.poll()
             outcome = watcher.take()

@@ -17,10 +17,14 @@ from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
+from avoidctl.devices.ros2.node import Ros2Node
 from avoidctl.devices.ros2.sink import Ros2FrameSink
-from avoidctl.devices.ros2.source import Ros2Range, is_ros2
+from avoidctl.devices.ros2.source import SCHEME, Ros2Range, is_ros2
+from avoidctl.devices.ros2.stop import Ros2Stop
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, Problem
+from avoidctl.live.ros2_node import NodeRun
+from avoidctl.records import ros2_names
 from avoidctl.records.ros2_topics import Distro, ros2_distro
 from avoidctl.step.fusion import Fusion
 from avoidctl.step.names import PI_ARM_PORT
@@ -55,6 +59,19 @@ class RunOptions:
     ros2: bool = False  # publish each frame on ROS 2 topics (avoidctl.devices.ros2.sink)
     ros2_domain: int | None = None  # None: ROS_DOMAIN_ID, else 0
     ros2_distro: str | None = None  # the peers' ROS 2 release; None: ROS_DISTRO, else jazzy
+    ros2_name: str | None = None  # the node's name; None: avoidctl
+    ros2_namespace: str | None = None  # the node's namespace; None: /
+    ros2_stop: str = ros2_names.STOP  # the stop input's topic
+
+
+def node_of(options: RunOptions) -> ros2_names.NodeName:
+    """The run's node in the ROS graph, its names checked."""
+    return ros2_names.node_name(options.ros2_name, options.ros2_namespace)
+
+
+def on_ros2(options: RunOptions) -> bool:
+    """The run meets ROS 2 (it publishes, or reads a topic), and so is a node."""
+    return options.ros2 or is_ros2(options.sensor) or options.audience_topic is not None
 
 
 def calibrated(
@@ -119,7 +136,8 @@ def open_sensor(
         why = "a ROS 2 topic gives one reading a frame; the profile's sensors section is for "
         raise InputError(Problem(why + "an Arduino with several sensors", field="--sensor"))
     if is_ros2(port):
-        sensor = Ros2Range(port, domain_id(options.ros2_domain), distro_of(options))
+        topic = node_of(options).resolve(port.removeprefix(SCHEME), "--sensor")
+        sensor = Ros2Range(SCHEME + topic, domain_id(options.ros2_domain), distro_of(options))
     else:
         sensor = Sensor(port, options.sensor_baud, fusion)
         sensor.serial_number = serial_number
@@ -138,20 +156,39 @@ def first_contact(sensor: Source, wait_s: float) -> None:
     raise InputError(Problem(found.line(), field="--sensor"))
 
 
-def open_sink(options: RunOptions, pipeline: Pipeline) -> Ros2FrameSink | None:
-    """With --ros2, the publishers of each frame; the Range's limits are the clamp's."""
-    if not options.ros2:
+def open_node(
+    options: RunOptions, pipeline: Pipeline, sensor: Source, arm_port: str
+) -> NodeRun | None:
+    """On ROS 2, the run's node: with --ros2, the publishers of each frame and of the
+    robot (the Range's limits are the clamp's); its stop input; and, once they all exist,
+    the node announced with them (the sensor's and the audience's readers are made
+    before). Off ROS 2, None."""
+    if not on_ros2(options):
         return None
-    params = pipeline.params
-    clamp_cm = (params.min_cm, params.max_cm)
+    node = node_of(options)
     domain, distro = domain_id(options.ros2_domain), distro_of(options)
-    sink = Ros2FrameSink(domain, clamp_cm, distro)
-    say(
-        f"publishing each frame on ROS 2 domain {domain} ({distro.name}'s layouts): "
-        "/avoidctl/range, /avoidctl/dislike, /avoidctl/momentary, /avoidctl/phase, "
-        "/avoidctl/joint_targets"
-    )
-    return sink
+    sink = None
+    if options.ros2:
+        params = pipeline.params
+        profile = pipeline.setup.loaded.profile
+        sensors = profile.sensors.specs() if profile.sensors is not None else ()
+        sink = Ros2FrameSink(
+            domain,
+            node,
+            (params.min_cm, params.max_cm),
+            distro,
+            profile.robot.sensor_mount,
+            [s.name for s in sensors],
+        )
+        say(
+            f"publishing each frame on ROS 2 domain {domain} ({distro.name}'s layouts) as "
+            f"node {node.full}: {', '.join(sink.topics)}"
+        )
+    stop = Ros2Stop(domain, node.resolve(options.ros2_stop, "--ros2-stop"))
+    announced = Ros2Node(domain, node, distro)
+    announced.announce()
+    say(f"ROS 2 node {node.full}: std_msgs/Empty on {stop.topic} stops the run")
+    return NodeRun(announced, stop, sink, sensor.port, arm_port, sensor.reader.stats)
 
 
 def distro_of(options: RunOptions) -> Distro:
@@ -166,7 +203,8 @@ def open_audience(options: RunOptions) -> Ros2Audience | None:
     """With ``--audience ros2:/TOPIC``, the subscription that keeps the audience current."""
     if options.audience_topic is None:
         return None
-    listener = Ros2Audience(options.audience_topic, domain_id(options.ros2_domain))
+    topic = node_of(options).resolve(options.audience_topic.removeprefix(SCHEME), "--audience")
+    listener = Ros2Audience(SCHEME + topic, domain_id(options.ros2_domain))
     listener.open()
     return listener
 

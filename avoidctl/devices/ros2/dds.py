@@ -4,6 +4,10 @@ the subscriber and publisher every ROS 2 source and sink of avoidctl is made of.
 A source reads a topic once a frame: ``Subscription.take()`` hands over what arrived
 since the last frame, newest last, and never waits. Any ROS 2 input (the Range source,
 an audience count) is a ``Subscription`` of its message type plus what its values mean.
+
+The participant says what rmw_cyclonedds's do (USER_DATA ``enclave=/;``), and every
+``Subscription`` and ``Publisher`` is noted in ``endpoints``: the node's readers and
+writers, which ``avoidctl.devices.ros2.node`` names in ``ros_discovery_info``.
 """
 
 from __future__ import annotations
@@ -11,6 +15,8 @@ from __future__ import annotations
 import functools
 import os
 import re
+import uuid
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Generic, TypeVar
 
 from avoidctl.errors import InputError, Problem, require_extra
@@ -27,6 +33,7 @@ LOOPBACK_URI = (
     "<ParticipantIndex>auto</ParticipantIndex><Peers><Peer address='127.0.0.1'/></Peers>"
     "</Discovery></Domain></CycloneDDS>"
 )
+ENCLAVE = b"enclave=/;"  # the participant USER_DATA of a ROS 2 node (rmw_cyclonedds)
 MAX_DOMAIN_ID = 232  # the highest domain id DDS's standard port mapping gives ports to
 _NAME = re.compile(r"^/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*$")
 M = TypeVar("M", bound="IdlStruct")
@@ -76,24 +83,40 @@ def participant(domain: int) -> DomainParticipant:
     """The process's one participant on ``domain``, shared by its sources and sinks (one
     discovery, one set of sockets)."""
     require_cyclonedds()
-    from cyclonedds.core import DDSException
+    from cyclonedds.core import DDSException, Policy, Qos
     from cyclonedds.domain import DomainParticipant
 
     try:
-        return DomainParticipant(domain)
+        return DomainParticipant(domain, qos=Qos(Policy.Userdata(ENCLAVE)))
     except DDSException as exc:  # a CYCLONEDDS_URI that does not parse, say
         raise InputError(
             Problem(f"cannot join ROS 2 domain {domain}: {exc}", field="CYCLONEDDS_URI")
         ) from None
 
 
+@dataclass
+class Endpoints:
+    """The GUIDs of the process's readers and writers on one domain, in creation order."""
+
+    readers: list[uuid.UUID] = field(default_factory=list)
+    writers: list[uuid.UUID] = field(default_factory=list)
+
+
+@functools.cache
+def endpoints(domain: int) -> Endpoints:
+    """The readers and writers of ``Subscription`` and ``Publisher`` on ``domain``."""
+    return Endpoints()
+
+
 class Subscription(Generic[M]):
     """A topic read once a frame, as ROS 2 sensor drivers are read: best effort (it
-    matches reliable and best-effort publishers alike), the last few messages kept."""
+    matches reliable and best-effort publishers alike), the last few messages kept;
+    ``reliable`` for a command, which must not be lost (it matches reliable publishers,
+    ROS 2's default, only)."""
 
     DEPTH = 10
 
-    def __init__(self, domain: int, name: str, kind: type[M]) -> None:
+    def __init__(self, domain: int, name: str, kind: type[M], *, reliable: bool = False) -> None:
         from cyclonedds.core import Policy, Qos
         from cyclonedds.sub import DataReader
         from cyclonedds.topic import Topic
@@ -102,9 +125,11 @@ class Subscription(Generic[M]):
         self.kind = kind
         from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
 
-        qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(self.DEPTH))
+        delivery = Policy.Reliability.Reliable(0) if reliable else Policy.Reliability.BestEffort
+        qos = Qos(delivery, Policy.History.KeepLast(self.DEPTH))
         dds = participant(domain)
         self._reader: DataReader[M] = DataReader(dds, Topic(dds, dds_topic(name), kind), qos=qos)
+        endpoints(domain).readers.append(self._reader.guid)
         # every publication the domain knows of, to name what is there when nothing comes
         self._publications = BuiltinDataReader(dds, BuiltinTopicDcpsPublication)
 
@@ -129,17 +154,26 @@ class Subscription(Generic[M]):
 class Publisher(Generic[M]):
     """A topic written once a frame with ROS 2's default QoS (reliable, keep last 10):
     ``ros2 topic echo`` and ``ros2 bag record`` take it as published, and a slow reader
-    never holds up the loop (keep-last drops the oldest)."""
+    never holds up the loop (keep-last drops the oldest). ``latched``: as tf2's static
+    broadcaster, transient local and keep last 1, so a reader that comes later gets the
+    last message too."""
 
-    def __init__(self, domain: int, name: str, kind: type[M]) -> None:
+    def __init__(self, domain: int, name: str, kind: type[M], *, latched: bool = False) -> None:
         from cyclonedds.core import Policy, Qos
         from cyclonedds.pub import DataWriter
         from cyclonedds.topic import Topic
 
         self.name = name
         qos = Qos(Policy.Reliability.Reliable(0), Policy.History.KeepLast(10))
+        if latched:
+            qos = Qos(
+                Policy.Reliability.Reliable(0),
+                Policy.History.KeepLast(1),
+                Policy.Durability.TransientLocal,
+            )
         dds = participant(domain)
         self._writer: DataWriter[M] = DataWriter(dds, Topic(dds, dds_topic(name), kind), qos=qos)
+        endpoints(domain).writers.append(self._writer.guid)
 
     def write(self, message: M) -> None:
         self._writer.write(message)

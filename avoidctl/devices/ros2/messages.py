@@ -13,7 +13,17 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import (
+    array,
+    bounded_str,
+    byte,
+    float32,
+    float64,
+    int32,
+    sequence,
+    uint8,
+    uint32,
+)
 
 from avoidctl.records.ros2_topics import Distro
 
@@ -116,3 +126,128 @@ def from_dict(kind: type[M], values: dict[str, Any]) -> M:
         nested = isinstance(hint, type) and dataclasses.is_dataclass(hint)
         built[name] = from_dict(hint, value) if nested else value
     return kind(**built)
+
+
+# --- what a ROS 2 node publishes besides its frames (avoidctl.devices.ros2.node) --------
+# Written from the .msg files of rmw_dds_common, geometry_msgs, tf2_msgs, diagnostic_msgs
+# and std_msgs; a ROS ``char`` is an IDL uint8, ``byte`` an octet, and an empty message
+# has rosidl's one placeholder member.
+
+if TYPE_CHECKING:  # as mypy sees them
+    Seq = list
+    Bytes16 = list[int]
+    Bytes24 = list[int]
+    Name = str
+else:
+    Seq = sequence
+    Bytes16 = array[uint8, 16]
+    Bytes24 = array[uint8, 24]
+    Name = bounded_str[256]
+
+
+@dataclass
+class Gid(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    """An entity's DDS GUID, as rmw_dds_common 2.0 and later have it (Iron on)."""
+
+    data: Bytes16 = field(default_factory=lambda: [0] * 16)
+
+
+@dataclass
+class GidHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::Gid_"):
+    """The GUID padded with zeros to 24 bytes, as rmw_dds_common 1.x has it (to Humble)."""
+
+    data: Bytes24 = field(default_factory=lambda: [0] * 24)
+
+
+@dataclass
+class NodeEntitiesInfo(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    node_namespace: Name = ""
+    node_name: Name = ""
+    reader_gid_seq: Seq[Gid] = field(default_factory=list)
+    writer_gid_seq: Seq[Gid] = field(default_factory=list)
+
+
+@dataclass
+class NodeEntitiesInfoHumble(IdlStruct, typename="rmw_dds_common::msg::dds_::NodeEntitiesInfo_"):
+    node_namespace: Name = ""
+    node_name: Name = ""
+    reader_gid_seq: Seq[GidHumble] = field(default_factory=list)
+    writer_gid_seq: Seq[GidHumble] = field(default_factory=list)
+
+
+@dataclass
+class ParticipantEntitiesInfo(
+    IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"
+):
+    gid: Gid = field(default_factory=Gid)
+    node_entities_info_seq: Seq[NodeEntitiesInfo] = field(default_factory=list)
+
+
+@dataclass
+class ParticipantEntitiesInfoHumble(
+    IdlStruct, typename="rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_"
+):
+    gid: GidHumble = field(default_factory=GidHumble)
+    node_entities_info_seq: Seq[NodeEntitiesInfoHumble] = field(default_factory=list)
+
+
+AnyParticipantInfo = ParticipantEntitiesInfo | ParticipantEntitiesInfoHumble
+
+
+@dataclass
+class Empty(IdlStruct, typename="std_msgs::msg::dds_::Empty_"):
+    structure_needs_at_least_one_member: uint8 = 0
+
+
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+    w: float64 = 1.0
+
+
+@dataclass
+class Transform(IdlStruct, typename="geometry_msgs::msg::dds_::Transform_"):
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped(IdlStruct, typename="geometry_msgs::msg::dds_::TransformStamped_"):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+@dataclass
+class TFMessage(IdlStruct, typename="tf2_msgs::msg::dds_::TFMessage_"):
+    transforms: Seq[TransformStamped] = field(default_factory=list)
+
+
+@dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: byte = 0  # OK 0, WARN 1, ERROR 2, STALE 3
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: Seq[KeyValue] = field(default_factory=list)
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header = field(default_factory=Header)
+    status: Seq[DiagnosticStatus] = field(default_factory=list)
