@@ -1,5 +1,6 @@
 """Latency of ROS 2 through avoidctl: a sensor_msgs/Range message in, the joint targets
-of the frame that used it out on /avoidctl/joint_targets.
+of the frame that used it out on /avoidctl/joint_targets; and the arm's measured angles
+out on /joint_states.
 
 Runs `avoidctl run --sensor ros2:/hand_range --ros2` (a real process, the virtual myCobot
 at neutral, `--no-live`) for --seconds (60 by default) on the loopback (CYCLONEDDS_URI:
@@ -15,7 +16,10 @@ of that frame has the frame's stamp. Two figures, p50 / p99 / max in ms:
   up to one interval between messages at this rate, up to a frame (100 ms) for a source
   slower than 10 Hz;
 - frame -> out: from the frame's start (its stamp) to receiving its targets: the step,
-  the arm's command, the log and the five publications.
+  the arm's command, the log and the five publications;
+- joint_states: from asking the arm for its angles (the JointState's stamp; asked between
+  frames) to receiving them on /joint_states: the arm's answer, its wait for the next
+  frame, which takes it in and publishes it (up to a frame, 100 ms).
 
     python bench/ros2_latency.py [--seconds 60] [--rate 30] [--json]
 """
@@ -57,19 +61,21 @@ def bench(seconds: float, rate_hz: float) -> dict[str, Any]:
     reliable = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(100))
     writer = DataWriter(dds, Topic(dds, "rt/hand_range", Range), qos=reliable)
     received: dict[int, int] = {}  # a frame's stamp (ns) -> when its targets arrived (ns)
+    measured: dict[int, int] = {}  # a measurement's stamp (ns) -> when it arrived (ns)
 
-    def arrived(reader: DataReader[JointState]) -> None:
-        now = time.time_ns()
-        for sample in reader.take(N=100):
-            if isinstance(sample, JointState):
-                received[sample.header.stamp.sec * 10**9 + sample.header.stamp.nanosec] = now
+    def noting(into: dict[int, int]) -> Listener:
+        def arrived(reader: DataReader[JointState]) -> None:
+            now = time.time_ns()
+            for sample in reader.take(N=100):
+                if isinstance(sample, JointState):
+                    into[sample.header.stamp.sec * 10**9 + sample.header.stamp.nanosec] = now
 
-    reader = DataReader(
-        dds,
-        Topic(dds, "rt/avoidctl/joint_targets", JointState),
-        qos=reliable,
-        listener=Listener(on_data_available=arrived),
-    )
+        return Listener(on_data_available=arrived)
+
+    readers = [
+        DataReader(dds, Topic(dds, name, JointState), qos=reliable, listener=noting(into))
+        for name, into in (("rt/avoidctl/joint_targets", received), ("rt/joint_states", measured))
+    ]
     sent: dict[float, int] = {}  # a message's distance (float32, in cm) -> when published
     with tempfile.TemporaryDirectory() as folder, VirtualMyCobot(angles=NEUTRAL) as arm:
         log = Path(folder) / "bench.csv"
@@ -96,7 +102,7 @@ def bench(seconds: float, rate_hz: float) -> dict[str, Any]:
         with log.open(newline="") as handle:
             frames = list(csv.DictReader(handle))
         sidecar = json.loads(log.with_suffix(".json").read_text())
-    del reader
+    del readers
     stamps = sorted(received)
     # frame k's stamp is the first received stamp plus the log's time since that frame
     first_k = len(frames) - len(stamps)
@@ -115,6 +121,8 @@ def bench(seconds: float, rate_hz: float) -> dict[str, Any]:
         "frames_with_a_reading": len(in_out),
         "in_to_out_ms": _figures(in_out),
         "frame_to_out_ms": _figures(frame_out),
+        "joint_states_received": len(measured),
+        "joint_states_ms": _figures([(at - stamp) / 1e6 for stamp, at in measured.items()]),
         "loop_period_error_p99_ms": sidecar["timing"]["period_error_p99_ms"],
     }
 

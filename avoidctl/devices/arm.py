@@ -25,9 +25,9 @@ from typing import Any, Protocol
 from avoidctl.devices import atom
 from avoidctl.devices.arm_findings import (
     M5_SCREEN,
-    SWITCH_OFF_AND_ON,
     angles_finding,
     error_finding,
+    servos_finding,
     span,
     temperature_finding,
 )
@@ -281,7 +281,7 @@ class MyCobotArm:
         else:
             found.append(Finding("power", True, "servo power off (a run switches it on)"))
         found.append(self._judge_angles(self._request(atom.GET_ANGLES)))
-        found.append(self._servos_finding())
+        found.append(servos_finding(self._ask, self._request))
         temps = self._ask(atom.GET_SERVO_TEMPS)
         found.append(temperature_finding(temps, self.max_servo_temp_c))
         volts = self._ask(atom.GET_SERVO_VOLTAGES)
@@ -326,23 +326,6 @@ class MyCobotArm:
         if angles is not None:
             self._angles = angles
         return finding
-
-    def _servos_finding(self) -> Finding:
-        connected = self._ask(atom.IS_ALL_SERVO_ENABLE)
-        if connected is None:
-            return Finding("servos", True, "not answered by this firmware")
-        if connected[:1] == b"\x01":
-            return Finding("servos", True, "all six connected")
-        for joint in range(1, 7):
-            if self._request(atom.IS_SERVO_ENABLE, joint)[-1:] == b"\x00":
-                return Finding(
-                    "servos",
-                    False,
-                    f"servo J{joint} does not answer the Atom",
-                    f"check J{joint}'s cable (each servo is chained to the next) and the "
-                    "arm's supply",
-                )
-        return Finding("servos", False, "a servo does not answer the Atom", SWITCH_OFF_AND_ON)
 
     def send(self, command: Command) -> None:
         """One ``send_angles`` of an enveloped target, only when it changed."""

@@ -1,9 +1,11 @@
 """What the myCobot 280's answers say about it, each as a Finding with its fix: the
-angles (none, an old firmware's fixed ones, a joint beyond the 280's range), the servos'
-temperatures and the error information. Pure: the adapter (devices/arm.py) asks, these
-judge."""
+angles (none, an old firmware's fixed ones, a joint beyond the 280's range), whether the
+servos answer, their temperatures and the error information. Pure: the adapter
+(devices/arm.py) asks, these judge."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 from avoidctl.devices import atom
 from avoidctl.devices.health import Finding
@@ -80,3 +82,24 @@ def error_finding(payload: bytes | None) -> Finding:
     elif code in atom.ERROR_CODES:
         fix = f"free the arm from what it ran into, then {SWITCH_OFF_AND_ON}"
     return Finding("errors", False, f"the arm reports error {code}: {meaning}", fix)
+
+
+def servos_finding(
+    ask: Callable[[int], bytes | None], request: Callable[[int, int], bytes]
+) -> Finding:
+    """Whether all six servos answer the Atom (``ask``: a query a firmware may not have;
+    ``request``: one it has), and if not, which one (its cable)."""
+    connected = ask(atom.IS_ALL_SERVO_ENABLE)
+    if connected is None:
+        return Finding("servos", True, "not answered by this firmware")
+    if connected[:1] == b"\x01":
+        return Finding("servos", True, "all six connected")
+    for joint in range(1, 7):
+        if request(atom.IS_SERVO_ENABLE, joint)[-1:] == b"\x00":
+            return Finding(
+                "servos",
+                False,
+                f"servo J{joint} does not answer the Atom",
+                f"check J{joint}'s cable (each servo is chained to the next) and the arm's supply",
+            )
+    return Finding("servos", False, "a servo does not answer the Atom", SWITCH_OFF_AND_ON)
