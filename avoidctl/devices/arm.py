@@ -10,7 +10,9 @@ The arm counts as lost when a command has gone unanswered for ``reply_timeout_s`
 Before anything moves, ``health`` reads what the firmware answers (version, power,
 angles, servos, temperatures, voltages, error information) and turns each failure users
 of the 280 meet into one line with its fix; connect refuses an arm that fails one. While
-the loop runs, ``poll_health`` asks again once a second without waiting for the answer.
+the loop runs, ``poll_health`` asks again once a second without waiting for the answer;
+with ``measure``, it asks the angles each frame too, and ``take_measured`` hands them over
+as they come (for ROS 2's /joint_states).
 """
 
 from __future__ import annotations
@@ -23,9 +25,9 @@ from typing import Any, Protocol
 from avoidctl.devices import atom
 from avoidctl.devices.arm_findings import (
     M5_SCREEN,
-    SWITCH_OFF_AND_ON,
     angles_finding,
     error_finding,
+    servos_finding,
     span,
     temperature_finding,
 )
@@ -45,6 +47,9 @@ NOT_ANSWERING = (
     "and the baud (--arm-baud 1000000 on the Pi's /dev/ttyAMA0; on a 280 M5, 115200 with "
     "its screen on Transponder -> USB UART)"
 )
+
+
+Measured = tuple[float, list[float]]  # when they were asked for (monotonic s), degrees
 
 
 class ArmLost(Exception):
@@ -77,6 +82,7 @@ class Arm(Protocol):
     def send(self, command: Command) -> None: ...
     def check(self) -> None: ...
     def poll_health(self) -> None: ...
+    def take_measured(self) -> Measured | None: ...
     def halt(self) -> None: ...
     def wait_until(self, target: Joints) -> None: ...
     def close(self) -> None: ...
@@ -102,6 +108,9 @@ class NoArm:
     def poll_health(self) -> None:
         pass
 
+    def take_measured(self) -> Measured | None:
+        return None
+
     def halt(self) -> None:
         pass
 
@@ -121,8 +130,10 @@ class MyCobotArm:
         reply_timeout_s: float = 1.0,
         reach_timeout_s: float = 15.0,
         max_servo_temp_c: float = MAX_SERVO_TEMP_C,
+        measure: bool = False,
     ) -> None:
         self.port: str | None = port
+        self.measure = measure
         self.baud = baud
         self.reply_timeout_s = reply_timeout_s
         self.reach_timeout_s = reach_timeout_s
@@ -133,6 +144,7 @@ class MyCobotArm:
         self._arrived: dict[int, bytes] = {}  # polled replies not yet judged
         self._next_poll = 0.0
         self._angles: list[float] = []  # as health read them
+        self._measured: Measured | None = None  # asked for by poll_health, not yet taken
         self._buffer = b""
         self._pending: list[tuple[int, float]] = []  # (cmd, time sent), oldest first
         self._last: Command | None = None
@@ -169,8 +181,10 @@ class MyCobotArm:
             index = next((i for i, (c, _) in enumerate(self._pending) if c == cmd), None)
             if index is None:  # a reply to nothing pending: not ours to take
                 continue
-            del self._pending[index]
+            asked_at = self._pending.pop(index)[1]
             replies.append((cmd, payload))
+            if cmd == atom.GET_ANGLES and len(payload) >= 12:
+                self._measured = (asked_at, atom.decode_angles(payload))
             if cmd == awaiting:
                 continue
             if cmd == atom.IS_POWER_ON and payload[:1] == b"\x00":
@@ -267,7 +281,7 @@ class MyCobotArm:
         else:
             found.append(Finding("power", True, "servo power off (a run switches it on)"))
         found.append(self._judge_angles(self._request(atom.GET_ANGLES)))
-        found.append(self._servos_finding())
+        found.append(servos_finding(self._ask, self._request))
         temps = self._ask(atom.GET_SERVO_TEMPS)
         found.append(temperature_finding(temps, self.max_servo_temp_c))
         volts = self._ask(atom.GET_SERVO_VOLTAGES)
@@ -298,29 +312,20 @@ class MyCobotArm:
             for cmd in self._polled:
                 self._mesg(cmd)
             self._next_poll = now + HEALTH_POLL_S
+        if self.measure and all(c != atom.GET_ANGLES for c, _ in self._pending):
+            self._mesg(atom.GET_ANGLES)
+
+    def take_measured(self) -> Measured | None:
+        """The newest angles that arrived since the last call, and when they were asked
+        for (the Atom answers within milliseconds); None when none did."""
+        measured, self._measured = self._measured, None
+        return measured
 
     def _judge_angles(self, payload: bytes) -> Finding:
         finding, angles = angles_finding(payload)
         if angles is not None:
             self._angles = angles
         return finding
-
-    def _servos_finding(self) -> Finding:
-        connected = self._ask(atom.IS_ALL_SERVO_ENABLE)
-        if connected is None:
-            return Finding("servos", True, "not answered by this firmware")
-        if connected[:1] == b"\x01":
-            return Finding("servos", True, "all six connected")
-        for joint in range(1, 7):
-            if self._request(atom.IS_SERVO_ENABLE, joint)[-1:] == b"\x00":
-                return Finding(
-                    "servos",
-                    False,
-                    f"servo J{joint} does not answer the Atom",
-                    f"check J{joint}'s cable (each servo is chained to the next) and the "
-                    "arm's supply",
-                )
-        return Finding("servos", False, "a servo does not answer the Atom", SWITCH_OFF_AND_ON)
 
     def send(self, command: Command) -> None:
         """One ``send_angles`` of an enveloped target, only when it changed."""

@@ -20,15 +20,15 @@ from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.arm import Arm, ArmFault, ArmLost, MyCobotArm, NoArm
-from avoidctl.devices.foxglove_sink import FoxgloveSink
 from avoidctl.devices.ros2.audience import Ros2Audience
-from avoidctl.devices.ros2.sink import Ros2FrameSink
+from avoidctl.devices.ros2.stop import END_REASON
 from avoidctl.devices.sensor import Sensor, SensorLost
 from avoidctl.errors import InputError, drop_stdout
 from avoidctl.live.briefing import briefing
 from avoidctl.live.keys import Keys
 from avoidctl.live.liveview import Snapshot, View, make_view
 from avoidctl.live.neutral import Sent, glide_to_neutral
+from avoidctl.live.outlets import Outlets
 from avoidctl.live.person import Memory, recall
 from avoidctl.live.realtime import FrameGc, raise_priority
 from avoidctl.live.record import LogFailed, RunRecord, default_stem, versions
@@ -41,8 +41,8 @@ from avoidctl.live.setup import (
     first_contact,
     open_audience,
     open_foxglove,
+    open_node,
     open_sensor,
-    open_sink,
     ports,
     say,
 )
@@ -77,6 +77,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     )
     sims: list[Any] = []
     sensor: Source | None = None
+    outlets = Outlets()
     arm: Arm = NoArm()
     stop = Stop()
     previous = stop.catch()
@@ -89,20 +90,20 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     timing = Timing()
     ticker = Ticker()
     reloads: list[dict[str, Any]] = []
-    foxglove: FoxgloveSink | None = None
     try:
         sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
         sensor = open_sensor(options, sensor_port, sensor_serial, fusion)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
-        sink = open_sink(options, pipeline)
-        foxglove = open_foxglove(options, pipeline)
+        outlets.foxglove = open_foxglove(options, pipeline)
         listener = open_audience(options)
+        outlets.node = open_node(options, pipeline, sensor, arm_port)
         if arm_port != "none":
             arm = MyCobotArm(
                 arm_port,
                 options.arm_baud,
                 reply_timeout_s=options.arm_reply_timeout_s,
                 max_servo_temp_c=pipeline.setup.loaded.profile.robot.max_servo_temp_c,
+                measure=options.ros2,  # for /joint_states
             )
         arm.open()
         first_contact(sensor, pipeline.setup.loaded.profile.sensor.lost_after_s)
@@ -158,8 +159,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
             stop,
             reloads,
             sent,
-            sink,
-            foxglove,
+            outlets,
             memory,
             listener,
         )
@@ -220,8 +220,7 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
                 say(str(exc))
 
         record.close()
-        if foxglove is not None:
-            foxglove.close()
+        outlets.close()
         if sensor is not None:
             sensor.close()
         arm.close()
@@ -256,8 +255,7 @@ def _loop(
     stop: Stop,
     reloads: list[dict[str, Any]],
     sent: Sent,
-    sink: Ros2FrameSink | None,
-    foxglove: FoxgloveSink | None,
+    outlets: Outlets,
     memory: Memory | None,
     listener: Ros2Audience | None,
 ) -> tuple[int, str]:
@@ -278,6 +276,8 @@ def _loop(
             deadline, start = ticker.wait()
             cpu = time.process_time()
             time_s = start - ticker.t0
+            if outlets.stop_asked():
+                return EXIT_OK, END_REASON
             if stop.code is not None:
                 return stop.code, stop.reason
             if options.duration_s is not None and time_s >= options.duration_s:
@@ -319,10 +319,7 @@ def _loop(
             times = np.array([time_s])
             each = sensor.take_each() if isinstance(sensor, Sensor) else None  # per-sensor raw
             record.write_frames(times, frames, commands, each)
-            if sink is not None:
-                sink.publish(start, frame, command)
-            if foxglove is not None:
-                foxglove.publish(start, frame, command, each, pipeline.params, keys.record())
+            outlets.publish(start, frame, command, each, arm, pipeline.params, keys.record())
             summary.add(times, frames)
             change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
             if change is not None:
@@ -334,6 +331,7 @@ def _loop(
             if keys.poll(frame.frame, time_s, view):
                 record.write_sidecar(**keys.record())
             options.audience = keys.audience
+            outlets.after_frame(time_s, summary, keys, silence, timing, ticker, lost_since)
             if frame.frame % RELOAD_EVERY_FRAMES == 0:
                 watcher.poll()
             outcome = watcher.take()
