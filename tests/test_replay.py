@@ -621,3 +621,27 @@ def test_the_approach_column_is_the_speed_n_was_computed_with(tmp_path: Path) ->
         d = float(r["distance_cm"])
         static = p.a * math.exp(p.b * d) if d < p.personal_space_cm else 0.0
         assert float(r["n"]) == static * (1.0 + 0.5 * v / p.approach_ref_cm_s)
+
+
+def test_a_frame_logs_torn_last_row_is_left_out_and_said(tmp_path: Path) -> None:
+    """A frame log's last row without its line end was cut as it was written (its last
+    cell 0.75 may be 0.7): replay and export leave it out and say so; a plain distance
+    log from another tool may lack the final line end, and its last reading counts."""
+    frames = tmp_path / "frames.csv"
+    done = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--out", str(frames))
+    assert done.returncode == 0, done.stderr
+    whole = frames.read_bytes()
+    rows_whole = whole.count(b"\n") - 1
+    frames.write_bytes(whole[:-3])  # ...,0.75\n cut to ...,0.7
+    note = f"frames.csv: line {rows_whole + 1}: the last row has no line end"
+    replayed = run_cli("replay", "frames.csv", "--json", cwd=tmp_path)
+    assert replayed.returncode == 0, replayed.stderr
+    assert json.loads(replayed.stdout)["frames"] == rows_whole - 1 and note in replayed.stderr
+    exported = run_cli("export", "frames.csv", "--format", "csv", "--out", "x.csv", cwd=tmp_path)
+    assert exported.returncode == 0, exported.stderr
+    assert note in exported.stderr
+    assert (tmp_path / "x.csv").read_bytes().count(b"\n") == rows_whole  # header + whole rows
+    plain = tmp_path / "plain.csv"
+    plain.write_text("distance_cm\n30\n40")
+    done = run_cli("replay", str(plain), "--json")
+    assert json.loads(done.stdout)["frames"] == 2 and "note" not in done.stderr

@@ -203,7 +203,7 @@ def test_a_torn_trial_and_one_without_its_sidecar_are_exported_not_dropped(
         ("2", "far", "false"),
     ]
     first, second = table
-    assert first["problem"].startswith(f"line {whole_rows + 1}: the row has ")
+    assert first["problem"].startswith(f"line {whole_rows + 1}: the last row has no line end")
     assert f"the {whole_rows - 1} rows before it used" in first["problem"]
     assert float(first["duration_s"]) > 0 and first["avoid_count"] == "0"
     assert second["problem"].startswith("no sidecar") and second["duration_s"] == ""

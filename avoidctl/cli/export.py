@@ -79,7 +79,7 @@ def export(
     if schemas is Schemas.foxglove and ros2_distro is not None:
         raise usage_error("--ros2-distro is for --schemas ros2; Foxglove's schemas have no ROS")
     from avoidctl.cli.options import output_option
-    from avoidctl.records.frame_log import names_a_stream
+    from avoidctl.records.frame_log import names_a_stream, torn_end, torn_note
     from avoidctl.records.run_files import read_files
 
     out = output_option(out) or out
@@ -90,6 +90,9 @@ def export(
         frames = write_mcap(log, out, distro_of(ros2_distro))
     else:
         frames = write_csv(log, out)
+    torn = torn_end(log)
+    if torn is not None:
+        print(f"avoidctl: note: {log}: {torn_note(torn)}", file=sys.stderr)
     # the file itself may be standard output (--out -): the count goes to standard error
     said = sys.stderr if names_a_stream(out) else sys.stdout
     print(f"{out}: {frames} frames as {format_.value}", file=said)

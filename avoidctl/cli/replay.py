@@ -143,6 +143,8 @@ def replay(
                 "too: give one"
             )
     distance_log = read_distance_log(log)
+    if distance_log.note is not None:
+        print(f"avoidctl: note: {distance_log.note}", file=sys.stderr)
     if compare is not None and compare_profiles is not None:
         raise usage_error("--compare and --compare-profiles do not go together: give one")
     if compare is not None or compare_profiles is not None:

@@ -129,6 +129,9 @@ def sweep(
     check_budget(count, memory_budget)
     setup = load_setup(profile, set_)
     distance_logs = [read_distance_log(path) for path in logs]
+    for distance_log in distance_logs:
+        if distance_log.note is not None:
+            print(f"avoidctl: note: {distance_log.note}", file=sys.stderr)
     from rich.console import Console
     from rich.progress import Progress
 

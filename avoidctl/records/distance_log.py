@@ -24,7 +24,7 @@ import numpy as np
 
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.csvfile import check_width, opened
-from avoidctl.records.frame_log import is_frame_log
+from avoidctl.records.frame_log import is_frame_log, torn_end, torn_note, whole_lines
 from avoidctl.records.log_blocks import MAX_FIELD, Layout, audience_counts, parsed_blocks
 from avoidctl.step.names import MAX_AUDIENCE
 
@@ -54,6 +54,16 @@ class DistanceLog:
     path: Path
     column: str
     _layout: Layout
+    torn_line: int | None = None  # a frame log's last row, cut as it was written: left out
+
+    @property
+    def note(self) -> str | None:
+        """What of the log is not used, and why (a frame log's torn last row)."""
+        return None if self.torn_line is None else f"{self.path}: {torn_note(self.torn_line)}"
+
+    def used_lines(self, handle: TextIO) -> Iterator[str]:
+        """The handle's lines that are used (``whole_lines`` when the last is torn)."""
+        return handle if self.torn_line is None else whole_lines(handle)
 
     def blocks(self, size: int | None = None) -> Iterator[Block]:
         """The rows ``size`` (default BLOCK_ROWS) at a time; an InputError naming the line
@@ -64,7 +74,7 @@ class DistanceLog:
         empty = True
         with opened(self.path, "log") as handle:
             next(csv.reader(handle))  # the header, checked before
-            for quick in parsed_blocks(handle, size, layout):
+            for quick in parsed_blocks(self.used_lines(handle), size, layout):
                 if quick is None:
                     self._raise_first_problem()
                 readings, times, audience = quick
@@ -103,7 +113,7 @@ class DistanceLog:
         """Something in a block is off: go again row by row from the top, to say which
         line it is on (slow, and only ever on the way to an error)."""
         with opened(self.path, "log") as handle:
-            _row_by_row(handle, self.path, self.column, self._layout)
+            _row_by_row(self.used_lines(handle), self.path, self.column, self._layout)
         raise AssertionError(f"{self.path}: a block was refused, yet every row reads")
 
 
@@ -144,10 +154,10 @@ def _header(handle: TextIO, path: Path) -> DistanceLog:
         whole=is_frame_log(names),
         a_index=names.index("audience") if "audience" in names else None,
     )
-    return DistanceLog(path, column, layout)
+    return DistanceLog(path, column, layout, torn_end(path) if layout.whole else None)
 
 
-def _row_by_row(handle: TextIO, path: Path, column: str, layout: Layout) -> None:
+def _row_by_row(handle: Iterator[str], path: Path, column: str, layout: Layout) -> None:
     """Every row checked in turn: an InputError at the first that is not right."""
     source = str(path)
     rows = csv.reader(handle)

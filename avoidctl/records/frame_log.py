@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import os
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from operator import itemgetter
 from pathlib import Path
@@ -243,6 +243,37 @@ class FrameWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def torn_end(path: Path) -> int | None:
+    """The line number of a frame log's last row when it has no line end, else None.
+    avoidctl ends every row it writes with one, so a row without is a row cut as it was
+    written (a run killed mid-write, a copy cut short), its last cell perhaps short of
+    digits (0.75 cut to 0.7): readers leave it out (``whole_lines``) and say so
+    (``torn_note``). A distance log from another tool may lack its last line end: this
+    is for frame logs only."""
+    with path.open("rb") as handle:
+        size = handle.seek(0, os.SEEK_END)
+        if size == 0:
+            return None
+        handle.seek(size - 1)
+        if handle.read(1) == b"\n":
+            return None
+        handle.seek(0)
+        ends = sum(block.count(b"\n") for block in iter(lambda: handle.read(1 << 20), b""))
+    return ends + 1 if ends else None  # no line end at all: a header alone
+
+
+def whole_lines(lines: Iterable[str]) -> Iterator[str]:
+    """The lines that end with a line end: all but a torn last one (``torn_end``)."""
+    return (line for line in lines if line.endswith("\n"))
+
+
+def torn_note(line: int) -> str:
+    return (
+        f"line {line}: the last row has no line end (cut as it was written): left out; "
+        f"the {line - 2} rows before it used"
+    )
 
 
 def read_frames(path: Path) -> Iterator[dict[str, str]]:

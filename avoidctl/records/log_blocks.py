@@ -12,7 +12,7 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from operator import itemgetter
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 
@@ -36,14 +36,14 @@ Parsed = tuple[np.ndarray, np.ndarray | None, np.ndarray | None] | None
 """(readings with NaN missing, times, audience) of a block, or None: something is off."""
 
 
-def parsed_blocks(handle: TextIO, size: int, layout: Layout) -> Iterator[Parsed]:
+def parsed_blocks(handle: Iterator[str], size: int, layout: Layout) -> Iterator[Parsed]:
     """The rows after the header, ``size`` at a time, parsed."""
     if layout.width == 1:
         return (_numbers(cells, None) for cells in _cells(handle, size))
     return _parsed_rows(handle, size, layout)
 
 
-def _cells(handle: TextIO, size: int) -> Iterator[list[str]]:
+def _cells(handle: Iterator[str], size: int) -> Iterator[list[str]]:
     """The cells of a one-column log after its header, ``size`` lines at a time, without
     the empty lines at its end (an empty line before more data is a blank cell: pandas
     writes NaN so). Plain lines while nothing is quoted (several times quicker than the
@@ -71,7 +71,7 @@ def _held_back(blanks: list[str], lines: list[str]) -> tuple[list[str], list[str
     return lines[end:], blanks + lines[:end]
 
 
-def _parsed_rows(handle: TextIO, size: int, layout: Layout) -> Iterator[Parsed]:
+def _parsed_rows(handle: Iterator[str], size: int, layout: Layout) -> Iterator[Parsed]:
     """The readings (and times) of a log with more columns, ``size`` lines at a time:
     plain lines split at their commas while nothing is quoted (as ``_cells`` does for one
     column), the csv module's rows from a quote on (a quoted cell may hold a line break)."""

@@ -58,7 +58,7 @@ class FusedLog:
     def _each(self, size: int) -> Iterator[np.ndarray]:
         """The per-sensor cells, ``size`` rows at a time (as the log's blocks are cut)."""
         with opened(self.log.path, "log") as handle:
-            rows = csv.reader(handle)
+            rows = csv.reader(self.log.used_lines(handle))
             next(rows)
             chunk: list[list[float]] = []
             for row in filter(None, rows):

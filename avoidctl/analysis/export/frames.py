@@ -15,7 +15,7 @@ from avoidctl.config.profile import Clamp
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.csvfile import check_width
 from avoidctl.records.foxglove_channels import FoxgloveFrame
-from avoidctl.records.frame_log import is_frame_log
+from avoidctl.records.frame_log import is_frame_log, torn_end, whole_lines
 from avoidctl.records.ros2_topics import FrameValues
 from avoidctl.records.run_files import existing_sidecar
 
@@ -96,8 +96,9 @@ def frame_rows(log: Path) -> Iterator[Row]:
     row whole: a row cut short is the user's error, naming its line."""
     header = check_frame_log(log)
     source = str(log)
+    torn = torn_end(log)  # its last row cut as it was written: left out (cli/export says so)
     with log.open(newline="", encoding="utf-8") as handle:
-        rows = csv.reader(handle)
+        rows = csv.reader(handle if torn is None else whole_lines(handle))
         next(rows)  # the header, checked above
         for cells in rows:
             line = rows.line_num

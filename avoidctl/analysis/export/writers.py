@@ -20,13 +20,14 @@ from avoidctl.analysis.export.frames import (
     Thresholds,
     check_frame_log,
     foxglove_frames,
+    frame_rows,
     frame_values,
     log_clock,
 )
 from avoidctl.analysis.replay.settings import settings_for
 from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.foxglove_channels import FoxgloveChannels
-from avoidctl.records.frame_log import read_frames, writing_path
+from avoidctl.records.frame_log import writing_path
 from avoidctl.records.ros2_topics import Distro, messages
 from avoidctl.records.run_files import existing_sidecar
 
@@ -162,7 +163,7 @@ def write_csv(log: Path, out: Path) -> int:
     with _output(out) as handle, io.TextIOWrapper(handle, "utf-8", newline="") as text:
         writer = csv.DictWriter(text, columns, lineterminator="\n")
         writer.writeheader()
-        for row in read_frames(log):
-            writer.writerow(row)
+        for row in frame_rows(log):
+            writer.writerow(row.cells)
             frames += 1
     return frames

@@ -26,6 +26,7 @@ from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.study import EXPORT_COLUMNS, LoadedStudy
 from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.distance_log import read_distance_log
+from avoidctl.records.frame_log import torn_note
 from avoidctl.records.sidecar import read_sidecar
 from avoidctl.records.study_trials import (
     Attempt,
@@ -49,7 +50,11 @@ def replayed(log: Path) -> tuple[Summary, str | None]:
         raise InputError(Problem("has no sidecar (.run.json): not a trial avoidctl ran", str(log)))
     settings = as_run(run)
     try:
-        return settings.replay(read_distance_log(log)), None
+        distance_log = read_distance_log(log)
+        if distance_log.torn_line is None:
+            return settings.replay(distance_log), None
+        unchecked = dataclasses.replace(settings, check_length=None)  # it has fewer frames
+        return unchecked.replay(distance_log), torn_note(distance_log.torn_line)
     except InputError as exc:
         torn = next((p for p in exc.problems if p.source == str(log) and p.line), None)
         if torn is None or torn.line is None or torn.line <= 2:
