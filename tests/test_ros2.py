@@ -1,8 +1,10 @@
 """ROS 2 over DDS, on the loopback with the real cyclonedds: a participant in the test
 publishes sensor_msgs/Range into `avoidctl run --sensor ros2:/hand_range --ros2` (a real
 process, the virtual myCobot) and subscribes to what it publishes, by ROS 2's DDS names,
-checking every message against the frame log; as a Jazzy node, and as a Humble node
-(Range without variance) with `--ros2-distro humble`.
+checking every message against the frame log; as a Jazzy node, an Iron node (Range with
+variance, since Iron) and a Humble node (without it), each with its `--ros2-distro`;
+REP 117's infinities both ways, stale stamps refused, the audience from a latched count
+and from ROS4HRI's tracked persons.
 
 DDS here runs on the loopback only, without multicast (CYCLONEDDS_URI below), so the
 tests need no network and never meet another machine's participants; each test has its
@@ -63,24 +65,43 @@ def test_ros2_names_are_ros2s() -> None:
     assert msg.Time.__idl_typename__ == "builtin_interfaces::msg::dds_::Time_"
 
 
+def _stamped(at_s: float) -> msg.Header:
+    sec, nanosec = divmod(round(at_s * 1e9), 10**9)
+    return msg.Header(stamp=msg.Time(sec=sec, nanosec=nanosec), frame_id="hand_sensor")
+
+
 def test_range_messages_as_readings() -> None:
-    """In range: the distance in cm; NaN, +-inf, below min or above max: missing (counted
-    as the serial sensor's no-echo); several since the last frame: the newest."""
-    reader = RangeReader()
+    """In range: the distance in cm; REP 117's +Inf: nobody there (the clamp's
+    above_max_cm), -Inf: touching (0 cm), also from a fixed-distance ranger (min ==
+    max); NaN, below min or above max: missing (counted as the serial sensor's no-echo);
+    several since the last frame: the newest; stamped further than max_age_s from now
+    (behind or ahead): stale, missing; unstamped: as it comes."""
+    reader = RangeReader(nobody_cm=700.0, max_age_s=0.3)
 
-    def at(metres: float, low: float = 0.02, high: float = 4.0) -> msg.Range:
-        return msg.Range(min_range=low, max_range=high, range=metres)
+    def at(metres: float, low: float = 0.02, high: float = 4.0, age_s: float = 0.0) -> msg.Range:
+        header = _stamped(1_797_280_945.0 - age_s)
+        return msg.Range(header=header, min_range=low, max_range=high, range=metres)
 
-    assert reader.feed([]) is None
-    assert reader.feed([at(0.5), at(0.25)]) == pytest.approx(25.0)
-    for missing in (math.nan, math.inf, -math.inf, 0.01, 4.5):
-        assert not isinstance(reader.feed([at(missing)]), float), missing
-    assert reader.feed([at(0.3, 0.0, 0.0)]) is None  # limits unset: no reading at all
-    assert reader.feed([at(-1.0, -10.0, 4.0)]) is None  # negative limits: not touching
-    assert not isinstance(reader.feed([at(0.3), at(math.nan)]), float)  # the newest counts
+    now = 1_797_280_945.0
+    assert reader.feed([], now) is None
+    assert reader.feed([at(0.5), at(0.25, age_s=0.29)], now) == pytest.approx(25.0)
+    assert reader.feed([at(math.inf)], now) == 700.0
+    assert reader.feed([at(-math.inf)], now) == 0.0
+    assert reader.feed([at(-math.inf, 0.5, 0.5)], now) == 0.0  # fixed-distance: detected
+    for missing in (math.nan, 0.01, 4.5):
+        assert not isinstance(reader.feed([at(missing)], now), float), missing
+    assert reader.feed([at(0.3, 0.0, 0.0)], now) is None  # limits unset: no reading at all
+    assert reader.feed([at(-1.0, -10.0, 4.0)], now) is None  # negative limits: not touching
+    assert not isinstance(reader.feed([at(0.3), at(math.nan)], now), float)  # the newest
+    for age_s in (3600.0, 0.31, -0.5):  # an hour old; just too old; from a clock ahead
+        assert not isinstance(reader.feed([at(0.3, age_s=age_s)], now), float), age_s
+    unstamped = msg.Range(min_range=0.02, max_range=4.0, range=0.4)
+    assert reader.feed([unstamped], now) == pytest.approx(40.0)
     stats = reader.stats
-    assert (stats.lines, stats.readings, stats.no_echo, stats.bad) == (11, 3, 6, 2)
+    assert (stats.lines, stats.readings, stats.no_echo, stats.bad) == (16, 7, 4, 2)
+    assert (stats.stale, stats.last_stale_age_s) == (3, -0.5)
     assert stats.last_bad == "Range limits -10..4 m"
+    assert stats.as_json()["stale"] == 3
 
 
 def test_a_range_source_reads_its_releases_layout_only(domain: int) -> None:
@@ -123,7 +144,8 @@ def _publish_hand(
     got: dict[str, list[Any]] = {name: [] for name in readers}
     while proc.poll() is None:
         metres = 0.3 if len(rows(log)) < 20 else math.nan
-        writer.write(range_kind(min_range=0.02, max_range=4.0, range=metres))
+        header = _stamped(time.time())  # stamped now: well inside --ros2-max-age
+        writer.write(range_kind(header=header, min_range=0.02, max_range=4.0, range=metres))
         for name, (reader, kind) in readers.items():
             got[name] += _taken(reader, kind)
         time.sleep(0.05)
@@ -144,9 +166,10 @@ def cobot() -> Iterator[VirtualMyCobot]:
     ("distro", "args", "range_kind"),
     [
         ("jazzy", [], msg.Range),  # the default, ROS_DISTRO unset
+        ("iron", ["--ros2-distro", "iron"], msg.Range),  # Iron's Range has variance
         ("humble", ["--ros2-distro", "Humble"], msg.RangeWithoutVariance),
     ],
-    ids=["jazzy", "humble"],
+    ids=["jazzy", "iron", "humble"],
 )
 def test_run_from_a_range_topic_publishes_every_frame(
     tmp_path: Path,
@@ -206,30 +229,37 @@ def test_run_from_a_range_topic_publishes_every_frame(
     assert sum(1 for x in raw if x) > 10 and raw[-1] == ""
     assert {"endurance", "avoidance"} <= {r["phase"] for r in frames}
     # every frame published once on each topic (all of them, unless discovery was late
-    # for the very first), in order, with the log's values
+    # for the very first), in order, with the log's values; a Range only for a frame that
+    # had a reading (none for one held or read as nobody: that is no measurement)
+    ranges, targets = got.pop("rt/avoidctl/range"), got["rt/avoidctl/joint_targets"]
     for name, messages in got.items():
         assert len(frames) - 3 <= len(messages) <= len(frames), name
-    tail = frames[-len(got["rt/avoidctl/range"]) :]
-    ranges, targets = got["rt/avoidctl/range"], got["rt/avoidctl/joint_targets"]
     assert len({len(m) for m in got.values()}) == 1
+    tail = frames[-len(targets) :]
     for i, r in enumerate(tail):
-        assert ranges[i].range == np.float32(float(r["distance_cm"]) / 100)
-        assert (ranges[i].min_range, ranges[i].max_range) == (np.float32(0.02), np.float32(4.5))
-        assert ranges[i].header.frame_id == "avoidctl_sensor"
         assert got["rt/avoidctl/dislike"][i].data == float(r["s"])
         assert got["rt/avoidctl/momentary"][i].data == float(r["n"])
         assert got["rt/avoidctl/phase"][i].data == r["phase"]
         assert targets[i].name == list(JOINT_NAMES)  # test_mcap says what they are
         degrees = [float(r[f"target_j{j}"]) for j in range(1, 7)]
         assert targets[i].position == pytest.approx([math.radians(x) for x in degrees], abs=1e-12)
-        assert targets[i].header.stamp == ranges[i].header.stamp
+    stamped = {(t.header.stamp.sec, t.header.stamp.nanosec): i for i, t in enumerate(targets)}
+    at = [stamped[(m.header.stamp.sec, m.header.stamp.nanosec)] for m in ranges]
+    assert at == [i for i, r in enumerate(tail) if r["distance_raw_cm"]][-len(ranges) :]
+    assert len(ranges) >= sum(1 for r in tail if r["distance_raw_cm"]) - 3
+    for m, i in zip(ranges, at, strict=True):
+        assert m.range == np.float32(float(tail[i]["distance_cm"]) / 100)
+        assert (m.min_range, m.max_range) == (np.float32(0.02), np.float32(4.5))
+        assert m.header.frame_id == "avoidctl_sensor"
     # stamps: the frames' measured times on the wall clock, a frame apart as in the log
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in ranges]
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in targets]
     times = [float(r["time_s"]) for r in tail]
     for stamp, t in zip(stamps, times, strict=True):
         assert stamp - stamps[0] == pytest.approx(t - times[0], abs=1e-6)
     assert abs(stamps[0] - time.time()) < 60
-    assert json.loads(log.with_suffix(".json").read_text())["ros2_distro"] == distro
+    sidecar = json.loads(log.with_suffix(".json").read_text())
+    assert (sidecar["ros2_distro"], sidecar["ros2_max_age_s"]) == (distro, 0.3)
+    assert sidecar["sensor"]["readings"] > 10 and "not used" not in err  # none used was stale
     # and the log replays as it ran
     replayed = tmp_path / "replayed.csv"
     done = run_cli("replay", str(log), "-r", "friend", "-d", "high", "--out", str(replayed))
@@ -331,3 +361,113 @@ def test_an_audience_topic_sets_each_frames_audience(
     assert last_two + 1 >= sent_zero_at and set(watching[last_two + 1 :]) == {0}
     assert last_two < len(watching) - 5  # the zero came, and stayed
     assert "masked" in {r["phase"] for r in rows(log)}
+
+
+def _run_on_range_topic(
+    tmp_path: Path, domain: int, cobot: VirtualMyCobot, *args: str
+) -> tuple[subprocess.Popen[str], Path]:
+    log = tmp_path / "run.csv"
+    common = ["--ros2-domain", str(domain), "--set", "missing_reading.hold_s=0.3"]
+    return start_run("ros2:/hand_range", cobot.path, log, *common, *args), log
+
+
+def test_rep117_infinities_in_and_out(tmp_path: Path, domain: int, cobot: VirtualMyCobot) -> None:
+    """-Inf in (a detection too close to measure) is a hand touching, +Inf nobody there;
+    out, touching is min_range (Range.msg: a consumer discards a range below it) and
+    nobody +Inf, never 7 m past max_range."""
+    dds = participant(domain)
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    writer = DataWriter(dds, Topic(dds, "rt/hand_range", msg.Range), qos=qos)
+    reader = _reader(domain, "rt/avoidctl/range", msg.Range)
+    proc, log = _run_on_range_topic(tmp_path, domain, cobot, "--ros2", "--duration", "3")
+    got: list[msg.Range] = []
+    while proc.poll() is None:
+        metres = -math.inf if len(rows(log)) < 15 else math.inf
+        writer.write(
+            msg.Range(header=_stamped(time.time()), min_range=0.02, max_range=4.0, range=metres)
+        )
+        got += _taken(reader, msg.Range)
+        time.sleep(0.05)
+    code, _out, err = finish(proc)
+    got += _taken(reader, msg.Range)
+    assert code == 0, err
+    frames = rows(log)
+    raw = {r["distance_raw_cm"] for r in frames}
+    assert raw - {""} == {"0.0", "700.0"}  # touching and nobody, both readings
+    touching = [r for r in frames if r["distance_raw_cm"] == "0.0"]
+    assert {r["distance_cm"] for r in touching} == {"0.0"}  # the clamp's below_min_cm
+    assert "avoidance" in {r["phase"] for r in frames}  # a hand touching is felt
+    published = {float(m.range) for m in got}
+    assert published == {float(np.float32(0.02)), math.inf}
+
+
+def test_a_stale_stamp_is_refused(tmp_path: Path, domain: int, cobot: VirtualMyCobot) -> None:
+    """Range messages stamped an hour ago never drive the arm: each is counted stale in
+    the sidecar, said once on stderr (not per frame), and the sensor is lost for it, the
+    arm at neutral."""
+    dds = participant(domain)
+    qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    writer = DataWriter(dds, Topic(dds, "rt/hand_range", msg.Range), qos=qos)
+    proc, log = _run_on_range_topic(
+        tmp_path, domain, cobot, "--duration", "20", "--set", "sensor.lost_after_s=2"
+    )
+    while proc.poll() is None:
+        old = _stamped(time.time() - 3600)
+        writer.write(msg.Range(header=old, min_range=0.02, max_range=4.0, range=0.1))
+        time.sleep(0.05)
+    code, _out, err = finish(proc)
+    assert code == 3, err
+    assert err.count("--ros2-max-age 0.3 s: not used") == 1  # once, however many came
+    assert "its messages are stamped 3600" in err  # why the sensor is lost
+    frames = rows(log)
+    assert frames and not any(r["distance_raw_cm"] for r in frames)
+    assert {r["phase"] for r in frames} == {"idle"}
+    sensor = json.loads(log.with_suffix(".json").read_text())["sensor"]
+    assert sensor["stale"] > len(frames) / 2 and sensor["readings"] == 0  # one a frame
+    assert 3599 < sensor["last_stale_age_s"] < 3700
+    assert_arm_safe(cobot)
+
+
+@pytest.mark.parametrize(
+    ("topic", "latched"),
+    [("/avoidctl/audience", True), ("/humans/persons/tracked", False)],
+    ids=["latched-count", "ros4hri"],
+)
+def test_the_audience_from_a_latched_count_and_from_ros4hri(
+    tmp_path: Path, domain: int, cobot: VirtualMyCobot, topic: str, latched: bool
+) -> None:
+    """A std_msgs/UInt8 count published latched (transient local, as `ros2 topic pub
+    --qos-durability transient_local` does) before the run starts is the audience from
+    the first frame; ROS4HRI's /humans/persons/tracked (hri_msgs/IdsList, from a
+    volatile publisher) is as many as it lists."""
+    from cyclonedds.core import Policy as P
+
+    from avoidctl.devices.virtual.arduino import VirtualArduino
+    from harness import hand_at
+
+    dds = participant(domain)
+    durability = P.Durability.TransientLocal if latched else P.Durability.Volatile
+    qos = Qos(P.Reliability.Reliable(duration(seconds=1)), durability, P.History.KeepLast(1))
+    kind = msg.UInt8 if latched else msg.IdsList
+    writer = DataWriter(dds, Topic(dds, "rt" + topic, kind), qos=qos)
+    message = msg.UInt8(data=3) if latched else msg.IdsList(ids=["anna", "ben", "chloe"])
+    if latched:
+        writer.write(message)  # once, before the run
+    log = tmp_path / "run.csv"
+    with VirtualArduino(hand_at(3.0), noise=False) as sensor:
+        args = ["--audience", f"ros2:{topic}", "--ros2-domain", str(domain), "--duration", "3"]
+        proc = start_run(sensor.path, cobot.path, log, "-r", "stranger", *args)
+        while proc.poll() is None:
+            if not latched:
+                writer.write(msg.IdsList(header=_stamped(time.time()), ids=message.ids))
+            time.sleep(0.1)
+        code, _out, err = finish(proc)
+    assert code == 0, err
+    said = "hri_msgs/IdsList: the people it lists" if not latched else "std_msgs/UInt8"
+    assert f"the audience from {topic} ({said})" in err
+    watching = [int(r["audience"]) for r in rows(log)]
+    assert len(watching) > 20
+    if latched:
+        assert set(watching) == {3}  # from the very first frame
+    else:
+        assert set(watching[watching.index(3) :]) == {3} and watching[-1] == 3

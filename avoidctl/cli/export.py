@@ -40,22 +40,26 @@ def export(
             "--ros2-distro",
             metavar="NAME",
             help="With mcap: the ROS 2 release whose layouts the file has (sensor_msgs/Range: "
-            "humble and iron without variance; jazzy, kilted, lyrical, rolling with it); "
-            "default ROS_DISTRO, or jazzy.",
+            "humble without variance; iron, jazzy, kilted, lyrical, rolling with it); "
+            "default the run's (its sidecar's), else ROS_DISTRO, else jazzy.",
         ),
     ] = None,
 ) -> None:
     """Export a frame log: MCAP (ros2 bag play, Foxglove, PlotJuggler) or CSV.
 
-    The MCAP file has, per frame, /avoidctl/range (sensor_msgs/Range, the filtered
-    distance in m), /avoidctl/dislike and /avoidctl/momentary (std_msgs/Float64: s and
-    n), /avoidctl/phase (std_msgs/String) and /avoidctl/joint_targets
-    (sensor_msgs/JointState, radians), stamped with the frame's time: a run's wall-clock
-    time from its sidecar, else seconds from the log's start.
+    The MCAP file, as rosbag2 writes one, has per frame /avoidctl/range
+    (sensor_msgs/Range, the filtered distance in m; none for a frame without a reading;
+    +Inf for nobody there), /avoidctl/dislike and /avoidctl/momentary (std_msgs/Float64:
+    s and n), /avoidctl/phase (std_msgs/String) and /avoidctl/joint_targets
+    (sensor_msgs/JointState, radians); /avoidctl/range_1, _2 ... for each of several
+    sensors; and /avoidctl/events (std_msgs/String, JSON: kind, frame, time_s, details),
+    one message per avoidance shown or masked, mark, note and audience change. Stamps
+    are the frame's time: a run's wall-clock time from its sidecar, else seconds from
+    the log's start.
     """
+    from avoidctl.analysis.export.frames import export_distro
     from avoidctl.analysis.export.writers import write_csv, write_mcap
     from avoidctl.errors import check_output_path
-    from avoidctl.records.ros2_topics import ros2_distro as distro_of
 
     if format_ is Format.csv and ros2_distro is not None:
         raise usage_error("--ros2-distro is for --format mcap; a CSV has no ROS 2 layout")
@@ -64,10 +68,15 @@ def export(
 
     out = output_option(out) or out
     check_output_path(out, "--out", not_same_as=log)
+    layouts = ""
     if format_ is Format.mcap:
-        frames = write_mcap(log, out, distro_of(ros2_distro))
+        distro, how, note = export_distro(ros2_distro, log)
+        if note is not None:
+            print(f"avoidctl: note: {note}", file=sys.stderr)
+        frames = write_mcap(log, out, distro)
+        layouts = f" in {distro.name}'s layouts ({how})"
     else:
         frames = write_csv(log, out)
     # the file itself may be standard output (--out -): the count goes to standard error
     said = sys.stderr if names_a_stream(out) else sys.stdout
-    print(f"{out}: {frames} frames as {format_.value}", file=said)
+    print(f"{out}: {frames} frames as {format_.value}{layouts}", file=said)

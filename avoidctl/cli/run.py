@@ -118,10 +118,20 @@ def run(
             "--ros2-distro",
             metavar="NAME",
             help="ROS 2 release of the nodes that --ros2 and --sensor ros2:... meet, whose "
-            "sensor_msgs/Range layout they use: humble or iron (without variance), jazzy, "
+            "sensor_msgs/Range layout they use: humble (without variance), iron, jazzy, "
             "kilted, lyrical or rolling (with it); default ROS_DISTRO, or jazzy.",
         ),
     ] = None,
+    ros2_max_age: Annotated[
+        float,
+        typer.Option(
+            "--ros2-max-age",
+            metavar="SECONDS",
+            min=0.0,
+            help="With --sensor ros2:...: a Range stamped further than this from now is stale: "
+            "not used, counted in the sidecar, said once (an unstamped one is used).",
+        ),
+    ] = 0.3,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -159,6 +169,7 @@ def run(
         ros2=ros2,
         ros2_domain=ros2_domain,
         ros2_distro=ros2_distro,
+        ros2_max_age_s=ros2_max_age,
         audience=count,
         audience_topic=topic,
         person=person,

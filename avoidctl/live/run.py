@@ -89,7 +89,8 @@ def run(pipeline: Pipeline, options: RunOptions) -> int:
     reloads: list[dict[str, Any]] = []
     try:
         sensor_port, sensor_serial, arm_port = ports(pipeline, options, sims)
-        sensor = open_sensor(options, sensor_port, sensor_serial, fusion)
+        nobody_cm = pipeline.params.above_max_cm
+        sensor = open_sensor(options, sensor_port, sensor_serial, fusion, nobody_cm)
         pipeline, calibration = calibrated(pipeline, options, sensor_port, sensor_serial)
         sink = open_sink(options, pipeline)
         listener = open_audience(options)

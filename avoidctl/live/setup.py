@@ -14,11 +14,12 @@ from typing import Any
 
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.profile import Clamp
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
 from avoidctl.devices.ros2.sink import Ros2FrameSink
-from avoidctl.devices.ros2.source import Ros2Range, is_ros2
+from avoidctl.devices.ros2.source import DEFAULT_MAX_AGE_S, RangeReader, Ros2Range, is_ros2
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.ros2_topics import Distro, ros2_distro
@@ -55,6 +56,7 @@ class RunOptions:
     ros2: bool = False  # publish each frame on ROS 2 topics (avoidctl.devices.ros2.sink)
     ros2_domain: int | None = None  # None: ROS_DOMAIN_ID, else 0
     ros2_distro: str | None = None  # the peers' ROS 2 release; None: ROS_DISTRO, else jazzy
+    ros2_max_age_s: float = DEFAULT_MAX_AGE_S  # a Range stamped further from now is stale
 
 
 def calibrated(
@@ -110,16 +112,24 @@ def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str
 
 
 def open_sensor(
-    options: RunOptions, port: str, serial_number: str | None, fusion: Fusion | None = None
+    options: RunOptions,
+    port: str,
+    serial_number: str | None,
+    fusion: Fusion | None = None,
+    nobody_cm: float = Clamp().above_max_cm,
 ) -> Source:
     """The run's distance source, opened: the Arduino on its port (with a ``fusion``, its
-    sensors read and fused), or a ROS 2 topic (one reading a frame)."""
+    sensors read and fused), or a ROS 2 topic (one reading a frame; +Inf, nobody there,
+    read as ``nobody_cm``: the clamp's above_max_cm)."""
     sensor: Source
     if is_ros2(port) and fusion is not None:
         why = "a ROS 2 topic gives one reading a frame; the profile's sensors section is for "
         raise InputError(Problem(why + "an Arduino with several sensors", field="--sensor"))
     if is_ros2(port):
-        sensor = Ros2Range(port, domain_id(options.ros2_domain), distro_of(options))
+        reader = RangeReader(nobody_cm=nobody_cm, max_age_s=options.ros2_max_age_s)
+        options.sidecar["ros2_max_age_s"] = options.ros2_max_age_s
+        domain, distro = domain_id(options.ros2_domain), distro_of(options)
+        sensor = Ros2Range(port, domain, distro, reader, say)
     else:
         sensor = Sensor(port, options.sensor_baud, fusion)
         sensor.serial_number = serial_number
@@ -168,6 +178,7 @@ def open_audience(options: RunOptions) -> Ros2Audience | None:
         return None
     listener = Ros2Audience(options.audience_topic, domain_id(options.ros2_domain))
     listener.open()
+    say(f"the audience from {listener.topic} ({listener.kind})")
     return listener
 
 

@@ -3,12 +3,18 @@ MCAP file of a log carries, their ros2msg definitions, and the one mapping from 
 its messages, so that a recording and a live run have the same names, types and values.
 
 The layouts are a ROS 2 release's (``Distro``): sensor_msgs/Range gained ``float32
-variance`` in Jazzy (ros2/common_interfaces#181): a Jazzy node does not read a Humble
-node's Range (4 bytes short), and a Humble node need not read a Jazzy node's.
+variance`` in Iron (ros2/common_interfaces#181, in its 5.0.0 tag, Iron's first): an Iron
+or Jazzy node does not read a Humble node's Range (4 bytes short), and a Humble node need
+not read theirs.
+
+A Range follows Range.msg and REP 117 both ways: nobody there is ``+Inf``, a hand closer
+than the sensor measures is ``min_range`` (``-Inf`` read in), and a frame without a
+reading publishes no Range at all (what was held is the step's, not a measurement).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass
@@ -41,10 +47,11 @@ _RANGE = (
 RANGE = Topic(
     "/avoidctl/range", "sensor_msgs/msg/Range", _with_header(_RANGE + "float32 variance\n")
 )
-RANGE_WITHOUT_VARIANCE = Topic(RANGE.name, RANGE.type, _with_header(_RANGE))  # Humble's, Iron's
+RANGE_WITHOUT_VARIANCE = Topic(RANGE.name, RANGE.type, _with_header(_RANGE))  # Humble's
 DISLIKE = Topic("/avoidctl/dislike", "std_msgs/msg/Float64", "float64 data\n")
 MOMENTARY = Topic("/avoidctl/momentary", "std_msgs/msg/Float64", "float64 data\n")
 PHASE = Topic("/avoidctl/phase", "std_msgs/msg/String", "string data\n")
+EVENTS = Topic("/avoidctl/events", "std_msgs/msg/String", "string data\n")  # JSON, one an event
 JOINT_TARGETS = Topic(
     "/avoidctl/joint_targets",
     "sensor_msgs/msg/JointState",
@@ -61,7 +68,8 @@ class Distro:
     releases: a run and an export use the layouts of the peers' release."""
 
     name: str
-    range_variance: bool  # sensor_msgs/Range has ``variance`` (Jazzy and later)
+    range_variance: bool  # sensor_msgs/Range has ``variance`` (Iron and later)
+    qos_words: bool = True  # rosbag2 writes QoS policies as words (Jazzy on), else numbers
 
     @property
     def range_topic(self) -> Topic:
@@ -74,11 +82,9 @@ class Distro:
 
 
 DISTROS = {
-    **{name: Distro(name, range_variance=False) for name in ("foxy", "galactic", "humble", "iron")},
-    **{
-        name: Distro(name, range_variance=True)
-        for name in ("jazzy", "kilted", "lyrical", "rolling")
-    },
+    **{name: Distro(name, False, qos_words=False) for name in ("foxy", "galactic", "humble")},
+    "iron": Distro("iron", True, qos_words=False),
+    **{name: Distro(name, True) for name in ("jazzy", "kilted", "lyrical", "rolling")},
 }
 
 
@@ -117,7 +123,8 @@ HC_SR04_FIELD_OF_VIEW_RAD = math.radians(15.0)
 @dataclass(frozen=True, slots=True)
 class FrameValues:
     """What one frame publishes: its time, the filtered distance, s, n, the phase and the
-    joint targets sent (degrees, as the log has them)."""
+    joint targets sent (degrees, as the log has them); whether the frame had a reading
+    (``measured``), and each sensor's raw reading when there are several (None: none)."""
 
     stamp_ns: int
     distance_cm: float
@@ -125,28 +132,68 @@ class FrameValues:
     n: float
     phase: str
     targets_deg: tuple[float, ...]
+    measured: bool = True
+    each_cm: tuple[float | None, ...] = ()
+
+
+def sensor_topic(distro: Distro, k: int) -> Topic:
+    """Sensor ``k``'s (from 1) own Range, when a profile fuses several."""
+    return Topic(
+        f"{distro.range_topic.name}_{k}", distro.range_topic.type, distro.range_topic.definition
+    )
+
+
+def sensor_frame_id(k: int | None) -> str:
+    """The frame a Range is in: the sensor's, or sensor ``k``'s of several."""
+    return SENSOR_FRAME_ID if k is None else f"{SENSOR_FRAME_ID}_{k}"
+
+
+def range_metres(distance_cm: float, clamp_cm: tuple[float, float]) -> float:
+    """A distance as Range.msg wants it: ``+Inf`` beyond the clamp's far limit (nobody
+    there, REP 117), ``min_range`` below its near limit (a hand touching: Range.msg says
+    a value below min_range is discarded), else in metres."""
+    low, high = clamp_cm
+    if distance_cm > high:
+        return math.inf
+    return max(distance_cm, low) / 100
+
+
+def _range(
+    stamp: dict[str, int],
+    distance_cm: float,
+    clamp_cm: tuple[float, float],
+    distro: Distro,
+    k: int | None = None,
+) -> dict[str, Any]:
+    reading: dict[str, Any] = {
+        "header": {"stamp": stamp, "frame_id": sensor_frame_id(k)},
+        "radiation_type": 0,  # ULTRASOUND
+        "field_of_view": HC_SR04_FIELD_OF_VIEW_RAD,
+        "min_range": clamp_cm[0] / 100,
+        "max_range": clamp_cm[1] / 100,
+        "range": range_metres(distance_cm, clamp_cm),
+    }
+    if distro.range_variance:
+        reading["variance"] = 0.0  # not known
+    return reading
 
 
 def messages(
     values: FrameValues, clamp_cm: tuple[float, float], distro: Distro
 ) -> dict[Topic, dict[str, Any]]:
     """A frame's messages in ``distro``'s layouts, each as nested dicts of its fields. The
-    Range's limits are the profile's clamp, so a distance the model reads as nobody there
-    (``above_max_cm``) is out of range, as ROS 2 consumers read it."""
+    Range's limits are the profile's clamp; a frame without a reading has no Range (nor
+    has a sensor of several without one)."""
     sec, nanosec = divmod(values.stamp_ns, 1_000_000_000)
     stamp = {"sec": sec, "nanosec": nanosec}
-    reading = {
-        "header": {"stamp": stamp, "frame_id": SENSOR_FRAME_ID},
-        "radiation_type": 0,  # ULTRASOUND
-        "field_of_view": HC_SR04_FIELD_OF_VIEW_RAD,
-        "min_range": clamp_cm[0] / 100,
-        "max_range": clamp_cm[1] / 100,
-        "range": values.distance_cm / 100,
+    ranges = {distro.range_topic: _range(stamp, values.distance_cm, clamp_cm, distro)}
+    each = {
+        sensor_topic(distro, k): _range(stamp, cm, clamp_cm, distro, k)
+        for k, cm in enumerate(values.each_cm, 1)
+        if cm is not None
     }
-    if distro.range_variance:
-        reading["variance"] = 0.0  # not known
     return {
-        distro.range_topic: reading,
+        **(ranges if values.measured else {}),
         DISLIKE: {"data": values.s},
         MOMENTARY: {"data": values.n},
         PHASE: {"data": values.phase},
@@ -157,4 +204,36 @@ def messages(
             "velocity": [],
             "effort": [],
         },
+        **each,
     }
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """Something that happened in a run: an avoidance shown or masked, a mark, a note."""
+
+    kind: str
+    frame: int
+    time_s: float
+    details: dict[str, Any]
+
+    def message(self) -> dict[str, Any]:
+        """As the events topic (``EVENTS``) has it: a std_msgs/String holding JSON."""
+        fields = {"kind": self.kind, "frame": self.frame, "time_s": self.time_s}
+        return {"data": json.dumps(fields | {"details": self.details})}
+
+
+def offered_qos_profiles(distro: Distro) -> str:
+    """The QoS a run's publishers offer (reliable, volatile, keep last 10, no deadline,
+    lifespan or lease), as rosbag2 of ``distro`` writes it in an MCAP channel's
+    ``offered_qos_profiles``: YAML, a list of one profile, its policies as words from
+    Jazzy on (rosbag2's metadata version 9), as rmw's enum numbers before."""
+    words = ("keep_last", "reliable", "volatile", "automatic")
+    history, reliability, durability, liveliness = words if distro.qos_words else (1, 1, 2, 1)
+    forever = "\n    sec: 9223372036\n    nsec: 854775807"  # RMW_DURATION_INFINITE
+    return (
+        f"- history: {history}\n  depth: 10\n  reliability: {reliability}\n"
+        f"  durability: {durability}\n  deadline:{forever}\n  lifespan:{forever}\n"
+        f"  liveliness: {liveliness}\n  liveliness_lease_duration:{forever}\n"
+        "  avoid_ros_namespace_conventions: false"
+    )

@@ -1,9 +1,12 @@
 """A frame log exported (``avoidctl export``): as an MCAP file of the ROS 2 topics a run
 publishes with ``--ros2``, or as CSV, the frame log's own columns as read.
 
-The MCAP file is written by mcap-ros2-support from the topics' definitions (CDR, as a ROS
-2 node writes it; no DDS needed): ``ros2 bag play``, Foxglove and PlotJuggler open it.
-Each message's log and publish time is its frame's time.
+The MCAP file is as rosbag2 writes one (its ``mcap`` storage): profile ``ros2``, one
+ros2msg schema per message type, a channel per topic with CDR messages (encoded by
+mcap-ros2-support from the definitions, as a ROS 2 node writes them; no DDS needed) and
+the QoS its publisher offered in ``offered_qos_profiles``. ``ros2 bag play``, ``rosbags``,
+Foxglove and PlotJuggler open it. Each message's log and publish time is its frame's
+time; the run's events are on their own topic, one message each, at their frame's time.
 """
 
 from __future__ import annotations
@@ -14,12 +17,12 @@ import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 from avoidctl.analysis.export.frames import check_frame_log, frame_values, log_clock
 from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.frame_log import read_frames, writing_path
-from avoidctl.records.ros2_topics import Distro, messages
+from avoidctl.records.ros2_topics import EVENTS, Distro, Topic, messages, offered_qos_profiles
 
 
 @contextmanager
@@ -43,23 +46,36 @@ def _output(out: Path) -> Iterator[BinaryIO]:
 def write_mcap(log: Path, out: Path, distro: Distro) -> int:
     """The log as an MCAP file at ``out``, in ``distro``'s layouts; the number of frames."""
     require_extra("mcap", "MCAP")
-    from mcap_ros2.writer import Writer
+    from mcap.writer import Writer
+    from mcap_ros2._dynamic import serialize_dynamic  # mcap_ros2.writer's own encoder
 
     clock = log_clock(log)
+    qos = {"offered_qos_profiles": offered_qos_profiles(distro)}
     frames = 0
     with _output(out) as handle:
         writer = Writer(handle)
-        schemas = {t: writer.register_msgdef(t.type, t.definition) for t in distro.topics}
-        for values in frame_values(log, clock):
-            for topic, message in messages(values, clock.clamp_cm, distro).items():
-                writer.write_message(
-                    topic.name,
-                    schemas[topic],
-                    message,
-                    log_time=values.stamp_ns,
-                    publish_time=values.stamp_ns,
-                    sequence=frames,
-                )
+        writer.start(profile="ros2", library="avoidctl")
+        schemas: dict[str, int] = {}  # by type: one schema each, as rosbag2 writes them
+        channels: dict[str, tuple[int, Any]] = {}  # by topic: its id and its encoder
+
+        def channel(topic: Topic) -> tuple[int, Any]:
+            if topic.name not in channels:
+                if topic.type not in schemas:
+                    data = topic.definition.encode()
+                    schemas[topic.type] = writer.register_schema(topic.type, "ros2msg", data)
+                encode = serialize_dynamic(topic.type, topic.definition)[topic.type]
+                at = writer.register_channel(topic.name, "cdr", schemas[topic.type], qos)
+                channels[topic.name] = (at, encode)
+            return channels[topic.name]
+
+        for topic in (*distro.topics, EVENTS):  # every run's channels, even if empty
+            channel(topic)
+        for frame in frame_values(log, clock):
+            stamp = frame.values.stamp_ns
+            published = messages(frame.values, clock.clamp_cm, distro).items()
+            for topic, message in [*published, *((EVENTS, e.message()) for e in frame.events)]:
+                at, encode = channel(topic)
+                writer.add_message(at, stamp, encode(message), stamp, sequence=frames)
             frames += 1
         writer.finish()  # type: ignore[no-untyped-call]
     return frames

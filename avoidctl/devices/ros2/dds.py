@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import os
 import re
-from typing import TYPE_CHECKING, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 from avoidctl.errors import InputError, Problem, require_extra
 
@@ -89,29 +89,49 @@ def participant(domain: int) -> DomainParticipant:
 
 class Subscription(Generic[M]):
     """A topic read once a frame, as ROS 2 sensor drivers are read: best effort (it
-    matches reliable and best-effort publishers alike), the last few messages kept."""
+    matches reliable and best-effort publishers alike), the last few messages kept.
+
+    ``latched``: also what a transient-local publisher (ROS 2's latched topic) published
+    before the run began. A transient-local reader matches only transient-local
+    publishers (DDS's durability rule), so a second reader takes those; a message both
+    readers got is taken once."""
 
     DEPTH = 10
 
-    def __init__(self, domain: int, name: str, kind: type[M]) -> None:
+    def __init__(self, domain: int, name: str, kind: type[M], *, latched: bool = False) -> None:
+        from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
         from cyclonedds.core import Policy, Qos
         from cyclonedds.sub import DataReader
         from cyclonedds.topic import Topic
 
         self.name = name
         self.kind = kind
-        from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
-
         qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(self.DEPTH))
         dds = participant(domain)
-        self._reader: DataReader[M] = DataReader(dds, Topic(dds, dds_topic(name), kind), qos=qos)
+        topic = Topic(dds, dds_topic(name), kind)
+        self._reader: DataReader[M] = DataReader(dds, topic, qos=qos)
+        durable = Qos(
+            Policy.Reliability.Reliable(0),
+            Policy.Durability.TransientLocal,
+            Policy.History.KeepLast(self.DEPTH),
+        )
+        self._latched = [DataReader(dds, topic, qos=durable)] if latched else []
         # every publication the domain knows of, to name what is there when nothing comes
         self._publications = BuiltinDataReader(dds, BuiltinTopicDcpsPublication)
 
     def take(self) -> list[M]:
         """The messages that arrived since the last call, oldest first; [] when none did
         (a publisher leaving is a sample without data, not a message)."""
-        return [s for s in self._reader.take(N=self.DEPTH) if isinstance(s, self.kind)]
+        taken = [
+            s
+            for reader in (self._reader, *self._latched)
+            for s in reader.take(N=self.DEPTH)
+            if isinstance(s, self.kind)
+        ]
+        if not self._latched:
+            return taken
+        once = {_origin(s): s for s in taken}
+        return [once[key] for key in sorted(once, key=lambda key: key[1])]
 
     def publishers(self) -> tuple[int, list[str]]:
         """How many publishers this reader is matched with, and the type names of the
@@ -124,6 +144,12 @@ class Subscription(Generic[M]):
             if p.topic_name == dds_topic(self.name) and str(p.key) not in ours
         ]
         return matched, others
+
+
+def _origin(sample: Any) -> tuple[int, int]:
+    """Who wrote a sample, and when (its writer's clock, ns): the same in both readers."""
+    info = sample.sample_info
+    return info.publication_handle, info.source_timestamp
 
 
 class Publisher(Generic[M]):

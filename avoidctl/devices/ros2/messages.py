@@ -3,8 +3,8 @@
 and writes them as its own. Field for field these are the ros2msg definitions of
 ``avoidctl.records.ros2_topics`` (the tests check that both encode to the same bytes).
 
-Range comes in two layouts, one DDS type name: Jazzy's and later, with ``variance`` last,
-and Humble's and Iron's without it; ``ros_types`` gives a release's.
+Range comes in two layouts, one DDS type name: Iron's and later, with ``variance`` last,
+and Humble's without it; ``ros_types`` gives a release's.
 """
 
 import dataclasses
@@ -50,7 +50,7 @@ class Range(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
 
 @dataclass
 class RangeWithoutVariance(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
-    """Range as ROS 2 Humble and Iron have it."""
+    """Range as ROS 2 Humble (and earlier) has it."""
 
     header: Header = field(default_factory=Header)
     radiation_type: uint8 = 0
@@ -85,6 +85,17 @@ class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
     position: Doubles = field(default_factory=list)
     velocity: Doubles = field(default_factory=list)
     effort: Doubles = field(default_factory=list)
+
+
+# ROS4HRI (ros4hri/hri_msgs, its ROS 2 branch): what a person tracker publishes
+
+
+@dataclass
+class IdsList(IdlStruct, typename="hri_msgs::msg::dds_::IdsList_"):
+    """The people (faces, bodies, voices) tracked now, by id: /humans/persons/tracked."""
+
+    header: Header = field(default_factory=Header)
+    ids: Strings = field(default_factory=list)
 
 
 def range_type(distro: Distro) -> type[AnyRange]:

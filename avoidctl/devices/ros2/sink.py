@@ -1,7 +1,8 @@
 """``avoidctl run --ros2``: each frame published on ROS 2 topics once it is in the log,
 the names, types and values an MCAP export of the log has (avoidctl.records.ros2_topics
 maps a frame to its messages for both), in the layouts of the run's ROS 2 release. Stamps
-are the frame's measured start on the wall clock."""
+are the frame's measured start on the wall clock. A frame without a reading publishes no
+Range: a held distance is no measurement, and never goes out with a fresh stamp."""
 
 from __future__ import annotations
 
@@ -48,6 +49,7 @@ class Ros2FrameSink:
             frame.n,
             frame.phase.value,
             tuple(command.target),
+            measured=frame.distance_raw_cm is not None,
         )
         for topic, fields in messages(values, self.clamp_cm, self.distro).items():
             self._publishers[topic.name].write(from_dict(self._types[topic.type], fields))
