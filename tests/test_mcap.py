@@ -323,9 +323,9 @@ def test_export_takes_the_ros2_release_from_the_runs_sidecar(
     out = tmp_path / "run.mcap"
     done = run_cli("export", str(log), "--out", str(out))
     assert done.returncode == 0, done.stderr
+    assert not any(hasattr(e[3], "variance") for e in _decoded(out)["/avoidctl/range"])
     assert "humble's layouts (the run's, from its sidecar)" in done.stdout
     assert "note" not in done.stderr
-    assert not any(hasattr(e[3], "variance") for e in _decoded(out)["/avoidctl/range"])
     done = run_cli("export", str(log), "--out", str(out), "--ros2-distro", "jazzy")
     assert done.returncode == 0, done.stderr
     said = "the run met humble nodes (its sidecar): writing jazzy's layouts, as --ros2-distro says"

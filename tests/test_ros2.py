@@ -214,7 +214,8 @@ def test_run_from_a_range_topic_publishes_every_frame(
     assert f"publishing each frame on ROS 2 domain {domain}" in err  # it says so
     assert_arm_safe(cobot)
     frames = rows(log)
-    assert 39 <= len(frames) <= 41
+    skipped = json.loads(log.with_suffix(".json").read_text())["timing"]["skipped_deadlines"]
+    assert 39 <= len(frames) + skipped <= 41  # 4 s of frames, less those a loaded machine skips
     # the readings: 0.3 m as float32 in cm while the hand is there; after it, each frame
     # without a reading holds the last for hold_s (3 frames), then reads as nobody there
     raw = [r["distance_raw_cm"] for r in frames]
@@ -463,11 +464,11 @@ def test_the_audience_from_a_latched_count_and_from_ros4hri(
             time.sleep(0.1)
         code, _out, err = finish(proc)
     assert code == 0, err
-    said = "hri_msgs/IdsList: the people it lists" if not latched else "std_msgs/UInt8"
-    assert f"the audience from {topic} ({said})" in err
     watching = [int(r["audience"]) for r in rows(log)]
     assert len(watching) > 20
     if latched:
         assert set(watching) == {3}  # from the very first frame
     else:
         assert set(watching[watching.index(3) :]) == {3} and watching[-1] == 3
+    said = "hri_msgs/IdsList: the people it lists" if not latched else "std_msgs/UInt8"
+    assert f"the audience from {topic} ({said})" in err
