@@ -182,6 +182,8 @@ def test_ros2_tools_see_the_node_its_topics_and_their_gids(
     assert sorted(readers.values()) == sorted(
         [
             ("rt/lab/hand_range", range_type),
+            # the audience's two readers: volatile, and transient local for a latched count
+            ("rt/lab/people", "std_msgs::msg::dds_::UInt8_"),
             ("rt/lab/people", "std_msgs::msg::dds_::UInt8_"),
             ("rt/lab/robot/stop", "std_msgs::msg::dds_::Empty_"),
         ]

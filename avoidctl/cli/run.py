@@ -119,7 +119,7 @@ def run(
             "--ros2-distro",
             metavar="NAME",
             help="ROS 2 release of the nodes that --ros2 and --sensor ros2:... meet, whose "
-            "sensor_msgs/Range layout they use: humble or iron (without variance), jazzy, "
+            "sensor_msgs/Range layout they use: humble (without variance), iron, jazzy, "
             "kilted, lyrical or rolling (with it); default ROS_DISTRO, or jazzy.",
         ),
     ] = None,
@@ -161,6 +161,16 @@ def run(
             "node's own.",
         ),
     ] = STOP,
+    ros2_max_age: Annotated[
+        float,
+        typer.Option(
+            "--ros2-max-age",
+            metavar="SECONDS",
+            min=0.0,
+            help="With --sensor ros2:...: a Range stamped further than this from now is stale: "
+            "not used, counted in the sidecar, said once (an unstamped one is used).",
+        ),
+    ] = 0.3,
 ) -> None:
     """Run the robot live at 10 fps: sensor -> dislike -> motion -> arm, logged frame by frame.
 
@@ -202,6 +212,7 @@ def run(
         ros2_name=ros2_name,
         ros2_namespace=ros2_namespace,
         ros2_stop=ros2_stop,
+        ros2_max_age_s=ros2_max_age,
         audience=count,
         audience_topic=topic,
         person=person,

@@ -14,13 +14,20 @@ from typing import Any
 
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.pipeline import Pipeline
+from avoidctl.config.profile import Clamp
 from avoidctl.config.sensors import fusion_of
 from avoidctl.devices.foxglove_sink import FoxgloveSink
 from avoidctl.devices.ros2.audience import Ros2Audience
 from avoidctl.devices.ros2.dds import domain_id
 from avoidctl.devices.ros2.node import Ros2Node
 from avoidctl.devices.ros2.sink import Ros2FrameSink
-from avoidctl.devices.ros2.source import SCHEME, Ros2Range, is_ros2
+from avoidctl.devices.ros2.source import (
+    DEFAULT_MAX_AGE_S,
+    SCHEME,
+    RangeReader,
+    Ros2Range,
+    is_ros2,
+)
 from avoidctl.devices.ros2.stop import Ros2Stop
 from avoidctl.devices.sensor import Sensor, SensorLost, detect_port
 from avoidctl.errors import InputError, Problem
@@ -64,6 +71,7 @@ class RunOptions:
     ros2_name: str | None = None  # the node's name; None: avoidctl
     ros2_namespace: str | None = None  # the node's namespace; None: /
     ros2_stop: str = ros2_names.STOP  # the stop input's topic
+    ros2_max_age_s: float = DEFAULT_MAX_AGE_S  # a Range stamped further from now is stale
 
 
 def node_of(options: RunOptions) -> ros2_names.NodeName:
@@ -129,17 +137,25 @@ def ports(pipeline: Pipeline, options: RunOptions, sims: list[Any]) -> tuple[str
 
 
 def open_sensor(
-    options: RunOptions, port: str, serial_number: str | None, fusion: Fusion | None = None
+    options: RunOptions,
+    port: str,
+    serial_number: str | None,
+    fusion: Fusion | None = None,
+    nobody_cm: float = Clamp().above_max_cm,
 ) -> Source:
     """The run's distance source, opened: the Arduino on its port (with a ``fusion``, its
-    sensors read and fused), or a ROS 2 topic (one reading a frame)."""
+    sensors read and fused), or a ROS 2 topic (one reading a frame; +Inf, nobody there,
+    read as ``nobody_cm``: the clamp's above_max_cm)."""
     sensor: Source
     if is_ros2(port) and fusion is not None:
         why = "a ROS 2 topic gives one reading a frame; the profile's sensors section is for "
         raise InputError(Problem(why + "an Arduino with several sensors", field="--sensor"))
     if is_ros2(port):
         topic = node_of(options).resolve(port.removeprefix(SCHEME), "--sensor")
-        sensor = Ros2Range(SCHEME + topic, domain_id(options.ros2_domain), distro_of(options))
+        reader = RangeReader(nobody_cm=nobody_cm, max_age_s=options.ros2_max_age_s)
+        options.sidecar["ros2_max_age_s"] = options.ros2_max_age_s
+        domain, distro = domain_id(options.ros2_domain), distro_of(options)
+        sensor = Ros2Range(SCHEME + topic, domain, distro, reader, say)
     else:
         sensor = Sensor(port, options.sensor_baud, fusion)
         sensor.serial_number = serial_number
@@ -222,6 +238,7 @@ def open_audience(options: RunOptions) -> Ros2Audience | None:
     topic = node_of(options).resolve(options.audience_topic.removeprefix(SCHEME), "--audience")
     listener = Ros2Audience(SCHEME + topic, domain_id(options.ros2_domain))
     listener.open()
+    say(f"the audience from {listener.topic} ({listener.kind})")
     return listener
 
 

@@ -2,7 +2,8 @@
 the names, types and values an MCAP export of the log has (avoidctl.records.ros2_topics
 maps a frame to its messages for both), in the layouts of the run's ROS 2 release, as
 the node's own topics (avoidctl.records.ros2_names). Stamps are the frame's measured
-start on the wall clock.
+start on the wall clock. A frame without a reading publishes no Range: a held distance
+is no measurement, and never goes out with a fresh stamp.
 
 Besides the frames, what a robot node publishes: the arm's measured angles on
 ``joint_states`` (stamped when they were asked for), the sensor's place on
@@ -122,13 +123,14 @@ class Ros2FrameSink:
             frame.n,
             frame.phase.value,
             tuple(command.target),
+            measured=frame.distance_raw_cm is not None,
         )
         framed = messages(values, self.clamp_cm, self.distro)
         for topic, fields in framed.items():
             self._publishers[topic.name].write(from_dict(self._types[topic.type], fields))
-        reading = framed[self.distro.range_topic]
+        reading = framed.get(self.distro.range_topic)  # none without a reading
         for publisher, cm in zip(self._each, each_cm, strict=False):
-            if not math.isnan(cm):
+            if reading is not None and not math.isnan(cm):
                 fields = reading | {"range": cm / 100}
                 publisher.write(from_dict(self._types[self.distro.range_topic.type], fields))
         if measured is not None:
