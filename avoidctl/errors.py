@@ -77,6 +77,7 @@ EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
     "plot": (("matplotlib",), "--plot"),
     "study": (("pyarrow",), "study export --frames"),
     "mcap": (("mcap", "mcap_ros2"), "export --format mcap"),
+    "cluster": (("distributed",), "sweep and fit --scheduler"),
 }
 
 

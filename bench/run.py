@@ -15,7 +15,11 @@ anything; avoidctl may print more figures), so a ratio compares like with like:
   pyarrow's CSV writer for --out (only when numba and pyarrow are installed; ``--big``);
 - sweep 100 x 100 over an hour: one numpy loop over the frames with every combination as
   a vector, writing the same CSV, whole process against whole process, and in process;
-- tiny replay (a 90-frame log): against a minimal typer command that reads the file.
+- tiny replay (a 90-frame log): against a minimal typer command that reads the file;
+- on every core (``--workers``): the sweep of 100 x 100 over an hour, and a fit of 40
+  trials, on 2 workers against 1, and on a LocalCluster of two worker processes
+  (``--scheduler``, when dask.distributed is installed), the same bytes out each way;
+  ``--workers-only`` runs only these.
 
 Ratios are avoidctl / baseline (below 1: avoidctl is quicker), medians of repetitions
 taken in turns, so that a busy machine slows both. ``--before DIR`` times the same
@@ -52,6 +56,7 @@ ISSUE = {
     "sweep_100x100": "4.4x",
     "tiny_replay": "1.8x",
 }
+SPEEDUP_TARGET = 1.8  # 2 workers against 1, on a 2-core machine (issue 30)
 TARGETS = {
     "replay_json_1m": 1.0,
     "replay_json_10m": 2.0,
@@ -290,6 +295,87 @@ def in_process(folder: Path, quick: bool) -> list[dict[str, Any]]:
     return rows
 
 
+def on_workers(folder: Path, quick: bool) -> list[dict[str, Any]]:
+    """The sweep's and the fit's speed-up on 2 workers against 1, and on a LocalCluster of
+    two worker processes, each the same command taking turns; the machine's load beside."""
+    import contextlib
+
+    hour = folder / "hour.csv"
+    if not hour.exists():
+        write_log(hour, 36_000, seed=2)
+    side = 30 if quick else 100
+    grid = [
+        "--param",
+        f"friend.tolerance=0.5:{0.5 + 0.01 * (side - 1):.2f}:0.01",
+        "--param",
+        f"decay=0.5:{0.5 + 0.004 * (side - 1):.3f}:0.004",
+    ]
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_fit import make_trials, write_table
+
+    trials = make_trials(folder, 40, ["friend.tolerance=1.1", "friend.decay=0.75"], seed=7)
+    write_table(folder / "trials.csv", trials)
+    fit = ["fit", str(folder / "trials.csv"), "-r", "friend", "--params", "tolerance,decay"]
+    cases = {
+        "sweep_workers": (
+            ["sweep", str(hour), "-r", "friend", *grid],
+            f"{side} x {side}, 36,000 frames",
+        ),
+        "fit_workers": ([*fit, "--json"], "40 trials, 2 keys"),
+    }
+    with contextlib.ExitStack() as stack:
+        ways = {"1 worker": ["--workers", "1"], "2 workers": ["--workers", "2"]}
+        try:
+            import distributed
+
+            local = stack.enter_context(
+                distributed.LocalCluster(
+                    n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+                )
+            )
+            ways["cluster"] = ["--scheduler", local.scheduler_address]
+        except ImportError:
+            print("dask.distributed is not installed: no LocalCluster run", file=sys.stderr)
+        rows = []
+        for name, (args, size) in cases.items():
+            commands = {way: avoidctl(*args, *more) for way, more in ways.items()}
+            outputs = {way: command() for way, command in commands.items()}
+            if len(set(outputs.values())) != 1:
+                raise SystemExit(f"{name}: the output differs between {', '.join(ways)}")
+            load = os.getloadavg()
+            medians = side_by_side(commands, 3)
+            row: dict[str, Any] = {
+                "goal": name,
+                "size": size,
+                "load": load,
+                "load_after": os.getloadavg(),
+                **{f"{way}_s": seconds for way, seconds in medians.items()},
+                "speedup_2": medians["1 worker"] / medians["2 workers"],
+                "target": SPEEDUP_TARGET if name == "sweep_workers" else None,
+            }
+            if "cluster" in medians:
+                row["speedup_cluster"] = medians["1 worker"] / medians["cluster"]
+            rows.append(row)
+    return rows
+
+
+def print_workers(rows: list[dict[str, Any]]) -> None:
+    print(f"{'on workers':20s} {'1 worker':>9s} {'2 workers':>9s} {'speed-up':>8s} {'target':>7s} "
+          f"{'cluster':>9s} {'speed-up':>8s}  load (1 min) before -> after  size")  # fmt: skip
+    for row in rows:
+        target = f">={row['target']:g}" if row["target"] else ""
+        cluster = (
+            f"{row['cluster_s']:8.3f}s {row['speedup_cluster']:8.2f}"
+            if "cluster_s" in row
+            else f"{'':9s} {'':8s}"
+        )
+        print(
+            f"{row['goal']:20s} {row['1 worker_s']:8.3f}s {row['2 workers_s']:8.3f}s "
+            f"{row['speedup_2']:8.2f} {target:>7s} {cluster}  "
+            f"{row['load'][0]:.1f} -> {row['load_after'][0]:.1f}  {row['size']}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -299,6 +385,7 @@ def main() -> None:
     parser.add_argument("--before", type=Path, help="a checkout of older code to time too")
     parser.add_argument("--big", action="store_true", help="the 10M-frame goals (numba, pyarrow)")
     parser.add_argument("--loop", action="store_true", help="the live loop's 60 s run too")
+    parser.add_argument("--workers-only", action="store_true", help="only the speed-ups on workers")
     args = parser.parse_args()
     # bytecode for avoidctl (the one imported here, a checkout's or another on the path),
     # as an installed wheel has it: with PYTHONDONTWRITEBYTECODE each start compiles it
@@ -310,12 +397,13 @@ def main() -> None:
     results: dict[str, Any] = {"machine": machine(), "load": os.getloadavg(), "quick": args.quick}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        rows = whole_process(folder, args.quick, args.before)
-        rows += in_process(folder, args.quick)
+        rows = [] if args.workers_only else whole_process(folder, args.quick, args.before)
+        rows += [] if args.workers_only else in_process(folder, args.quick)
         if args.big and have_compiled():
             rows += compiled(folder, args.quick, args.before)
         elif args.big:
             print("--big: numba and pyarrow are not installed; left out", file=sys.stderr)
+        results["workers"] = on_workers(folder, args.quick)
     results["goals"] = rows
     results["load_after"] = os.getloadavg()
     if args.loop:
@@ -338,6 +426,7 @@ def main() -> None:
             f"{row['goal']:20s} {row['avoidctl_s']:8.3f}s {row['baseline_s']:8.3f}s "
             f"{row['ratio']:6.2f} {target:>7s} {before:>7s} {row['issue']:>9s}  {row['size']}"
         )
+    print_workers(results["workers"])
     for key, value in results.get("loop", {}).items():
         print(f"  loop {key:25s} {value}")
 

@@ -227,7 +227,8 @@ def test_help_does_not_import_heavy_modules() -> None:
     code = (
         "import sys\nsys.argv = ['avoidctl', '--help']\nfrom avoidctl.cli import main\n"
         "try:\n    main()\nexcept SystemExit:\n    pass\n"
-        "heavy = ('pymycobot', 'numpy', 'matplotlib', 'pydantic', 'serial')\n"
+        "heavy = ('pymycobot', 'numpy', 'matplotlib', 'pydantic', 'serial', 'dask',"
+        " 'distributed')\n"
         "print(sorted(m for m in heavy if m in sys.modules))"
     )
     import subprocess

@@ -14,7 +14,9 @@ import typer
 
 from avoidctl.cli.options import (
     JsonOpt,
+    SchedulerOpt,
     SetOpt,
+    WorkersOpt,
     choice_option,
     load_setup,
     profile_option,
@@ -157,11 +159,15 @@ def fit(
         bool,
         typer.Option("--force", help="With --write: write values not determined too."),
     ] = False,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Fit profile values to people's trials: the model's first avoidance against the
     observed time of each, a coarse vectorized grid then a local search, a bootstrap over
-    trials for 95 % intervals. A progress bar shows on a terminal (not with --json).
+    trials for 95 % intervals. A progress bar shows on a terminal (not with --json). The
+    grids' sweeps, the local searches and the participants' fits are split among
+    --workers processes, or a Dask cluster's workers (--scheduler), with the same result.
 
     A study's trials (--study, or the table `study export` writes) replay as they ran;
     each is observed at --observed, and one without that observation is left out and
@@ -175,6 +181,7 @@ def fit(
     from avoidctl.analysis.fit.space import axes_of, parse_bounds
     from avoidctl.analysis.fit.table import FitTask
     from avoidctl.analysis.fit.trials import select
+    from avoidctl.analysis.sweep.workers import open_workers
 
     if (trials is None) == (study is None):
         raise usage_error("give a trials table, or --study NAME (one of the two)")
@@ -202,9 +209,14 @@ def fit(
         participants_of(kept)  # every trial names its participant, before any work
     axes = axes_of(setup, keys, limits, rel)
     task = FitTask(setup, rel, axes, kept, miss_penalty)
-    with _progress(shown=not as_json and sys.stderr.isatty()) as progress:
-        result = fit_group(task, grid, bootstrap, seed, progress)
-        people = fit_participants(result, bootstrap, seed, progress) if per_participant else []
+    with (
+        open_workers(workers, scheduler) as pool,
+        _progress(shown=not as_json and sys.stderr.isatty()) as progress,
+    ):
+        result = fit_group(task, grid, bootstrap, seed, progress, pool)
+        people = (
+            fit_participants(result, bootstrap, seed, progress, pool) if per_participant else []
+        )
     if plot is not None:
         from avoidctl.analysis.fit.figure import save_fit_figure
 

@@ -15,7 +15,9 @@ from avoidctl.cli.options import (
     DomOpt,
     JsonOpt,
     ProfileOpt,
+    SchedulerOpt,
     SetOpt,
+    WorkersOpt,
     choice_option,
     load_setup,
     relationship_option,
@@ -82,6 +84,8 @@ def sweep(
             "that fit it.",
         ),
     ] = 1024,
+    workers: WorkersOpt = None,
+    scheduler: SchedulerOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Replay logs under every combination of some profile values, fast (vectorized), one
@@ -89,7 +93,9 @@ def sweep(
     mean_intensity, endurance_share — exactly what replay --set ... --json reports.
 
     Every combination is checked before any is computed. Rows are written as each log is
-    done; a progress bar with the time left shows on a terminal (not with --json).
+    done; a progress bar with the time left shows on a terminal (not with --json). The
+    combinations x logs are split among --workers processes, or a Dask cluster's workers
+    (--scheduler); the memory budget is for them all.
     """
     from avoidctl.analysis.sweep.grid import (
         CLOSENESS_KEY,
@@ -97,7 +103,8 @@ def sweep(
         count_combinations,
         parse_param,
     )
-    from avoidctl.analysis.sweep.simulate import check_budget, estimated_frames, run_sweep
+    from avoidctl.analysis.sweep.simulate import budgeted, estimated_frames, run_sweep
+    from avoidctl.analysis.sweep.workers import open_workers
     from avoidctl.records.distance_log import read_distance_log
 
     params = [parse_param(spec) for spec in param]
@@ -126,38 +133,41 @@ def sweep(
         if len(params) != 2:
             raise usage_error("--plot draws a heatmap of two parameters: give exactly two --param")
     count = count_combinations(params)
-    check_budget(count, memory_budget)
-    setup = load_setup(profile, set_)
-    distance_logs = [read_distance_log(path) for path in logs]
-    from rich.console import Console
-    from rich.progress import Progress
+    with open_workers(workers, scheduler) as pool:
+        budgeted(pool, count, memory_budget)  # before the grid is built
+        setup = load_setup(profile, set_)
+        distance_logs = [read_distance_log(path) for path in logs]
+        from rich.console import Console
+        from rich.progress import Progress
 
-    shown = not as_json and sys.stderr.isatty()
-    # on stderr, and stdout left alone: it may be the rows, piped on
-    bar = Progress(
-        console=Console(stderr=True), transient=True, disable=not shown, redirect_stdout=False
-    )
-    with bar:
-        checking = bar.add_task("checking combinations", total=count)
-        grid = build_grid(
-            setup, params, relationship, dominance, lambda n: bar.advance(checking, n)
+        shown = not as_json and sys.stderr.isatty()
+        # on stderr, and stdout left alone: it may be the rows, piped on
+        bar = Progress(
+            console=Console(stderr=True), transient=True, disable=not shown, redirect_stdout=False
         )
-        bar.remove_task(checking)
-        # a pass over each log's bytes, for the bar's total only: not when there is no bar
-        total = count * sum(estimated_frames(path) for path in logs) if shown else None
-        sweeping = bar.add_task(f"sweeping {count:,} combinations", total=total)
-        rows = run_sweep(grid, distance_logs, memory_budget, lambda n: bar.advance(sweeping, n))
-        if plot is not None:
-            from avoidctl.analysis.figures.heatmap import save_heatmap
+        with bar:
+            checking = bar.add_task("checking combinations", total=count)
+            grid = build_grid(
+                setup, params, relationship, dominance, lambda n: bar.advance(checking, n)
+            )
+            bar.remove_task(checking)
+            # a pass over each log's bytes, for the bar's total only: not when there is no bar
+            total = count * sum(estimated_frames(path) for path in logs) if shown else None
+            sweeping = bar.add_task(f"sweeping {count:,} combinations", total=total)
+            rows = run_sweep(
+                grid, distance_logs, memory_budget, lambda n: bar.advance(sweeping, n), pool
+            )
+            if plot is not None:
+                from avoidctl.analysis.figures.heatmap import save_heatmap
 
-            kept = list(rows)
-            save_heatmap(plot, kept, params[0].key, params[1].key, metric.value)
-            print(f"figure written to {plot}", file=sys.stderr)  # stdout may be the rows
-            rows = iter(kept)
-        if as_json:
-            _write_json(rows, keys)
-        else:
-            _write_rows(rows, out)
+                kept = list(rows)
+                save_heatmap(plot, kept, params[0].key, params[1].key, metric.value)
+                print(f"figure written to {plot}", file=sys.stderr)  # stdout may be the rows
+                rows = iter(kept)
+            if as_json:
+                _write_json(rows, keys)
+            else:
+                _write_rows(rows, out)
 
 
 def _write_json(rows: Iterator[dict[str, Any]], keys: list[str]) -> None:

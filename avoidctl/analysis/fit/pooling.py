@@ -23,8 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit.search import EVALUATIONS_PER_KEY, Estimate, Fit, estimate, refine
+from avoidctl.analysis.fit.search import (
+    EVALUATIONS_PER_KEY,
+    Estimate,
+    Fit,
+    estimate,
+    refine,
+    replay_seconds,
+)
 from avoidctl.analysis.fit.table import (
+    FitTask,
     LossTable,
     Progress,
     Replayer,
@@ -34,6 +42,7 @@ from avoidctl.analysis.fit.table import (
     rmse_s,
 )
 from avoidctl.analysis.fit.trials import Trial
+from avoidctl.analysis.sweep.workers import Report, Workers
 from avoidctl.errors import InputError, Problem
 
 TAU_MIN = 0.02  # in unit coordinates: 2 % of a key's bounds
@@ -78,7 +87,11 @@ def participants_of(trials: list[Trial]) -> dict[str, np.ndarray]:
     }
 
 
-def fit_participants(fit: Fit, draws: int, seed: int, progress: Progress) -> list[ParticipantFit]:
+def fit_participants(
+    fit: Fit, draws: int, seed: int, progress: Progress, workers: Workers
+) -> list[ParticipantFit]:
+    """Each participant's pooled fit (their local searches at once, on ``workers``) and
+    bootstrap interval."""
     task, table = fit.task, fit.table
     groups = participants_of(task.trials)
     rng = np.random.default_rng(seed)
@@ -97,15 +110,15 @@ def fit_participants(fit: Fit, draws: int, seed: int, progress: Progress) -> lis
     replayer = Replayer(task)
     budget = EVALUATIONS_PER_KEY * len(task.axes)
     tick = progress("fitting each participant", float(len(groups) * budget))
+    starts = [
+        (idx, _best(table, table.losses[:, idx] / sigma2 + prior[:, None] / len(idx)))
+        for idx in groups.values()
+    ]
+    shared = _Pooled(task, fit.point, tau2, sigma2, fit.step, budget)
+    # each replays only their own trials: all of them, about the group's one replay each step
+    points = workers.map(_refined, shared, starts, tick, budget * replay_seconds(task))
     out = []
-    for name, idx in groups.items():
-
-        def objective(u: np.ndarray, idx: np.ndarray = idx) -> float:
-            spread = _spread(u[None, :], fit.point, tau2)
-            return replayer.loss(u, idx) / sigma2 + float(spread[0])
-
-        start = _best(table, table.losses[:, idx] / sigma2 + prior[:, None] / len(idx))
-        point, _ = refine(objective, start, fit.step, budget, tick)
+    for (name, idx), point in zip(groups.items(), points, strict=True):
         predicted, observed = replayer.predicted(point, idx), task.observed[idx]
         # the bootstrap re-picks among the grid and the refined point, under the prior
         mine = LossTable(table.points, table.losses[:, idx], table.volumes) + LossTable(
@@ -122,6 +135,32 @@ def fit_participants(fit: Fit, draws: int, seed: int, progress: Progress) -> lis
         unpooled = {axis.key: axis.value(float(own[name][k])) for k, axis in enumerate(task.axes)}
         out.append(ParticipantFit(name, idx, params, unpooled, predicted, observed))
     return out
+
+
+@dataclass(frozen=True)
+class _Pooled:
+    """What a participant's search needs besides their trials, shipped once to each
+    worker: the task, the prior (centre ``point``, spread ``tau2``), the noise, the step."""
+
+    task: FitTask
+    point: np.ndarray
+    tau2: np.ndarray
+    sigma2: float
+    step: float
+    budget: int
+
+
+def _refined(shared: _Pooled, item: tuple[np.ndarray, np.ndarray], report: Report) -> np.ndarray:
+    """One participant's local search, from ``start``, under the prior (a worker's task)."""
+    idx, start = item
+    replayer = Replayer(shared.task)
+
+    def objective(u: np.ndarray) -> float:
+        spread = _spread(u[None, :], shared.point, shared.tau2)
+        return replayer.loss(u, idx) / shared.sigma2 + float(spread[0])
+
+    point, _ = refine(objective, start, shared.step, shared.budget, report)
+    return point
 
 
 def _spread(points: np.ndarray, centre: np.ndarray, tau2: np.ndarray) -> np.ndarray:

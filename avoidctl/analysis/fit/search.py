@@ -41,10 +41,12 @@ from avoidctl.analysis.fit.table import (
     resampled,
     rmse_s,
 )
+from avoidctl.analysis.sweep.workers import Report, Workers
 
 STARTS = 4  # local searches, from the best distinct cells of the coarse grid
 EVALUATIONS_PER_KEY = 60  # each local search's budget of replays, per fitted key
 MAX_PER_AXIS = 64
+PROFILE_BUILD_S, FRAME_STEP_S = 2e-3, 1e-6  # a run's profile built, a frame stepped: about
 
 
 AT_BOUND = 0.02  # of a key's search range: an interval this near its end reaches it
@@ -122,24 +124,35 @@ def per_axis(keys: int, grid_size: int) -> int:
     return max(3, min(MAX_PER_AXIS, math.floor(float(grid_size ** (1 / keys)) + 1e-9)))
 
 
-def fit_group(task: FitTask, grid_size: int, draws: int, seed: int, progress: Progress) -> Fit:
-    """The global search, the local refinement, the fine grid and the bootstrap."""
+def fit_group(
+    task: FitTask, grid_size: int, draws: int, seed: int, progress: Progress, workers: Workers
+) -> Fit:
+    """The global search, the local refinement (from each start at once, on ``workers``),
+    the fine grid and the bootstrap."""
     keys = len(task.axes)
     m = per_axis(keys, grid_size)
     step = 1.0 / (m - 1)
-    coarse_points, predicted = grid_table(task, [np.linspace(0, 1, m)] * keys, progress)
+    coarse_points, predicted = grid_table(task, [np.linspace(0, 1, m)] * keys, progress, workers)
     observed, penalty = task.observed, task.miss_penalty_s
     coarse = LossTable.of_grid(coarse_points, losses(predicted, observed, penalty), step)
     replayer = Replayer(task)
     starts = distinct_best(coarse.points, coarse.losses.sum(axis=1), step)
     budget = EVALUATIONS_PER_KEY * keys
     tick = progress("refining from the best cells", float(len(starts) * budget))
-    refined = [refine(replayer.loss, coarse.points[i], step, budget, tick) for i in starts]
+    refined = list(
+        workers.map(
+            _refined,
+            _Refining(task, step, budget),
+            [coarse.points[i] for i in starts],
+            tick,
+            len(starts) * budget * replay_seconds(task),
+        )
+    )
     point, loss = min(refined, key=lambda r: r[1])
     odd = m | 1  # the fine grid's values per axis: the point itself among them
     fine_step = 2 * step / (odd - 1)
     fine_axes = [np.unique(np.clip(np.linspace(u - step, u + step, odd), 0, 1)) for u in point]
-    fine_points, fine_predicted = grid_table(task, fine_axes, progress)
+    fine_points, fine_predicted = grid_table(task, fine_axes, progress, workers)
     fine = LossTable.of_grid(fine_points, losses(fine_predicted, observed, penalty), fine_step)
     lowest = int(np.argmin(fine.losses.sum(axis=1)))
     if fine.losses[lowest].sum() < loss:  # a finer cell beats the search: search from it
@@ -165,6 +178,26 @@ def fit_group(task: FitTask, grid_size: int, draws: int, seed: int, progress: Pr
     return Fit(task, point, params, at_point, coarse, table, step)
 
 
+@dataclass(frozen=True)
+class _Refining:
+    """What a local search from a start needs, shipped once to each worker."""
+
+    task: FitTask
+    step: float
+    budget: int
+
+
+def _refined(shared: _Refining, start: np.ndarray, report: Report) -> tuple[np.ndarray, float]:
+    """One local search of the group's loss (a worker's task)."""
+    return refine(Replayer(shared.task).loss, start, shared.step, shared.budget, report)
+
+
+def replay_seconds(task: FitTask) -> float:
+    """About how long one replay of the trials takes (whether a pool is worth starting)."""
+    runs = task.runs()
+    return len(runs) * PROFILE_BUILD_S + sum(len(log.readings) for _, log in runs) * FRAME_STEP_S
+
+
 def distinct_best(points: np.ndarray, totals: np.ndarray, step: float) -> list[int]:
     """The STARTS best cells no two of which are neighbours: a valley's runner-up cells
     would only lead the local search back to the same minimum."""
@@ -182,7 +215,7 @@ def refine(
     start: np.ndarray,
     step: float,
     budget: int,
-    tick: Callable[[float], None],
+    tick: Callable[[int], None],
 ) -> tuple[np.ndarray, float]:
     """Nelder-Mead from a grid cell, inside the unit cube, its first simplex one grid step
     along each axis (toward the inside), so that it first looks at the cell's

@@ -19,7 +19,8 @@ import numpy as np
 from avoidctl.analysis.fit.space import Axis, overrides
 from avoidctl.analysis.fit.trials import Trial, TrialLog
 from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid
-from avoidctl.analysis.sweep.simulate import run_sweep
+from avoidctl.analysis.sweep.simulate import DEFAULT_BUDGET_MB, run_sweep
+from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError
 from avoidctl.step.model import Params, State, advance
@@ -87,7 +88,7 @@ def rmse_s(predicted: np.ndarray, observed: np.ndarray) -> float | None:
 
 
 def grid_table(
-    task: FitTask, units: Sequence[np.ndarray], progress: Progress
+    task: FitTask, units: Sequence[np.ndarray], progress: Progress, workers: Workers
 ) -> tuple[np.ndarray, np.ndarray]:
     """(points, predicted): every combination of the per-axis unit values, one row each
     (the last axis varying fastest, as the sweep orders them), and the predicted time of
@@ -112,11 +113,16 @@ def grid_table(
     sweeping = progress(f"sweeping {count:,} combinations", float(count * frames))
     by_run = np.full((count, len(runs)), np.nan)
     first = np.zeros(count, dtype=np.int64)
-    for j, (s, log) in enumerate(runs):
-        for c, row in enumerate(run_sweep(grids[s], [log.source], progress=sweeping)):
-            first[c] = row["first_avoid_frame"] or 0
-        fired = first > 0
-        by_run[fired, j] = log.times_of(first[fired])
+    for s in settings:  # the runs of each settings in one sweep: its logs at once
+        mine = [j for j, (sj, _) in enumerate(runs) if sj == s]
+        rows = run_sweep(
+            grids[s], [runs[j][1].source for j in mine], DEFAULT_BUDGET_MB, sweeping, workers
+        )
+        for j in mine:
+            for c, row in enumerate(itertools.islice(rows, count)):
+                first[c] = row["first_avoid_frame"] or 0
+            fired = first > 0
+            by_run[fired, j] = runs[j][1].times_of(first[fired])
     return points, by_run[:, task.run_index()]
 
 

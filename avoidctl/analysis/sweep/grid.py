@@ -151,6 +151,19 @@ class Grid:
     def bytes_per_combination(self) -> int:
         return 8 * (len(self.columns) + 2)
 
+    def part(self, combos: slice) -> Grid:
+        """The combinations of ``combos`` (views of the columns, not copies): a worker's
+        slice; ``params`` stays the whole grid's, for the rows' values."""
+        if combos == slice(0, self.count):
+            return self
+        return dataclasses.replace(
+            self,
+            count=len(range(self.count)[combos]),
+            columns={name: column[combos] for name, column in self.columns.items()},
+            group=self.group[combos],
+            curve=self.curve[combos],
+        )
+
 
 Progress = Callable[[int], None]
 

@@ -14,23 +14,28 @@ the logs.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from avoidctl.analysis.sweep.grid import Grid, combinations
+from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.input_files import check_input
 from avoidctl.errors import InputError
-from avoidctl.records.distance_log import DistanceLog
+from avoidctl.records.distance_log import Block, DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
 from avoidctl.step.rate import FPS
 
 DEFAULT_BUDGET_MB = 1024
 STATE_BYTES = 8 * 6  # s, until, first, count, intensity sum, endurance
 CHUNK_BYTES = 8 * 36  # a combination's settings gathered and the temporaries of a frame
+# about how long a chunk takes (for whether a pool is worth starting): each frame's
+# steps over the chunk, and each combination's share of them; and a log row's bytes
+FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 25e-6, 1e-8, 12
 
 Progress = Callable[[int], None]
 
@@ -63,15 +68,39 @@ def estimated_frames(path: Path) -> int:
     return max(lines - 1, 1)
 
 
-def check_budget(count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION) -> None:
-    """An error when the combinations' numbers (``each`` bytes a combination) and state
-    alone pass the budget."""
-    need = count * (each + STATE_BYTES)
+def held_bytes(count: int, each: int, workers: int) -> int:
+    """What the combinations hold however they are chunked: their numbers (``each``
+    bytes a combination) and one log's figures here; with a pool or a cluster, also each
+    worker's copy of the numbers and the state of the chunks being stepped."""
+    here = count * (each + STATE_BYTES)
+    return here if workers == 1 else here + count * (workers * each + STATE_BYTES)
+
+
+def check_budget(
+    count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION, workers: int = 1
+) -> None:
+    """An error when what the combinations hold (``held_bytes``) alone passes the budget."""
+    need = held_bytes(count, each, workers)
     if need > budget_mb * 2**20:
+        by = f" (with {workers} workers, each holding a copy)" if workers > 1 else ""
+        fewer = ", or use fewer --workers" if workers > 1 else ""
         raise InputError(
             f"{count:,} combinations need about {need / 2**20:,.0f} MB for their settings "
-            f"and state; --memory-budget is {budget_mb:,g} MB: raise it or sweep fewer values"
+            f"and state{by}; --memory-budget is {budget_mb:,g} MB: raise it or sweep fewer "
+            f"values{fewer}"
         )
+
+
+def budgeted(
+    workers: Workers, count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION
+) -> Workers:
+    """The workers the budget has room for: the default count cut to as many as have room
+    for their copy of the combinations' numbers (a count the user chose is kept, and
+    refused when there is no room for it)."""
+    room = (budget_mb * 2**20 - count * (each + 2 * STATE_BYTES)) // max(count * each, 1)
+    workers = workers.within(max(int(room), 1))
+    check_budget(count, budget_mb, each, workers.count)
+    return workers
 
 
 @dataclass
@@ -126,16 +155,15 @@ def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator
 
 
 def _simulate(
-    grid: Grid, log: DistanceLog, budget_mb: float, progress: Progress | None
+    grid: Grid, log: Blocks, budget: float, progress: Progress | None
 ) -> tuple[_Figures, int]:
-    """Every combination over one log; (figures, frames)."""
+    """Every combination over one log, its chunks' work within ``budget`` bytes;
+    (figures, frames)."""
     figures = _Figures(grid.count)
     cols = grid.columns
     order = np.lexsort((grid.curve, grid.group))
     members = np.split(order, np.flatnonzero(np.diff(grid.group[order])) + 1)
     states = [State() for _ in grid.groups]
-    fixed = grid.count * (grid.bytes_per_combination + STATE_BYTES)
-    budget = max(budget_mb * 2**20 - fixed, 0.0)
     done = 0
     for block in log.blocks():
         for group in members:
@@ -222,21 +250,81 @@ def _step(
     figures.intensity_sum[idx], figures.endurance[idx] = intensity_sum, endurance
 
 
+class Blocks(Protocol):
+    """A log as the sweep reads it: its path (for the rows) and its blocks, in order."""
+
+    @property
+    def path(self) -> Path: ...
+
+    def blocks(self) -> Iterator[Block]: ...
+
+
+@dataclass(frozen=True)
+class ShippedLog:
+    """A log's blocks read here, for workers that cannot read its file (a cluster's)."""
+
+    path: Path
+    read: list[Block]
+
+    def blocks(self) -> Iterator[Block]:
+        return iter(self.read)
+
+
+@dataclass(frozen=True)
+class _Shared:
+    """What each worker gets once: the grid, the logs and each chunk's work budget."""
+
+    grid: Grid
+    logs: Sequence[Blocks]
+    budget: float
+
+
+def _sweep_part(shared: _Shared, item: tuple[int, slice], report: Progress) -> tuple[_Figures, int]:
+    """The combinations of one slice of the grid over one log (a worker's task)."""
+    log, part = item
+    return _simulate(shared.grid.part(part), shared.logs[log], shared.budget, report)
+
+
 def run_sweep(
     grid: Grid,
     logs: Sequence[DistanceLog],
     budget_mb: float = DEFAULT_BUDGET_MB,
     progress: Progress | None = None,
+    workers: Workers | None = None,
 ) -> Iterator[dict[str, Any]]:
     """One row per combination and log, log by log: the parameter values, then the
-    figures. ``progress(n)`` is told of every n frames stepped for a combination."""
-    check_budget(grid.count, budget_mb, grid.bytes_per_combination)
+    figures. ``progress(n)`` is told of every n frames stepped for a combination. With
+    ``workers``, each log's combinations are cut into as many slices as make one for
+    each worker, and the slices x logs are stepped at once; the budget is shared among
+    the workers (``held_bytes``, then the chunks' work divided among them)."""
+    each = grid.bytes_per_combination
+    workers = budgeted(workers or Workers(), grid.count, budget_mb, each)
+    work = (budget_mb * 2**20 - held_bytes(grid.count, each, workers.count)) / workers.count
+    slices = -(-workers.count // len(logs)) if logs else 1
+    parts = _slices(grid.count, min(slices, grid.count))
+    shipped: Sequence[Blocks] = (
+        logs if workers.same_files else [ShippedLog(log.path, list(log.blocks())) for log in logs]
+    )
+    items = [(j, part) for j in range(len(logs)) for part in parts]
+    frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
+    seconds = frames * (len(parts) * FRAME_S + grid.count * COMBINATION_FRAME_S)
+    results = workers.map(
+        _sweep_part, _Shared(grid, shipped, max(work, 0.0)), items, progress, seconds
+    )
     keys = [p.key for p in grid.params]
     for log in logs:
-        figures, frames = _simulate(grid, log, budget_mb, progress)
-        for i, combo in enumerate(combinations(grid.params)):
-            yield {
-                **dict(zip(keys, combo, strict=True)),
-                "log": str(log.path),
-                **figures.stats(i, frames),
-            }
+        combos = combinations(grid.params)
+        for _ in parts:
+            figures, stepped = next(results)
+            for i, combo in enumerate(itertools.islice(combos, figures.count)):
+                yield {
+                    **dict(zip(keys, combo, strict=True)),
+                    "log": str(log.path),
+                    **figures.stats(i, stepped),
+                }
+
+
+def _slices(count: int, pieces: int) -> list[slice]:
+    """``pieces`` consecutive slices of ``count`` combinations, as even as can be."""
+    bounds = [count * k // pieces for k in range(pieces + 1)]
+    return [slice(a, b) for a, b in itertools.pairwise(bounds)]

@@ -1,0 +1,274 @@
+"""Where the chunks of a sweep or a fit run: here, on this machine's cores, or on a Dask
+cluster.
+
+Each way runs one function over the same items and hands the results back in the items'
+order, whatever order they finish in, so that the rows come out as one worker writes
+them. What every item needs (the logs, the grid, the trials) is ``shared``: shipped once
+to each worker, not with each item (a pool's initializer; on a cluster, scattered to
+every worker, so that a worker lost mid-run does not take the only copy with it). Each
+worker tells of its work as it goes (``report``), for the one progress bar.
+
+The pool's processes come from a fork server (spawn where there is none): a fork of this
+process would copy a progress bar's thread mid-stride. On a cluster, a task whose worker
+is lost is run again by Dask's scheduler; its result is taken from its one future, so no
+row is given twice or left out (its progress may then count some work twice).
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, Protocol, TypeVar
+
+from avoidctl.errors import InputError, require_extra
+
+S = TypeVar("S")
+I = TypeVar("I")  # noqa: E741
+R = TypeVar("R")
+S_contra = TypeVar("S_contra", contravariant=True)
+I_contra = TypeVar("I_contra", contravariant=True)
+R_co = TypeVar("R_co", covariant=True)
+
+Report = Callable[[int], None]
+
+SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+WORTH_STARTING_S = 1.0  # work below this runs here unless --workers is given: a pool costs more
+AHEAD = 2  # items in flight per worker: the next is ready when one ends, and few wait done
+
+
+class Task(Protocol[S_contra, I_contra, R_co]):
+    """A unit of work: a module-level function (a worker imports it by name)."""
+
+    def __call__(self, shared: S_contra, item: I_contra, report: Report, /) -> R_co: ...
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its affinity, as a batch job's allotment is)."""
+    if hasattr(os, "process_cpu_count"):  # Python 3.13
+        return int(os.process_cpu_count() or 1)
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+class Workers:
+    """Where tasks run: here, one at a time (``count`` 1), or ``count`` at once elsewhere
+    (the subclasses' ``_spread``). ``chosen``: the count is the user's, so work is spread
+    however little (else work of under WORTH_STARTING_S runs here: starting a pool would
+    cost more). ``same_files``: the workers read the files this process reads (else a
+    log's readings are shipped to them)."""
+
+    count = 1
+    chosen = True
+    same_files = True
+
+    def map(
+        self,
+        task: Task[S, I, R],
+        shared: S,
+        items: Sequence[I],
+        report: Report | None,
+        seconds: float,
+    ) -> Iterator[R]:
+        """``task(shared, item, report)`` for each item, the results in the items' order;
+        ``seconds``: about how long the items take on one core."""
+        told = report or _ignore
+        if self.count == 1 or len(items) < 2 or (not self.chosen and seconds < WORTH_STARTING_S):
+            return (task(shared, item, told) for item in items)
+        return self._spread(task, shared, items, told)
+
+    def _spread(
+        self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
+    ) -> Iterator[R]:
+        raise NotImplementedError
+
+    def within(self, most: int) -> Workers:
+        """As many as ``most`` when the count is the default (the user's is kept)."""
+        return self
+
+
+class Pool(Workers):
+    """This machine's cores: a concurrent.futures process pool, one for each map, its
+    processes forked from a fork server that has the analysis imported already."""
+
+    def __init__(self, count: int, chosen: bool) -> None:
+        self.count = count
+        self.chosen = chosen
+
+    def within(self, most: int) -> Workers:
+        if self.chosen or most >= self.count:
+            return self
+        return Pool(most, chosen=False) if most > 1 else Workers()
+
+    def _spread(
+        self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
+    ) -> Iterator[R]:
+        import threading
+        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures.process import BrokenProcessPool
+
+        context = _context()
+        queue = context.SimpleQueue()  # put whole before a task returns: never after its result
+        drain = threading.Thread(target=_drain, args=(queue, told), daemon=True)
+        drain.start()
+        size = min(self.count, len(items))
+        pool = ProcessPoolExecutor(size, context, initializer=_install, initargs=(shared, queue))
+        try:
+            yield from _in_order(lambda item: pool.submit(_run, task, item), items, AHEAD * size)
+        except BrokenProcessPool:
+            raise InputError(
+                "a worker process ended before its work was done (killed, or out of "
+                "memory?): lower --memory-budget or --workers"
+            ) from None
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+            queue.put(None)
+            drain.join()
+            queue.close()
+
+
+def _context() -> Any:
+    import multiprocessing
+
+    method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    context = multiprocessing.get_context(method)
+    if method == "forkserver":
+        # what the tasks import, imported once in the server: each worker then starts at once
+        context.set_forkserver_preload(
+            ["avoidctl.analysis.sweep.simulate", "avoidctl.analysis.fit.table"]
+        )
+    return context
+
+
+_shared: Any = None
+_told: Any = None
+
+
+def _install(shared: object, told: Any) -> None:
+    """A pool process's start: the shared data, once; Ctrl-C is for the parent, which
+    stops the pool (a worker's KeyboardInterrupt would only print a traceback)."""
+    import signal
+
+    global _shared, _told
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _shared, _told = shared, told
+
+
+def _run(task: Task[Any, I, R], item: I) -> R:
+    return task(_shared, item, _told.put)
+
+
+def _drain(told: Any, report: Report) -> None:
+    while (n := told.get()) is not None:
+        report(n)
+
+
+def _ignore(n: int) -> None:
+    pass
+
+
+class _Result(Protocol[R_co]):
+    def result(self) -> R_co: ...
+
+
+def _in_order(submit: Callable[[I], _Result[R]], items: Iterable[I], ahead: int) -> Iterator[R]:
+    """Each item's result in the items' order, at most ``ahead`` submitted and not yet
+    given back (so that finished results do not pile up behind a slow one)."""
+    pending: deque[_Result[R]] = deque()
+    for item in items:
+        pending.append(submit(item))
+        if len(pending) >= ahead:
+            yield pending.popleft().result()
+    while pending:
+        yield pending.popleft().result()
+
+
+class Cluster(Workers):
+    """A Dask cluster through its scheduler: as many tasks at once as its workers have
+    threads. The workers may be other machines: logs are shipped, not read there."""
+
+    same_files = False
+    chosen = True
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        self.count = max(sum(client.nthreads().values()), 1)
+
+    def _spread(
+        self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
+    ) -> Iterator[R]:
+        from distributed import KilledWorker
+
+        topic = f"avoidctl-progress-{uuid.uuid4().hex}"
+        self.client.subscribe_topic(topic, lambda event: told(event[1]))
+        [on_workers] = self.client.scatter([shared], broadcast=True, hash=False)
+        pending: list[Any] = []
+
+        def submit(item: I) -> Any:
+            future = self.client.submit(_on_worker, task, on_workers, item, topic, pure=False)
+            pending.append(future)
+            return future
+
+        try:
+            yield from _in_order(submit, items, AHEAD * self.count)
+        except KilledWorker as exc:
+            raise InputError(
+                f"the cluster's workers died running one task ({exc}): see their logs (out of "
+                "memory? lower --memory-budget)"
+            ) from None
+        finally:
+            self.client.cancel([f for f in pending if not f.done()])
+            self.client.cancel([on_workers])
+            self.client.unsubscribe_topic(topic)
+
+
+def _on_worker(task: Task[S, I, R], shared: S, item: I, topic: str) -> R:
+    from distributed import get_worker
+
+    worker = get_worker()
+    return task(shared, item, lambda n: worker.log_event(topic, n))
+
+
+@contextmanager
+def open_workers(count: int | None, scheduler: str | None) -> Iterator[Workers]:
+    """``--workers`` and ``--scheduler`` (else DASK_SCHEDULER_ADDRESS, unless --workers is
+    given): a cluster through its scheduler, or ``count`` processes here (default: the
+    cores available), or this process for one."""
+    if scheduler is not None and count is not None:
+        raise InputError(
+            "--workers and --scheduler: the cluster's workers are its own; give one of them"
+        )
+    if scheduler is None and count is None:
+        scheduler = os.environ.get(SCHEDULER_ENV) or None
+    if scheduler is None:
+        chosen = count is not None
+        count = count or available_cores()
+        yield Pool(count, chosen) if count > 1 else Workers()
+        return
+    require_extra("cluster", "--scheduler")
+    with _client(scheduler) as client:
+        yield Cluster(client)
+
+
+@contextmanager
+def _client(address: str) -> Iterator[Any]:
+    """A client of the scheduler at ``address``; one line when none answers there."""
+    import distributed
+
+    make: Any = distributed.Client  # untyped
+    try:
+        client = make(address, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        said = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(
+            f"--scheduler {address}: no Dask scheduler answers there ({said}); start one with "
+            "`dask scheduler` and give the address it prints (tcp://HOST:8786)"
+        ) from None
+    try:
+        yield client
+    finally:
+        client.close()

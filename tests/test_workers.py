@@ -1,0 +1,183 @@
+"""sweep and fit on several processes and on a Dask cluster: the same bytes out as one
+worker, whatever the split; a cluster worker killed mid-sweep still leaves every row
+exactly once. The cluster is a real LocalCluster (a scheduler in this process, each
+worker a process of its own), reached by `avoidctl ... --scheduler ADDRESS` as a user
+reaches one."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from test_fit import TRUE, make_trials, overrides_of, write_table
+
+from conftest import EXAMPLES, run_cli
+
+distributed = pytest.importorskip("distributed")
+
+GRID = ["--param", "friend.tolerance=0.6:1.2:0.2", "--param", "decay=0.5,0.7,0.9"]  # 4 x 3
+
+
+def walk(path: Path, frames: int, seed: int) -> Path:
+    """A hand wandering near and far, with blank readings now and then."""
+    rng = random.Random(seed)
+    d, lines = 200.0, []
+    for _ in range(frames):
+        d = min(max(d + rng.gauss(0, 8), 3.0), 400.0)
+        lines.append("" if rng.random() < 0.02 else f"{d:.1f}")
+    path.write_text("distance_cm\n" + "\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[Any]:
+    """Two worker processes, one thread each, and a scheduler in this process."""
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    ) as local:
+        yield local
+
+
+def sweep(*args: str, cwd: Path) -> str:
+    done = run_cli("sweep", *args, "-r", "friend", *GRID, cwd=cwd)
+    assert done.returncode == 0, done.stderr
+    return done.stdout
+
+
+def test_sweep_writes_the_same_bytes_on_any_number_of_workers_and_a_cluster(
+    tmp_path: Path, cluster: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    logs = [
+        str(EXAMPLES / "friend_hand_stays.csv"),
+        str(walk(tmp_path / "walk.csv", 3000, seed=1)),
+        str(EXAMPLES / "approach_retreat_glitches.csv"),
+    ]
+    one = sweep(*logs, "--workers", "1", cwd=tmp_path)
+    rows = list(csv.DictReader(io.StringIO(one)))
+    assert (
+        len(rows) == 12 * 3
+        and len({(r["friend.tolerance"], r["decay"], r["log"]) for r in rows}) == 36
+    )
+    assert len({r["first_avoid_frame"] for r in rows}) > 2, "combinations that differ"
+    assert sweep(*logs, "--workers", "2", cwd=tmp_path) == one
+    # one log: its combinations cut in three slices, put back in order
+    single = sweep(logs[1], "--workers", "1", cwd=tmp_path)
+    assert sweep(logs[1], "--workers", "3", cwd=tmp_path) == single
+    assert sweep(logs[1], "--workers", "5", "--json", cwd=tmp_path) == sweep(
+        logs[1], "--workers", "1", "--json", cwd=tmp_path
+    )
+    assert sweep(*logs, "--scheduler", cluster.scheduler_address, cwd=tmp_path) == one
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", cluster.scheduler_address)
+    assert sweep(logs[1], cwd=tmp_path) == single
+
+
+def test_fit_gives_the_same_result_on_any_number_of_workers_and_a_cluster(
+    tmp_path: Path, cluster: Any
+) -> None:
+    trials = [
+        *make_trials(tmp_path, 5, overrides_of(TRUE), seed=3, participant="P1"),
+        *make_trials(tmp_path, 5, overrides_of(TRUE), seed=4, participant="P2"),
+    ]
+    write_table(tmp_path / "trials.csv", trials)
+    args = ["fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--grid", "36"]
+    args += ["--bootstrap", "20", "--per-participant", "--json"]
+
+    def fit(*more: str) -> dict[str, Any]:
+        done = run_cli(*args, *more, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        found: dict[str, Any] = json.loads(done.stdout)
+        return found
+
+    one = fit("--workers", "1")
+    assert [p["participant"] for p in one["per_participant"]] == ["P1", "P2"]
+    assert fit("--workers", "2") == one
+    assert fit("--scheduler", cluster.scheduler_address) == one
+
+
+def test_a_cluster_worker_killed_mid_sweep_leaves_every_row_once(tmp_path: Path) -> None:
+    logs = [str(walk(tmp_path / f"walk{i}.csv", 40_000, seed=i)) for i in range(4)]
+    expected = sweep(*logs, "--workers", "1", cwd=tmp_path)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+        ) as local,
+        distributed.Client(local) as client,
+    ):
+        command = [sys.executable, "-m", "avoidctl", "sweep", *logs, "-r", "friend", *GRID]
+        proc = subprocess.Popen(
+            [*command, "--scheduler", local.scheduler_address],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        worker = busy_worker(client, proc)
+        pid = client.run(os.getpid, workers=[worker])[worker]
+        os.kill(pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, err
+        stories = client.run_on_scheduler(_processing_counts)
+    assert out == expected  # every row once, in order
+    assert max(stories.values()) >= 2, f"no task ran again after the kill: {stories}"
+
+
+def busy_worker(client: Any, proc: subprocess.Popen[str], timeout_s: float = 60) -> str:
+    """The address of a worker running one of the sweep's tasks."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        assert proc.poll() is None, "the sweep ended before a worker was seen busy"
+        for worker, keys in client.processing().items():
+            if any(str(key).startswith("_on_worker") for key in keys):
+                return str(worker)
+        time.sleep(0.05)
+    raise AssertionError("no worker took a task of the sweep")
+
+
+def _processing_counts(dask_scheduler: Any) -> dict[str, int]:
+    """How many times each of the sweep's tasks was handed to a worker."""
+    counts: dict[str, int] = {}
+    for key, _start, finish, *_ in dask_scheduler.transition_log:
+        if str(key).startswith("_on_worker") and finish == "processing":
+            counts[str(key)] = counts.get(str(key), 0) + 1
+    return counts
+
+
+def test_scheduler_without_the_extra_says_which_to_install() -> None:
+    hide = "import sys; sys.modules['distributed'] = None; from avoidctl.cli import main; main()"
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    args = ["sweep", log, "-r", "friend", "--param", "decay=0.5", "--scheduler", "tcp://x:8786"]
+    done = subprocess.run(
+        [sys.executable, "-c", hide, *args], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        "avoidctl: error: --scheduler needs the distributed package: "
+        "pip install 'avoidctl[cluster]'"
+    )
+
+
+def test_workers_and_scheduler_mistakes_are_one_line(tmp_path: Path) -> None:
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    both = run_cli(
+        "sweep", log, "-r", "friend", *GRID, "--workers", "2", "--scheduler", "tcp://a:1"
+    )
+    assert both.returncode == 2 and "--workers and --scheduler" in both.stderr
+    nobody = run_cli("sweep", log, "-r", "friend", *GRID, "--scheduler", "tcp://127.0.0.1:9")
+    assert nobody.returncode == 2 and len(nobody.stderr.strip().splitlines()) == 1
+    assert "--scheduler tcp://127.0.0.1:9: no Dask scheduler answers there" in nobody.stderr
+    many = ["--param", "decay=0.1:0.9:0.0001", "--param", "friend.tolerance=0.5:1.4:0.1"]
+    big = run_cli("sweep", log, "-r", "friend", "--workers", "64", "--memory-budget", "64", *many)
+    assert (
+        big.returncode == 2 and "with 64 workers" in big.stderr and "fewer --workers" in big.stderr
+    )
