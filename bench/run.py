@@ -129,6 +129,14 @@ def settings() -> dict[str, Any]:
     }
 
 
+def sweep_specs(side: int) -> list[str]:
+    """The sweep's grid: ``side`` tolerances x ``side`` decays."""
+    return [
+        f"friend.tolerance=0.5:{0.5 + 0.01 * (side - 1):.2f}:0.01",
+        f"decay=0.5:{0.5 + 0.004 * (side - 1):.3f}:0.004",
+    ]
+
+
 def run(command: list[str], cwd: Path | None = None) -> bytes:
     done = subprocess.run(command, check=True, capture_output=True, cwd=cwd)
     return done.stdout
@@ -200,12 +208,7 @@ def whole_process(folder: Path, quick: bool, before: Path | None) -> list[dict[s
 
     hour = str(write_log(folder / "hour.csv", 36_000, seed=2))
     side = 30 if quick else 100
-    grid = [
-        "--param",
-        f"friend.tolerance=0.5:{0.5 + 0.01 * (side - 1):.2f}:0.01",
-        "--param",
-        f"decay=0.5:{0.5 + 0.004 * (side - 1):.3f}:0.004",
-    ]
+    grid = [arg for spec in sweep_specs(side) for arg in ("--param", spec)]
     out, base_out = folder / "sweep.csv", folder / "base_sweep.csv"
     ours = avoidctl("sweep", hour, "-r", "friend", *grid, "--out", str(out))
     base = python(SWEEP_NUMPY, hour, config, json.dumps(grid), str(base_out))
@@ -276,8 +279,7 @@ def in_process(folder: Path, quick: bool) -> list[dict[str, Any]]:
     }
     rows = [goal("replay_in_process", commands, 3, "as replay_json_1m")]
     side = 30 if quick else 100
-    specs = [f"friend.tolerance=0.5:{0.5 + 0.01 * (side - 1):.2f}:0.01"]
-    specs.append(f"decay=0.5:{0.5 + 0.004 * (side - 1):.3f}:0.004")
+    specs = sweep_specs(side)
     hour = folder / "hour.csv"
     numpy_loop: dict[str, Any] = {}
     exec(SWEEP_NUMPY.replace("\nmain()", ""), numpy_loop)
@@ -304,12 +306,7 @@ def on_workers(folder: Path, quick: bool) -> list[dict[str, Any]]:
     if not hour.exists():
         write_log(hour, 36_000, seed=2)
     side = 30 if quick else 100
-    grid = [
-        "--param",
-        f"friend.tolerance=0.5:{0.5 + 0.01 * (side - 1):.2f}:0.01",
-        "--param",
-        f"decay=0.5:{0.5 + 0.004 * (side - 1):.3f}:0.004",
-    ]
+    grid = [arg for spec in sweep_specs(side) for arg in ("--param", spec)]
     sys.path.insert(0, str(ROOT / "tests"))
     from test_fit import make_trials, write_table
 

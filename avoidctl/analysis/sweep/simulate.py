@@ -229,7 +229,7 @@ def _step(
         s = n + decay * s
         free = until <= t
         fire = free & (s > tolerance)
-        if fire.any():
+        if np.count_nonzero(fire):  # as fire.any(), without its Python-level wrapper
             at = np.flatnonzero(fire)
             intensity = np.minimum(s[at] / max_dislike[at], 1.0)
             until[at] = t + avoidance_frames(
