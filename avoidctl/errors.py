@@ -72,6 +72,7 @@ EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
     "study": (("pyarrow",), "study export --frames"),
     "mcap": (("mcap", "mcap_ros2"), "export --format mcap"),
     "foxglove": (("foxglove",), "run --foxglove, export --schemas foxglove"),
+    "cluster": (("distributed",), "sweep and fit --scheduler"),
 }
 
 
