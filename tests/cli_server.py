@@ -71,8 +71,16 @@ def _started() -> subprocess.Popen[str]:
     return _server
 
 
+def hide_packages() -> None:
+    """AVOIDCTL_TEST_HIDE=matplotlib,scipy: these packages cannot be imported, as on a
+    machine without them (the test process and the commands it runs alike)."""
+    for name in filter(None, os.environ.get("AVOIDCTL_TEST_HIDE", "").split(",")):
+        sys.modules[name] = None  # type: ignore[assignment]
+
+
 def _serve() -> None:
     """Import what every command needs, then fork one child per request."""
+    hide_packages()
     import avoidctl.analysis.replay.settings
     import avoidctl.cli
     import avoidctl.config.pipeline  # noqa: F401

@@ -3,20 +3,24 @@
 from __future__ import annotations
 
 import functools
+import importlib.util
 import itertools
 import math
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+import cli_server
 import numpy as np
 import pytest
 from hypothesis import settings
 
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
+from avoidctl.errors import InputError
 from avoidctl.step.envelope import Command
 from avoidctl.step.model import Frame, Params
 from avoidctl.step.names import Dominance, RelationshipName
@@ -32,27 +36,53 @@ settings.register_profile("suite", deadline=None)
 settings.load_profile("suite")
 
 
+cli_server.hide_packages()  # AVOIDCTL_TEST_HIDE: the suite as on a machine without them
+MISSING_EXTRA = re.compile(r"needs the (\S+) package: pip install 'avoidctl\[(\w+)\]'")
+
+
+def skip_for_missing_extra(said: str) -> None:
+    """Skip the test, naming the extra, when ``said`` is avoidctl's line for a package of
+    an optional extra and this machine lacks it."""
+    missing = MISSING_EXTRA.search(said)
+    if missing is not None and importlib.util.find_spec(missing.group(1)) is None:
+        extra = missing.group(2)
+        pytest.skip(f"needs the {extra} extra: pip install 'avoidctl[{extra}]'")
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Iterator[None]:
+    """A test calling avoidctl in this process skips as ``run_cli`` does."""
+    try:
+        return (yield)
+    except InputError as exc:
+        skip_for_missing_extra(str(exc))
+        raise
+
+
 def run_cli(
     *args: str, cwd: Path | None = None, stdin: str | None = None
 ) -> subprocess.CompletedProcess[str]:
     """Run ``python -m avoidctl ARGS`` as a user would, capturing its output: a process
     of its own, forked from one that has avoidctl imported (tests/cli_server.py), or a
-    fresh interpreter with AVOIDCTL_TEST_FRESH=1."""
+    fresh interpreter with AVOIDCTL_TEST_FRESH=1. A command that says it needs an
+    optional extra this machine lacks skips the test, naming the extra (a test that
+    hides a package from its own command to see that line still runs)."""
     env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1"}
     env.setdefault("AVOIDCTL_CONFIG_DIR", str(cwd or REPO / ".no-config"))
     if os.environ.get("AVOIDCTL_TEST_FRESH") != "1":
-        import cli_server
-
-        return cli_server.run(list(args), cwd, env, stdin, timeout=60)
-    return subprocess.run(
-        [sys.executable, "-m", "avoidctl", *args],
-        cwd=cwd,
-        env=env,
-        input=stdin,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+        done = cli_server.run(list(args), cwd, env, stdin, timeout=60)
+    else:
+        done = subprocess.run(
+            [sys.executable, "-m", "avoidctl", *args],
+            cwd=cwd,
+            env=env,
+            input=stdin,
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    skip_for_missing_extra(done.stderr)
+    return done
 
 
 def pipeline(

@@ -174,19 +174,24 @@ def test_an_undecodable_calibration_csv_is_a_clear_error(tmp_path: Path) -> None
 
 
 def test_a_frame_log_cut_inside_its_last_row_is_refused(tmp_path: Path) -> None:
-    """A frame log's rows are written whole, so a last row with fewer fields than the
-    header was torn, even when the cut falls inside the distance (399.6 -> 39)."""
+    """A frame log's rows are written whole, so a row with fewer fields than the header
+    was torn, even when the cut falls inside the distance (399.6 -> 39): refused when a
+    line end follows it; left out and said when it is the last, without its line end."""
     frames = tmp_path / "frames.csv"
     made = run_cli("replay", str(EXAMPLES / "friend_hand_stays.csv"), "--out", str(frames))
     assert made.returncode == 0, made.stderr
     lines = frames.read_text().splitlines()
     cut = lines[-1].split(",")
     torn = tmp_path / "torn.csv"
-    torn.write_text("\n".join([*lines[:-1], ",".join(cut[:3])[:-1]]))
+    torn.write_text("\n".join([*lines[:-1], ",".join(cut[:3])[:-1]]) + "\n")
     result = run_cli("replay", str(torn))
     assert result.returncode == 2, result.stdout
     width = len(FRAME_COLUMNS)
     assert f"torn.csv:{len(lines)}: the row has 3 of the header's {width} fields" in result.stderr
+    torn.write_text("\n".join([*lines[:-1], ",".join(cut[:3])[:-1]]))
+    result = run_cli("replay", str(torn), "--json")
+    assert result.returncode == 0, result.stderr
+    assert f"torn.csv: line {len(lines)}: the last row has no line end" in result.stderr
     # a hand-made log may leave out trailing cells and its last newline: still read
     plain = tmp_path / "plain.csv"
     plain.write_text("time_s,distance_cm,note\n0.1,30,start\n0.2,31")

@@ -11,8 +11,9 @@ from avoidctl.cli.calibrate import calibrate_app
 from avoidctl.cli.doctor import doctor
 from avoidctl.cli.export import export
 from avoidctl.cli.fit import fit
+from avoidctl.cli.help_format import PlainHelpGroup
 from avoidctl.cli.motions import motions_app
-from avoidctl.cli.options import PlainHelpGroup, with_optional_values
+from avoidctl.cli.options import with_optional_values
 from avoidctl.cli.people import people_app
 from avoidctl.cli.profiles import profiles_app
 from avoidctl.cli.replay import replay

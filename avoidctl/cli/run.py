@@ -161,7 +161,7 @@ def run(
             "node's own.",
         ),
     ] = STOP,
-    ros2_max_age: Annotated[
+    ros2_max_age_s: Annotated[
         float,
         typer.Option(
             "--ros2-max-age",
@@ -212,7 +212,7 @@ def run(
         ros2_name=ros2_name,
         ros2_namespace=ros2_namespace,
         ros2_stop=ros2_stop,
-        ros2_max_age_s=ros2_max_age,
+        ros2_max_age_s=ros2_max_age_s,
         audience=count,
         audience_topic=topic,
         person=person,
