@@ -289,7 +289,7 @@ def test_a_robot_nodes_topics(tmp_path: Path, domain: int, cobot: VirtualMyCobot
         assert [e["frame"] for e in events if e["kind"] == kind] == avoided
     first = next(e for e in events if e["kind"] == "avoidance")
     row = frames[avoided[0] - int(frames[0]["frame"])]
-    assert (first["motion"], first["s"]) == (row["motion"], float(row["s"]))
+    assert (first["details"]["motion"], first["details"]["s"]) == (row["motion"], float(row["s"]))
 
 
 def test_several_sensors_each_have_a_range_topic(tmp_path: Path, domain: int) -> None:

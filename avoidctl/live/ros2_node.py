@@ -21,6 +21,7 @@ from avoidctl.devices.sensor import LineStats
 from avoidctl.live.keys import Keys
 from avoidctl.live.sensor_watch import SilenceWatch
 from avoidctl.live.timing import Ticker, Timing
+from avoidctl.records.ros2_topics import Event
 from avoidctl.step.envelope import Command
 from avoidctl.step.model import Frame
 
@@ -29,14 +30,14 @@ DIAGNOSE_EVERY_S = 1.0
 
 @dataclass
 class EventFeed:
-    """The run's events since the frame before, one dict each, ``kind`` first: the
-    avoidances felt, shown and masked (as the summary keeps them), the experimenter's
-    marks, notes and audience changes (as the sidecar keeps them), and the sensor going
-    stale, fresh or lost."""
+    """The run's events since the frame before (``Event``: kind, frame, time_s, details,
+    as an export's MCAP has them): the avoidances felt, shown and masked (as the summary
+    keeps them), the experimenter's marks, notes and audience changes (as the sidecar
+    keeps them), and the sensor going stale, fresh or lost."""
 
     _seen: Counter[str] = field(default_factory=Counter)
 
-    def new(self, summary: Summary, keys: Keys, silence: SilenceWatch) -> list[dict[str, Any]]:
+    def new(self, summary: Summary, keys: Keys, silence: SilenceWatch) -> list[Event]:
         kinds: dict[str, list[Any]] = {
             "felt": summary.felt,
             "avoidance": summary.avoidances,
@@ -49,9 +50,9 @@ class EventFeed:
         found = []
         for kind, items in kinds.items():
             for item in items[self._seen[kind] :]:
-                found.append(
-                    {"kind": kind, **(item.as_json() if isinstance(item, Avoidance) else item)}
-                )
+                fields = dict(item.as_json() if isinstance(item, Avoidance) else item)
+                frame, time_s = fields.pop("frame"), fields.pop("time_s")
+                found.append(Event(kind, frame, time_s, fields))
             self._seen[kind] = len(items)
         return found
 

@@ -14,7 +14,6 @@ run's events on ``~/events`` (std_msgs/String, one JSON object each) and its hea
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Sequence
@@ -27,6 +26,7 @@ from avoidctl.records.ros2_topics import (
     JOINT_NAMES,
     SENSOR_FRAME_ID,
     Distro,
+    Event,
     FrameValues,
     messages,
 )
@@ -143,12 +143,12 @@ class Ros2FrameSink:
                 )
             )
 
-    def publish_events(self, events: list[dict[str, Any]]) -> None:
-        """One std_msgs/String a event: a JSON object, its ``kind`` first."""
+    def publish_events(self, events: list[Event]) -> None:
+        """One std_msgs/String an event, as an export's MCAP has it (``Event.message``)."""
         from avoidctl.devices.ros2.messages import String
 
         for event in events:
-            self._events.write(String(json.dumps(event, separators=(",", ":"))))
+            self._events.write(String(**event.message()))
 
     def diagnose(self, now: float, parts: list[Diagnosis]) -> None:
         """The run's health at ``now`` (monotonic seconds); each part is named ``NODE:
