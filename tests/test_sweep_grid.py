@@ -238,7 +238,5 @@ def test_a_grid_holds_the_numbers_each_combination_built_alone_has(
         }  # fmt: skip
         got = {name: float(grid.columns[name][i]) for name in expected if name in grid.columns}
         assert got == {name: expected[name] for name in got}, sets
-        assert (grid.curves[grid.curve[i]].personal_space_cm, grid.curves[grid.curve[i]].b) == (
-            p.personal_space_cm,
-            p.b,
-        )
+        curve = grid.curve_of(int(grid.curve[i]))
+        assert (curve.personal_space_cm, curve.b) == (p.personal_space_cm, p.b)

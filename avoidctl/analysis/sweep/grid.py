@@ -134,8 +134,10 @@ OPTIONAL_COLUMNS = {"approach_gain": 0.0, "approach_ref_cm_s": 1.0, "discharge":
 class Grid:
     """Every combination's numbers, one array per column (of OPTIONAL_COLUMNS only those
     some combination needs). ``group`` indexes ``groups`` (a representative Params for
-    the distances and approach speeds), ``curve`` indexes the distinct curves (``curves``:
-    a, b, personal space) of n."""
+    the distances and approach speeds), ``curve`` indexes the distinct curves of n
+    (``curves``: a row of a, b and personal space each; ``curve_of`` gives its Params).
+    A curve is three numbers, not a Params: a sweep of a x b has one a combination, and
+    241k Params took 240 MB whatever --memory-budget said."""
 
     params: list[SweepParam]
     count: int
@@ -143,7 +145,12 @@ class Grid:
     group: np.ndarray
     curve: np.ndarray
     groups: list[Params]
-    curves: list[Params]
+    curves: np.ndarray  # distinct curves x (a, b, personal_space_cm)
+
+    def curve_of(self, c: int) -> Params:
+        """The Params of curve ``c``: the first group's with its a, b and personal space."""
+        a, b, personal_space_cm = self.curves[c].tolist()
+        return dataclasses.replace(self.groups[0], a=a, b=b, personal_space_cm=personal_space_cm)
 
     BYTES_PER_COMBINATION = 8 * (len(_COLUMNS) + 2)  # the columns, group and curve: at least
 
@@ -227,11 +234,9 @@ def build_grid(
     built = _combinations_built(setup, params, singles, build)
     columns = {name: np.empty(count) for name in _COLUMNS}
     group = np.empty(count, dtype=np.intp)
-    curve = np.empty(count, dtype=np.intp)
+    shapes = np.empty((count, 3))  # each combination's a, b and personal space
     groups: dict[tuple[float | int, ...], int] = {}
-    curves: dict[tuple[float, float, float], int] = {}
     group_params: list[Params] = []
-    curve_params: list[Params] = []
     for i, (p, av) in enumerate(built):
         for name, value in (
             ("decay", p.decay),
@@ -249,19 +254,27 @@ def build_grid(
         g = groups.setdefault(_group_key(p), len(groups))
         if g == len(group_params):  # for distances and speeds: n and s are the sweep's own
             group_params.append(dataclasses.replace(p, approach_gain=0.0, discharge=1.0))
-        c = curves.setdefault((p.a, p.b, p.personal_space_cm), len(curves))
-        if c == len(curve_params):  # sharing the first's motions, not holding each one's
-            curve_params.append(
-                dataclasses.replace(
-                    group_params[0], a=p.a, b=p.b, personal_space_cm=p.personal_space_cm
-                )
-            )
-        group[i], curve[i] = g, c
+        group[i] = g
+        shapes[i] = p.a, p.b, p.personal_space_cm
         if progress is not None and (i + 1) % 1000 == 0:
             progress(1000)
     if progress is not None:
         progress(count % 1000)
-    return Grid(list(params), count, columns, group, curve, group_params, curve_params)
+    curve, curve_rows = _distinct(shapes)
+    return Grid(list(params), count, columns, group, curve, group_params, curve_rows)
+
+
+def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(each row's index among the distinct rows, the distinct rows), numbered in the
+    order they first appear, at numpy's speed and memory (a dict of tuples took some
+    200 bytes a combination)."""
+    if len(rows) == 0:
+        return np.empty(0, dtype=np.intp), rows
+    distinct, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[inverse.reshape(-1)], distinct[order]
 
 
 def _combinations_built(

@@ -175,7 +175,7 @@ def _simulate(
                 curves, local = np.unique(grid.curve[idx], return_inverse=True)
                 table = np.empty((len(unique), len(curves)))
                 for column, c in enumerate(curves.tolist()):
-                    p = grid.curves[c]
+                    p = grid.curve_of(c)
                     table[:, column] = [momentary_dislike(d, p) for d in unique.tolist()]
                 n_of = table[:, 0] if len(curves) == 1 else None
                 lookup = _Lookup(rows, table, n_of, local, frames.approach_cm_s)
