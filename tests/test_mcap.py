@@ -362,13 +362,13 @@ def test_mcap_of_several_sensors_and_the_experimenters_events(
     frames = rows(log)
     for k in (1, 2):
         column = [r for r in frames if r[f"distance_raw_cm_{k}"]]
-        entries = decoded[f"/avoidctl/range_{k}"]
+        entries = decoded[f"/avoidctl/range/s{k}"]  # the profile's names: s1, s2 for a count
         assert len(entries) == len(column) > 0
         for entry, r in zip(entries, column, strict=True):
             metres = range_metres(float(r[f"distance_raw_cm_{k}"]), CLAMP_CM)
             assert entry[3].range == np.float32(metres)
-            assert entry[3].header.frame_id == f"avoidctl_sensor_{k}"
-    assert math.inf in {e[3].range for e in decoded["/avoidctl/range_1"]}  # 500 cm: nobody
+            assert entry[3].header.frame_id == "avoidctl_sensor"  # the frame tf_static places
+    assert math.inf in {e[3].range for e in decoded["/avoidctl/range/s1"]}  # 500 cm: nobody
     events = [json.loads(e[3].data) for e in decoded["/avoidctl/events"]]
     assert [e["frame"] for e in events] == sorted(e["frame"] for e in events)
     mine = [e for e in events if e["kind"] in ("mark", "note", "audience")]

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from avoidctl.errors import InputError, Problem
+from avoidctl.records import ros2_names as names
+from avoidctl.records.ros2_names import DEFAULT_NODE
 
 _RULE = "=" * 80
 _TIME = "int32 sec\nuint32 nanosec\n"
@@ -133,19 +135,14 @@ class FrameValues:
     phase: str
     targets_deg: tuple[float, ...]
     measured: bool = True
-    each_cm: tuple[float | None, ...] = ()
+    each: tuple[tuple[str, float | None], ...] = ()  # several sensors: (name, raw cm)
 
 
-def sensor_topic(distro: Distro, k: int) -> Topic:
-    """Sensor ``k``'s (from 1) own Range, when a profile fuses several."""
-    return Topic(
-        f"{distro.range_topic.name}_{k}", distro.range_topic.type, distro.range_topic.definition
-    )
-
-
-def sensor_frame_id(k: int | None) -> str:
-    """The frame a Range is in: the sensor's, or sensor ``k``'s of several."""
-    return SENSOR_FRAME_ID if k is None else f"{SENSOR_FRAME_ID}_{k}"
+def sensor_topic(distro: Distro, name: str) -> Topic:
+    """The Range of sensor ``name`` of several, as node avoidctl's own: ``~/range/NAME``
+    (``ros2_names.sensor_topic``), live and in an export alike."""
+    own = f"/{DEFAULT_NODE}/" + names.sensor_topic(name).removeprefix("~/")
+    return Topic(own, distro.range_topic.type, distro.range_topic.definition)
 
 
 def range_metres(distance_cm: float, clamp_cm: tuple[float, float]) -> float:
@@ -163,10 +160,9 @@ def _range(
     distance_cm: float,
     clamp_cm: tuple[float, float],
     distro: Distro,
-    k: int | None = None,
 ) -> dict[str, Any]:
     reading: dict[str, Any] = {
-        "header": {"stamp": stamp, "frame_id": sensor_frame_id(k)},
+        "header": {"stamp": stamp, "frame_id": SENSOR_FRAME_ID},  # the one tf_static places
         "radiation_type": 0,  # ULTRASOUND
         "field_of_view": HC_SR04_FIELD_OF_VIEW_RAD,
         "min_range": clamp_cm[0] / 100,
@@ -188,8 +184,8 @@ def messages(
     stamp = {"sec": sec, "nanosec": nanosec}
     ranges = {distro.range_topic: _range(stamp, values.distance_cm, clamp_cm, distro)}
     each = {
-        sensor_topic(distro, k): _range(stamp, cm, clamp_cm, distro, k)
-        for k, cm in enumerate(values.each_cm, 1)
+        sensor_topic(distro, name): _range(stamp, cm, clamp_cm, distro)
+        for name, cm in values.each
         if cm is not None
     }
     return {

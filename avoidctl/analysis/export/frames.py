@@ -42,6 +42,7 @@ class LogClock:
     clamp_cm: tuple[float, float]
     ros2_distro: str | None = None
     keyed: list[Event] = field(default_factory=list)  # in frame order
+    sensor_names: tuple[str, ...] = ()  # of several sensors, as the run's profile names them
 
     def stamp_ns(self, row: Row) -> int:
         """The frame's time on the run's clock."""
@@ -78,7 +79,19 @@ def log_clock(log: Path) -> LogClock:
         ),
         distro,
         _keyed(data, str(sidecar), number),
+        _sensor_names((data.get("profile") or {}).get("sensors")),
     )
+
+
+def _sensor_names(sensors: object) -> tuple[str, ...]:
+    """The names a profile's ``sensors`` section gives (``each``, or s1..sN for a
+    ``count``, as SensorsSection.specs has them); () when it says none."""
+    if not isinstance(sensors, dict):
+        return ()
+    each, count = sensors.get("each"), sensors.get("count")
+    if isinstance(each, list):
+        return tuple(str(s.get("name")) for s in each if isinstance(s, dict))
+    return tuple(f"s{k}" for k in range(1, count + 1)) if isinstance(count, int) else ()
 
 
 def _keyed(data: dict[str, Any], source: str, number: Any) -> list[Event]:
@@ -188,6 +201,9 @@ def frame_values(log: Path, clock: LogClock) -> Iterator[LogFrame]:
             (c for c in row.cells if c.startswith("distance_raw_cm_")),
             key=lambda c: int(c.rpartition("_")[2]),
         )
+        named = clock.sensor_names
+        if len(named) != len(sensors):  # a replay's log: the profile's names are not known
+            named = tuple(f"s{k}" for k in range(1, len(sensors) + 1))
         values = FrameValues(
             clock.stamp_ns(row),
             row.number("distance_cm"),
@@ -196,7 +212,7 @@ def frame_values(log: Path, clock: LogClock) -> Iterator[LogFrame]:
             row.cells["phase"],
             targets_deg(row),
             measured=row.optional("distance_raw_cm") is not None,
-            each_cm=tuple(row.optional(column) for column in sensors),
+            each=tuple(zip(named, map(row.optional, sensors), strict=True)),
         )
         frame, time_s = int(row.number("frame")), row.number("time_s")
         events = []

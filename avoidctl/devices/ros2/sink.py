@@ -29,6 +29,7 @@ from avoidctl.records.ros2_topics import (
     Event,
     FrameValues,
     messages,
+    sensor_topic,
 )
 from avoidctl.step.envelope import Command
 from avoidctl.step.model import Frame
@@ -78,23 +79,19 @@ class Ros2FrameSink:
         self.distro = distro
         self.offset_s = unix_offset_s()
         self._types = msg.ros_types(distro)
+        self.sensors = tuple(sensors)
+        topics = [*distro.topics, *(sensor_topic(distro, s) for s in self.sensors)]
         self._publishers: dict[str, Publisher[Any]] = {
             topic.name: Publisher(domain, node.own(topic.name), self._types[topic.type])
-            for topic in distro.topics
+            for topic in topics
         }
-        self._each: list[Publisher[Any]] = [
-            Publisher(
-                domain, node.resolve(names.sensor_topic(s), "sensors"), msg.range_type(distro)
-            )
-            for s in sensors
-        ]
         self._joints = Publisher(domain, node.resolve(names.JOINT_STATES, ""), msg.JointState)
         self._events = Publisher(domain, node.resolve(names.EVENTS, ""), msg.String)
         self._health = Publisher(domain, node.resolve(names.DIAGNOSTICS, ""), msg.DiagnosticArray)
         # kept for the run: a latched message lasts as long as its writer
         self._tf = Publisher(domain, node.resolve(names.TF_STATIC, ""), msg.TFMessage, latched=True)
         self._tf.write(msg.TFMessage([sensor_transform(mount, self._stamp(time.monotonic()))]))
-        self.topics = [p.name for p in (*self._publishers.values(), *self._each)]
+        self.topics = [p.name for p in self._publishers.values()]
         self.topics += [p.name for p in (self._joints, self._tf, self._events, self._health)]
 
     def _stamp(self, monotonic_s: float) -> msg.Time:
@@ -124,15 +121,14 @@ class Ros2FrameSink:
             frame.phase.value,
             tuple(command.target),
             measured=frame.distance_raw_cm is not None,
+            each=tuple(
+                (name, None if math.isnan(cm) else cm)
+                for name, cm in zip(self.sensors, each_cm, strict=False)
+            ),
         )
         framed = messages(values, self.clamp_cm, self.distro)
         for topic, fields in framed.items():
             self._publishers[topic.name].write(from_dict(self._types[topic.type], fields))
-        reading = framed.get(self.distro.range_topic)  # none without a reading
-        for publisher, cm in zip(self._each, each_cm, strict=False):
-            if reading is not None and not math.isnan(cm):
-                fields = reading | {"range": cm / 100}
-                publisher.write(from_dict(self._types[self.distro.range_topic.type], fields))
         if measured is not None:
             asked_at, degrees = measured
             self._joints.write(
