@@ -10,6 +10,7 @@ reader, which says so in its own words.
 
 from __future__ import annotations
 
+import functools
 import stat
 from pathlib import Path
 from typing import Literal
@@ -61,13 +62,17 @@ def check_input(path: Path, kind: Kind) -> None:
     if info.st_size > LIMITS[kind]:
         raise _too_large(path, info.st_size, kind)
     if kind in _CSV_KINDS and info.st_size > MAX_LINE:
-        _check_lines(path)
+        _check_lines(path, (info.st_dev, info.st_ino, info.st_size, info.st_mtime_ns))
 
 
-def _check_lines(path: Path) -> None:
+@functools.lru_cache(maxsize=64)
+def _check_lines(path: Path, version: tuple[int, int, int, int]) -> None:
     """No line of the file passes MAX_LINE bytes, found at memchr speed: it is read in
     blocks of half that, so a line inside one block is short enough, and only the line
-    running on from one block into the next (``run``: its bytes so far) is measured."""
+    running on from one block into the next (``run``: its bytes so far) is measured.
+    Once per ``version`` of the file (device, inode, size, modification time): a reader
+    opens a log more than once (its header, its blocks, a problem's line), and an 8 GiB
+    log was scanned each time; a file found wrong raises again, as nothing is kept."""
     run = 0
     offset = 0  # the block's place in the file
     with path.open("rb") as handle:
