@@ -145,6 +145,7 @@ class Row:
     cells: dict[str, str]
     source: str
     line: int
+    sensors: tuple[str, ...] = ()  # each sensor's raw column of several, 1..K (the log's)
 
     def number(self, column: str) -> float:
         value = self._float(column)
@@ -175,6 +176,12 @@ def frame_rows(log: Path) -> Iterator[Row]:
     row whole: a row cut short is the user's error, naming its line."""
     header = check_frame_log(log)
     source = str(log)
+    sensors = tuple(
+        sorted(
+            (c for c in header if c.startswith("distance_raw_cm_")),
+            key=lambda c: int(c.rpartition("_")[2]),
+        )
+    )
     torn = torn_end(log)  # its last row cut as it was written: left out (cli/export says so)
     with log.open(newline="", encoding="utf-8") as handle:
         rows = csv.reader(handle if torn is None else whole_lines(handle))
@@ -184,7 +191,7 @@ def frame_rows(log: Path) -> Iterator[Row]:
             if not cells:  # an empty line holds no frame (DictReader's rule, kept)
                 continue
             check_width(cells, len(header), [], source, line, whole=True)
-            yield Row(dict(zip(header, cells, strict=True)), source, line)
+            yield Row(dict(zip(header, cells, strict=True)), source, line, sensors)
 
 
 def targets_deg(row: Row) -> tuple[float, ...]:
@@ -197,13 +204,9 @@ def frame_values(log: Path, clock: LogClock) -> Iterator[LogFrame]:
     have, with the next it has)."""
     keyed = list(clock.keyed)
     for row in frame_rows(log):
-        sensors = sorted(
-            (c for c in row.cells if c.startswith("distance_raw_cm_")),
-            key=lambda c: int(c.rpartition("_")[2]),
-        )
         named = clock.sensor_names
-        if len(named) != len(sensors):  # a replay's log: the profile's names are not known
-            named = tuple(f"s{k}" for k in range(1, len(sensors) + 1))
+        if len(named) != len(row.sensors):  # a replay's log: the profile's names not known
+            named = tuple(f"s{k}" for k in range(1, len(row.sensors) + 1))
         values = FrameValues(
             clock.stamp_ns(row),
             row.number("distance_cm"),
@@ -212,7 +215,7 @@ def frame_values(log: Path, clock: LogClock) -> Iterator[LogFrame]:
             row.cells["phase"],
             targets_deg(row),
             measured=row.optional("distance_raw_cm") is not None,
-            each=tuple(zip(named, map(row.optional, sensors), strict=True)),
+            each=tuple(zip(named, map(row.optional, row.sensors), strict=True)),
         )
         frame, time_s = int(row.number("frame")), row.number("time_s")
         events = []
@@ -236,13 +239,12 @@ def foxglove_frames(log: Path, clock: LogClock, thresholds: Thresholds) -> Itera
     for row in frame_rows(log):
         frame = int(row.number("frame"))
         e_th, e_max = thresholds(frame)
-        each = [c for c in row.cells if c.startswith("distance_raw_cm_")]  # 1..K
         tolerance_eff = row.reading("tolerance_eff") if "tolerance_eff" in row.cells else math.nan
         yield FoxgloveFrame(
             clock.stamp_ns(row),
             frame,
             row.number("distance_cm"),
-            tuple(row.reading(c) for c in sorted(each, key=lambda c: int(c.rpartition("_")[2]))),
+            tuple(map(row.reading, row.sensors)),
             row.number("n"),
             row.number("s"),
             e_th,
