@@ -36,16 +36,16 @@ class Outlets:
         each: Any,
         arm: Arm,
         params: Params,
-        keys: dict[str, Any],
+        keys: Keys,
     ) -> None:
         """The frame that started at ``started_at``, the targets sent for it, each sensor's
         raw reading (None for one sensor), the arm's angles measured since (asked for only
         when the node publishes them), the profile's thresholds and the experimenter's
-        marks and notes so far."""
+        keys (their marks and notes so far, read only for Foxglove)."""
         if self.node is not None:
             self.node.publish(started_at, frame, command, each, arm.take_measured())
         if self.foxglove is not None:
-            self.foxglove.publish(started_at, frame, command, each, params, keys)
+            self.foxglove.publish(started_at, frame, command, each, params, keys.record())
 
     def after_frame(
         self,

@@ -320,7 +320,7 @@ def _loop(
             times = np.array([time_s])
             each = sensor.take_each() if isinstance(sensor, Sensor) else None  # per-sensor raw
             record.write_frames(times, frames, commands, each)
-            outlets.publish(start, frame, command, each, arm, pipeline.params, keys.record())
+            outlets.publish(start, frame, command, each, arm, pipeline.params, keys)
             summary.add(times, frames)
             change = silence.frame(time_s, frame.frame, sensor.reader.stats, sensor.silence)
             if change is not None:
