@@ -33,7 +33,7 @@ def test_wheel_finds_its_profiles_and_motions_from_another_folder(tmp_path: Path
     )
     wheel = next(dist.glob("avoidctl-*.whl"))
     env_dir = tmp_path / "venv"
-    venv.create(env_dir, with_pip=True)
+    venv.create(env_dir)  # no pip of its own: this environment's pip installs into it
     python = env_dir / "bin" / "python"
     site = Path(
         subprocess.run(
@@ -44,8 +44,9 @@ def test_wheel_finds_its_profiles_and_motions_from_another_folder(tmp_path: Path
         ).stdout.strip()
     )
     # install the wheel alone; its dependencies come from this test environment
+    pip = [sys.executable, "-m", "pip", "--python", str(python)]
     subprocess.run(
-        [str(python), "-m", "pip", "install", "--no-deps", "-q", str(wheel)],
+        [*pip, "install", "--no-deps", "-q", str(wheel)],
         check=True,
         capture_output=True,
     )
