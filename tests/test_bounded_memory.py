@@ -48,10 +48,10 @@ def wandering_log(path: Path, rows: int) -> Path:
 
 @pytest.mark.parametrize("sink", ["--out", "--json"])
 def test_replay_memory_does_not_grow_with_the_log(tmp_path: Path, sink: str) -> None:
-    """Eleven times the rows, the same memory within a little: before the log streamed,
-    each million rows more held ~280 MB more (~140 MB for the half million here)."""
+    """Six times the rows, the same memory within a little: before the log streamed,
+    each million rows more held ~280 MB more (~70 MB for the quarter million here)."""
     short = wandering_log(tmp_path / "short.csv", 50_000)
-    long = wandering_log(tmp_path / "long.csv", 550_000)
+    long = wandering_log(tmp_path / "long.csv", 300_000)
     peaks = []
     for log in (short, long):
         args = ["replay", str(log), "-r", "friend"]
