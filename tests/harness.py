@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import cli_server
+
 from avoidctl.devices.atom import RELEASE_ALL
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 
@@ -21,33 +23,41 @@ def hand_at(distance: float, seconds: float = 60) -> list[float | None]:
     return [400.0] * 5 + [distance] * int(seconds * 10)
 
 
-def start_run(
-    sensor: str, arm: str, log: Path, *args: str, live: bool = False
-) -> subprocess.Popen[str]:
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(log.parent / "config")}
-    command = [sys.executable, "-m", "avoidctl", "run", "--sensor", sensor, "--arm", arm]
-    command += [] if live else ["--no-live"]
-    command += ["--log", str(log), "-r", "friend", "-d", "high", *args]
+def start(
+    argv: list[str], cwd: Path, fresh: bool = False
+) -> subprocess.Popen[str] | cli_server.Forked:
+    """``python -m avoidctl ARGV`` started and left running, its output on pipes, its
+    configuration folder under ``cwd``: forked from the pre-imported server, or a fresh
+    interpreter (``fresh``, for a test of what other programs see of the process, such
+    as its command line; or AVOIDCTL_TEST_FRESH=1, as for ``run_cli``)."""
+    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
+    if not fresh and os.environ.get("AVOIDCTL_TEST_FRESH") != "1":
+        return cli_server.spawn(argv, cwd, env)
     return subprocess.Popen(
-        command, cwd=log.parent, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-
-
-def start_study_run(
-    study: Path, participant: str, sensor: str, *args: str
-) -> subprocess.Popen[str]:
-    """`avoidctl study run` of one participant, unattended, with no arm."""
-    command = [sys.executable, "-m", "avoidctl", "study", "run", str(study), "-P", participant]
-    command += ["--sensor", sensor, "--arm", "none", "--no-live", "--yes", *args]
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(study.parent / "config")}
-    return subprocess.Popen(
-        command,
-        cwd=study.parent,
+        [sys.executable, "-m", "avoidctl", *argv],
+        cwd=cwd,
         env=env,
+        stdin=subprocess.DEVNULL,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def start_run(
+    sensor: str, arm: str, log: Path, *args: str, live: bool = False, fresh: bool = False
+) -> subprocess.Popen[str] | cli_server.Forked:
+    command = ["run", "--sensor", sensor, "--arm", arm, *([] if live else ["--no-live"])]
+    command += ["--log", str(log), "-r", "friend", "-d", "high", *args]
+    return start(command, log.parent, fresh)
+
+
+def start_study_run(
+    study: Path, participant: str, sensor: str, *args: str
+) -> subprocess.Popen[str] | cli_server.Forked:
+    """`avoidctl study run` of one participant, unattended, with no arm."""
+    command = ["study", "run", str(study), "-P", participant, "--sensor", sensor]
+    return start([*command, "--arm", "none", "--no-live", "--yes", *args], study.parent)
 
 
 def rows(log: Path) -> list[dict[str, str]]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -256,17 +257,20 @@ def test_a_port_held_by_another_process_is_refused_by_name(
 
 def test_two_runs_on_one_arm_refuse_each_other(tmp_path: Path, arm: VirtualMyCobot) -> None:
     """The second run on the arm's port stops with exit 2, naming the first; the first
-    keeps going and ends as usual."""
+    keeps going until it is stopped, and ends as a stopped run does."""
     (tmp_path / "two").mkdir()
     first_log, second_log = tmp_path / "run.csv", tmp_path / "two" / "run.csv"
     with VirtualArduino(hand_at(10.0)) as sensor, VirtualArduino(hand_at(10.0)) as other:
-        first = start_run(sensor.path, arm.path, first_log, "--duration", "8")
+        # a fresh interpreter (the message names the holder by its command line), which
+        # runs until stopped: never over before the second has tried
+        first = start_run(sensor.path, arm.path, first_log, fresh=True)
         wait_rows(first_log, 10)
         code, _out, err = finish(start_run(other.path, arm.path, second_log, "--duration", "3"))
+        first.send_signal(signal.SIGINT)
         first_code, _out1, first_err = finish(first)
     assert code == 2, err
     assert f"the port is in use by PID {first.pid} (" in err and "avoidctl run" in err
-    assert first_code == 0, first_err
+    assert first_code == 130, first_err
     assert arm.commands().count(atom.POWER_ON) == 1  # the second wrote nothing
     assert_arm_safe(arm)
     assert not second_log.exists()

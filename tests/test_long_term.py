@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import signal
 from pathlib import Path
 
 import numpy as np
@@ -130,12 +131,13 @@ def test_one_run_per_person_and_no_forget_during_it(tmp_path: Path) -> None:
     sets = ["-r", "friend", "--set", ON[0], "--person", "P11"]
     with VirtualArduino(hand_at(NEAR_CM), noise=False) as sensor:
         log = tmp_path / "first.csv"
-        first = start_run(sensor.path, "none", log, *sets, "--duration", "6")
+        first = start_run(sensor.path, "none", log, *sets)  # until stopped: never over meanwhile
         wait_rows(log, 10)
         second = run_cli("run", "--sim", "--no-live", *sets, "--log", str(tmp_path / "2.csv"))
         forgot = run_cli("people", "forget", "P11")
+        first.send_signal(signal.SIGINT)
         code, _out, err = finish(first)
-    assert code == 0, err
+    assert code == 130, err
     for refused in (second, forgot):
         assert refused.returncode == 2, refused.stderr
         assert f"P11 is in a run (PID {first.pid}, started " in refused.stderr
