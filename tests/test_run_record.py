@@ -15,20 +15,17 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from cli_server import Forked
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.records.frame_log import FRAME_COLUMNS
 from conftest import DEFAULT_PROFILE, run_cli
-from harness import assert_arm_safe, finish, hand_at, rows, start_run, wait_rows
+from harness import assert_arm_safe, finish, hand_at, rows, start, start_run, wait_rows
 
 
-def sim_run(cwd: Path, *args: str) -> subprocess.Popen[str]:
-    command = [sys.executable, "-m", "avoidctl", "run", "--sim", "--no-live", *args]
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
-    return subprocess.Popen(
-        command, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+def sim_run(cwd: Path, *args: str) -> subprocess.Popen[str] | Forked:
+    return start(["run", "--sim", "--no-live", *args], cwd)
 
 
 def test_two_runs_given_one_log_at_once_never_share_it(tmp_path: Path) -> None:
