@@ -14,6 +14,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+from avoidctl.config.pipeline import load
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from conftest import DEFAULT_PROFILE, run_cli
 from harness import rows, start_study_run, wait_rows
@@ -121,11 +122,14 @@ def check_rows(here: Path, table: list[dict[str, str]], order: dict[str, list[st
     log's path is relative to the table's folder, ``here``)."""
     replays = dict(zip([row["log"] for row in table], replay_json(here, table), strict=True))
     sha = hashlib.sha256(DEFAULT_PROFILE.read_text().encode()).hexdigest()
+    # where a condition sets no value, the trial ran with the run's (audience 0) or the
+    # profile's, and the cell says which value that was
+    own = repr(load(str(DEFAULT_PROFILE)).loaded.profile.relationships.acquaintance.tolerance)
     settings = {
-        "friend-high": ("friend", "high", "", ""),
-        "friend-medium": ("friend", "medium", "2", ""),
-        "acq-medium": ("acquaintance", "medium", "", "1.5"),
-        "acq-low": ("acquaintance", "low", "", ""),
+        "friend-high": ("friend", "high", "0", own),
+        "friend-medium": ("friend", "medium", "2", own),
+        "acq-medium": ("acquaintance", "medium", "0", "1.5"),
+        "acq-low": ("acquaintance", "low", "0", own),
     }
     for row in table:
         participant, position = row["participant"], int(row["position"])
@@ -135,13 +139,14 @@ def check_rows(here: Path, table: list[dict[str, str]], order: dict[str, list[st
         assert (row["relationship"], row["dominance"]) == (relationship, dominance)
         assert (row["audience"], row["acquaintance.tolerance"]) == (audience, tolerance)
         assert row["profile_sha256"] == sha
-        incomplete = row["end_reason"] == "SIGINT"
+        incomplete = row["end_reason"] == "interrupted"
+        assert row["end_detail"] == ("SIGINT" if incomplete else "0.2 s after the first avoidance")
         assert row["complete"] == ("false" if incomplete else "true")
         assert incomplete == (participant == "P04" and position == 1 and row["attempt"] == "1")
         if not incomplete:
             alive = "5" if row["condition"] == "friend-high" else str(1 + number % 4)
             assert (row["alive"], row["said"]) == (alive, f"P{number} saw it")
-            assert row["end_reason"] == "0.2 s after the first avoidance"
+            assert row["end_reason"] == "settled"
         assert row["comments"] == f"thanks from P{number}"
         assert row["marks"] == "0" and row["mark_times_s"] == ""
         replayed = replays[row["log"]]

@@ -280,23 +280,33 @@ def study_status(name: StudyArg, as_json: JsonOpt = False) -> None:
 @study_app.command("export", short_help="One row per trial: settings, figures, answers.")
 def study_export(
     name: StudyArg,
-    out: Annotated[Path, typer.Option("--out", "-o", help="The CSV to write.")] = Path(
-        "trials.csv"
-    ),
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="The CSV to write (its codebook beside it).")
+    ] = Path("trials.csv"),
+    events: Annotated[
+        Path | None,
+        typer.Option(
+            help="Also one row per event (marks, notes, audience changes, avoidances, "
+            "trial ends) with its frame and time, as CSV (its codebook beside it)."
+        ),
+    ] = None,
     frames: Annotated[
         Path | None,
-        typer.Option(help="Also every frame of every trial, as parquet (the study extra)."),
+        typer.Option(help="Also every frame of every trial: .csv, or .parquet (the study extra)."),
     ] = None,
     plot: Annotated[
         Path | None,
         typer.Option(help="Draw first avoidance and ratings by condition (PNG/SVG/PDF)."),
     ] = None,
 ) -> None:
-    """Write one row per trial attempt: participant, position, condition, its settings,
-    the figures `replay --json` gives for its log, marks, answers, and the log's path."""
+    """Write one row per trial attempt: participant, position, condition, its settings
+    (every --set key with the value it ran with), the figures `replay --json` gives for
+    its log, marks, answers, and the log's path; and beside it TABLE.codebook.json and
+    TABLE.codebook.md: each column's meaning, unit and type, the items and the codes."""
+    from avoidctl.analysis.study import codebook
     from avoidctl.analysis.study import export as export
     from avoidctl.config.study import load_study, study_file
-    from avoidctl.errors import check_output_path
+    from avoidctl.config.study_codebook import EVENT_COLUMNS
 
     loaded = load_study(name, check_conditions=False)
     study_files = {study_file(name): "the study file"} | {
@@ -304,26 +314,53 @@ def study_export(
         for path in loaded.data_dir.rglob("*")
         if path.is_file()
     }
-    check_output_path(out, "--out", inputs=study_files)
+    tables = [(out, "--out"), *([(events, "--events")] if events is not None else [])]
+    outputs = [
+        (path, option + what)
+        for table, option in tables
+        for path, what in zip(
+            (table, *codebook.codebook_paths(table)), ("", *[" (its codebook)"] * 2), strict=True
+        )
+    ]
     if frames is not None:
-        check_output_path(frames, "--frames", inputs=study_files)
+        export.check_frames(frames)
+        outputs.append((frames, "--frames"))
     if plot is not None:
         from avoidctl.analysis.figures.output import check_output
 
         check_output(plot, "--plot")
-    table, notes = export.rows(loaded)
-    for note in notes:
+        outputs.append((plot, "--plot"))
+    _check_outputs(outputs, study_files)
+    found = export.rows(loaded)
+    for note in found.notes:
         print(f"avoidctl: {note}", file=sys.stderr)
-    export.write_csv(loaded, table, out)
-    print(f"wrote {out}: {len(table)} trials")
+    columns = codebook.trial_columns(loaded, found)
+    export.write_csv(loaded, columns, found.trials, out)
+    paths = codebook.write_codebook(codebook.codebook(loaded, out, columns, events=False), out)
+    print(f"wrote {out}: {len(found.trials)} trials (codebook {paths[0]}, {paths[1]})")
+    if events is not None:
+        export.write_csv(loaded, list(EVENT_COLUMNS), found.events, events)
+        book = codebook.codebook(loaded, events, list(EVENT_COLUMNS), events=True)
+        paths = codebook.write_codebook(book, events)
+        print(f"wrote {events}: {len(found.events)} events (codebook {paths[0]}, {paths[1]})")
     if frames is not None:
-        export.write_frames(loaded, table, frames)
+        export.write_frames(loaded, found.trials, frames)
         print(f"wrote {frames}")
     if plot is not None:
         from avoidctl.analysis.figures.output import save
 
-        save(export.figure(loaded, table), plot)
+        save(export.figure(loaded, found.trials), plot)
         print(f"wrote {plot}")
+
+
+def _check_outputs(outputs: list[tuple[Path, str]], inputs: dict[Path, str]) -> None:
+    """Each file the export writes (with the option it is written for) is none of its
+    inputs, and none of the others it writes (``--events`` over ``--out``'s codebook)."""
+    from avoidctl.errors import check_output_path
+
+    for i, (path, option) in enumerate(outputs):
+        earlier = {other: f"the file of {whose}" for other, whose in outputs[:i]}
+        check_output_path(path, option, inputs={**inputs, **earlier})
 
 
 def _note_outside_design(loaded: "LoadedStudy") -> None:

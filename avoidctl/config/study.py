@@ -21,6 +21,7 @@ from avoidctl.config import library
 from avoidctl.config.counterbalance import Scheme, order
 from avoidctl.config.fields import StrictModel
 from avoidctl.config.pipeline import Pipeline, load
+from avoidctl.config.study_codebook import TRIAL_COLUMNS
 from avoidctl.config.yamlfile import YamlDocument, read_yaml, validate
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
@@ -31,28 +32,7 @@ TEMPLATE = Path(__file__).with_name("study_template.yaml")
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 Name = Annotated[str, Field(pattern=NAME_PATTERN, max_length=64)]
 # the export's own columns: an item or a setting of that name would hide one
-EXPORT_COLUMNS = (
-    "participant",
-    "position",
-    "condition",
-    "attempt",
-    "profile_sha256",
-    "started_at",
-    "duration_s",
-    "complete",
-    "end_reason",
-    "first_avoid_time_s",
-    "avoid_count",
-    "mean_intensity",
-    "endurance_share",
-    "marks",
-    "mark_times_s",
-    "notes",
-    "design",
-    "in_design",
-    "problem",
-    "log",
-)
+EXPORT_COLUMNS = tuple(column.name for column in TRIAL_COLUMNS)
 Scalar = str | int | float | bool
 
 
@@ -183,6 +163,7 @@ class Study(StrictModel):
             raise ValueError(f"condition names must differ; given twice: {', '.join(twice)}")
         items = [i.id for i in [*self.questionnaire.after_trial, *self.questionnaire.at_end]]
         settings = {key for c in self.conditions for key in c.settings()}
+        settings |= {item.partition("=")[0].strip() for item in self.set}
         taken = [i for i in items if items.count(i) > 1 or i in EXPORT_COLUMNS or i in settings]
         if taken:
             raise ValueError(

@@ -24,6 +24,7 @@ from typing import Any
 
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.study import Answers, Condition, Item, LoadedStudy, TrialEnd
+from avoidctl.config.study_codebook import END_KEY_REASON, SETTLED_REASON
 from avoidctl.errors import InputError, Problem
 from avoidctl.live.run import run
 from avoidctl.live.setup import RunOptions
@@ -250,10 +251,10 @@ def trial_end(end: TrialEnd) -> Callable[[float, Summary, bool], str | None]:
 
     def ends(time_s: float, summary: Summary, key: bool) -> str | None:
         if key and end.end_key:
-            return "the experimenter's key"
+            return END_KEY_REASON
         first = summary.avoidances[0].time_s if summary.avoidances else None
         if end.settle_s is not None and first is not None and time_s >= first + end.settle_s:
-            return f"{end.settle_s:g} s after the first avoidance"
+            return SETTLED_REASON.format(end.settle_s)
         return None
 
     return ends

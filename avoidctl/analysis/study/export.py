@@ -18,15 +18,18 @@ import itertools
 import math
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from avoidctl.analysis.replay.settings import as_run
 from avoidctl.analysis.replay.summary import Summary
-from avoidctl.config.study import EXPORT_COLUMNS, LoadedStudy
+from avoidctl.config.overrides import full_key
+from avoidctl.config.study import LoadedStudy
+from avoidctl.config.study_codebook import EVENT_KINDS, KEYS, Column, end_code
 from avoidctl.errors import InputError, Problem, require_extra
 from avoidctl.records.distance_log import read_distance_log
-from avoidctl.records.frame_log import torn_note
+from avoidctl.records.frame_log import torn_end, torn_note, whole_lines
 from avoidctl.records.sidecar import read_sidecar
 from avoidctl.records.study_trials import (
     Attempt,
@@ -68,99 +71,131 @@ def replayed(log: Path) -> tuple[Summary, str | None]:
     return summary, f"line {torn.line}: {torn.message}; the {torn.line - 2} rows before it used"
 
 
-def setting_columns(loaded: LoadedStudy, table: list[dict[str, Any]]) -> list[str]:
-    """One column per setting any condition varies, today's or a trial's own (a condition
-    edited or removed since), in the order they first appear."""
-    seen: dict[str, None] = {}
-    for condition in loaded.study.conditions:
-        seen.update(dict.fromkeys(condition.settings()))
-    known = {*EXPORT_COLUMNS, *item_columns(loaded)}
-    for row in table:
-        seen.update(dict.fromkeys(key for key in row if key not in known))
-    return list(seen)
+@dataclass(frozen=True, slots=True)
+class Export:
+    """What ``study export`` writes: a row per trial attempt, a row per event of each
+    (both from the attempt's one replay), the ``--set`` keys any trial ran with (each with
+    what set it: a condition's ``set``, the study's), and a note for each log the table
+    cannot hold whole."""
+
+    trials: list[dict[str, Any]]
+    events: list[dict[str, Any]]
+    set_keys: dict[str, list[str]]
+    notes: list[str]
 
 
-def item_columns(loaded: LoadedStudy) -> list[str]:
-    q = loaded.study.questionnaire
-    return [item.id for item in [*q.after_trial, *q.at_end]]
-
-
-def columns(loaded: LoadedStudy, table: list[dict[str, Any]]) -> list[str]:
-    head = ["participant", "position", "condition", "attempt"]
-    figures = ["profile_sha256", "started_at", "duration_s", "complete", "end_reason"]
-    figures += ["first_avoid_time_s", "avoid_count", "mean_intensity", "endurance_share"]
-    tail = ["marks", "mark_times_s", "notes", "design", "in_design", "problem"]
-    settings = setting_columns(loaded, table)
-    return [*head, *settings, *figures, *tail, *item_columns(loaded), "log"]
-
-
-def rows(loaded: LoadedStudy) -> tuple[list[dict[str, Any]], list[str]]:
+def rows(loaded: LoadedStudy) -> Export:
     """Every attempt of every participant's trials, in participant and position order,
-    each as it ran (its condition and settings from its own sidecar); and a note for each
-    log the table cannot hold whole: left out, as its run has not written its sidecar yet
-    (it is running now, or was killed before its first frame); a row without figures, as
-    it has no sidecar at all; a row from the whole rows before one torn."""
-    by_name = {c.name: c for c in loaded.study.conditions}
-    out: list[dict[str, Any]] = []
+    each as it ran (its condition and settings from its own sidecar), with its events;
+    and a note for each log the table cannot hold whole: left out, as its run has not
+    written its sidecar yet (it is running now, or was killed before its first frame); a
+    row without figures, as it has no sidecar at all; a row from the whole rows before
+    one torn."""
+    ran: list[tuple[Trial, Attempt, dict[str, Any]]] = []
+    found: list[tuple[dict[str, Any], list[dict[str, Any]]]] = []
     notes: list[str] = []
     for participant in participants(loaded):
         at_end = end_answers(loaded, participant) or {}
         for trial in trials(loaded, participant):
             for attempt in trial.attempts:
-                if not attempt.recorded:
+                if attempt.recorded:
+                    ran.append((trial, attempt, at_end))
+                else:
                     notes.append(f"left out {attempt.log}: its run has not written its sidecar")
-                    continue
-                settings = attempt.settings
-                if settings is None:  # a sidecar of before settings were recorded
-                    today = by_name.get(attempt.condition)
-                    settings = {} if today is None else today.settings()
-                outside = outside_design(loaded, trial, attempt)
-                out.append(_row(loaded, trial, attempt, settings, at_end, outside))
-                if out[-1]["problem"] is not None:
-                    notes.append(f"{attempt.log}: {out[-1]['problem']}")
         for position, condition, attempt_number, log in without_sidecar(loaded, participant):
             notes.append(f"{log}: has no sidecar: listed without figures (settings unknown)")
-            out.append(
-                {
-                    "participant": participant,
-                    "position": position,
-                    "condition": condition,
-                    "attempt": attempt_number,
-                    "complete": False,
-                    "problem": "no sidecar: its settings are unknown, so it is not replayed",
-                    "log": log.relative_to(loaded.folder).as_posix(),
-                }
-            )
-    out.sort(key=lambda row: (row["participant"], row["position"], row["attempt"]))
-    return out, notes
+            keys = _keys(participant, position, condition, attempt_number)
+            row = {**keys, "complete": False, "problem": NO_SIDECAR}
+            found.append(({**row, "log": log.relative_to(loaded.folder).as_posix()}, []))
+    set_keys: dict[str, list[str]] = {}
+    for _, attempt, _ in ran:
+        for key, by in _set_by(attempt).items():
+            if by not in set_keys.setdefault(key, []):
+                set_keys[key].append(by)
+    for trial, attempt, at_end in ran:
+        outside = outside_design(loaded, trial, attempt)
+        found.append(_attempt(loaded, trial, attempt, at_end, outside, list(set_keys)))
+        if found[-1][0]["problem"] is not None:
+            notes.append(f"{attempt.log}: {found[-1][0]['problem']}")
+    found.sort(key=lambda one: (one[0]["participant"], one[0]["position"], one[0]["attempt"]))
+    return Export(
+        [row for row, _ in found], [e for _, events in found for e in events], set_keys, notes
+    )
 
 
-def _row(
+NO_SIDECAR = "no sidecar: its settings are unknown, so it is not replayed"
+
+
+def _keys(participant: str, position: int, condition: str, attempt: int) -> dict[str, Any]:
+    return {
+        "participant": participant,
+        "position": position,
+        "condition": condition,
+        "attempt": attempt,
+    }
+
+
+def _set_by(attempt: Attempt) -> dict[str, str]:
+    """Each ``--set`` key the attempt ran with, and what set it: its condition's ``set``
+    (the study block's settings), else the study's own."""
+    condition = attempt.settings or {}
+    overrides = attempt.sidecar.get("overrides")
+    out = {}
+    for item in overrides if isinstance(overrides, list) else []:
+        key = str(item).partition("=")[0].strip()
+        where = f"condition {attempt.condition}" if key in condition else "the study's set"
+        out[key] = where
+    return out
+
+
+def effective(profile: object, key: str) -> Any:
+    """The value of a ``--set`` key in the profile a run ran with (its sidecar's
+    ``profile``, after every override); None when the profile has no such value."""
+    node = profile
+    for part in full_key(key).split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return None if isinstance(node, dict | list) else node
+
+
+def _attempt(
     loaded: LoadedStudy,
     trial: Trial,
     attempt: Attempt,
-    settings: dict[str, Any],
     at_end: dict[str, Any],
     outside: str | None,
-) -> dict[str, Any]:
+    set_keys: list[str],
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The attempt's row and its events, from one replay of its log; ``set_keys``: every
+    ``--set`` key of any trial, each with the value this one ran with."""
     summary, problem = replayed(attempt.log)
     side = attempt.sidecar
+    keys = _keys(trial.participant, trial.position, attempt.condition, attempt.attempt)
     profile_text = side.get("source", {}).get("profile", {}).get("text", "")
     marks = [m.get("time_s") for m in side.get("marks", []) if isinstance(m, dict)]
     notes = [n.get("text", "") for n in side.get("notes", []) if isinstance(n, dict)]
     answers = attempt.study.get("answers") or {}
+    recorded = attempt.settings or {}
     stats = summary.stats()
-    return {
-        "participant": trial.participant,
-        "position": trial.position,
-        "condition": attempt.condition,
-        "attempt": attempt.attempt,
-        **settings,
+    end = end_code(side.get("end_reason"), side.get("exit_status"))
+    row = {
+        **keys,
+        "relationship": side.get("relationship"),
+        "dominance": side.get("dominance"),
+        "audience": side.get("audience"),
+        **{
+            key: recorded.get(key)
+            if (value := effective(side.get("profile"), key)) is None
+            else value
+            for key in set_keys
+        },
         "profile_sha256": hashlib.sha256(profile_text.encode()).hexdigest(),
         "started_at": side.get("started_at"),
         "duration_s": summary.duration_s,
         "complete": attempt.complete,
-        "end_reason": side.get("end_reason"),
+        "end_reason": end,
+        "end_detail": side.get("end_reason"),
         "first_avoid_time_s": stats["first_avoid_time_s"],
         "avoid_count": stats["avoid_count"],
         "mean_intensity": stats["mean_intensity"],
@@ -174,6 +209,72 @@ def _row(
         **{item: answers.get(item, at_end.get(item)) for item in item_columns(loaded)},
         "log": attempt.log.relative_to(loaded.folder).as_posix(),
     }
+    return row, events(keys, attempt, summary, end)
+
+
+# a frame's events in this order: what the experimenter did, then what the robot did
+KIND_ORDER = {kind: i for i, kind in enumerate(EVENT_KINDS)}
+# the sidecar's records of the experimenter's keys: their kind, and the field of their value
+KEYED = {
+    "marks": ("mark", None),
+    "notes": ("note", "text"),
+    "audience_changes": ("audience_change", "audience"),
+}
+
+
+def events(
+    keys: dict[str, Any], attempt: Attempt, summary: Summary, end: str
+) -> list[dict[str, Any]]:
+    """The attempt's events: the marks, notes and audience changes its sidecar keeps, the
+    avoidances felt, shown and masked in its replay, and its end, in frame order."""
+    found = []
+    for name, (kind, field) in KEYED.items():
+        entries = attempt.sidecar.get(name) or []
+        for number, entry in enumerate(entries if isinstance(entries, list) else [], start=1):
+            if not isinstance(entry, dict):
+                raise InputError(
+                    Problem(
+                        "expected a record", str(attempt.sidecar_path), field=f"{name}.{number - 1}"
+                    )
+                )
+            value = number if field is None else entry.get(field)
+            found.append(
+                {
+                    **keys,
+                    "frame": entry.get("frame"),
+                    "time_s": entry.get("time_s"),
+                    "kind": kind,
+                    "value": value,
+                }
+            )
+    robot = {
+        "felt_avoidance": summary.felt,
+        "shown_avoidance": summary.avoidances,
+        "masked_avoidance": summary.masked,
+    }
+    for kind, avoidances in robot.items():
+        found += [
+            {
+                **keys,
+                "frame": a.frame,
+                "time_s": a.time_s,
+                "kind": kind,
+                "value": a.motion,
+                "intensity": a.intensity,
+                "s": a.s,
+            }
+            for a in avoidances
+        ]
+    ended_s = (summary.first_time_s or 0.0) + summary.duration_s
+    found.append(
+        {**keys, "frame": summary.frames, "time_s": ended_s, "kind": "trial_end", "value": end}
+    )
+    return sorted(found, key=lambda e: (e["frame"], KIND_ORDER[e["kind"]]))
+
+
+def item_columns(loaded: LoadedStudy) -> list[str]:
+    q = loaded.study.questionnaire
+    return [item.id for item in [*q.after_trial, *q.at_end]]
 
 
 def _cell(value: Any) -> str:
@@ -185,46 +286,98 @@ def _cell(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def write_csv(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
-    """The CSV written whole to ``OUT.partial`` and renamed: no half export passes for one.
-    Each ``log`` is relative to the CSV's own folder, as a trials table's are (``avoidctl
-    fit`` reads the export as it is)."""
+def write_csv(
+    loaded: LoadedStudy, columns: list[Column], table: list[dict[str, Any]], out: Path
+) -> None:
+    """The table under ``columns`` (a codebook's), written whole to ``OUT.partial`` and
+    renamed: no half export passes for one. Each ``log`` is relative to the CSV's own
+    folder, as a trials table's are (``avoidctl fit`` reads the export as it is)."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    names = columns(loaded, table)
+    names = [column.name for column in columns]
     writer.writerow(names)
     here = out.absolute().parent
     for row in table:
-        log = Path(os.path.relpath((loaded.folder / row["log"]).absolute(), here)).as_posix()
-        cells = {**row, "log": log}
+        cells = dict(row)
+        if "log" in row:
+            cells["log"] = Path(
+                os.path.relpath((loaded.folder / row["log"]).absolute(), here)
+            ).as_posix()
         writer.writerow([_cell(cells.get(name)) for name in names])
+    write_whole(out, buffer.getvalue().encode())
+
+
+def write_whole(out: Path, data: bytes) -> None:
+    """``data`` written to ``OUT.partial`` and renamed: no half file passes for one."""
     partial = out.with_name(out.name + ".partial")
-    partial.write_text(buffer.getvalue(), encoding="utf-8")
+    partial.write_bytes(data)
     partial.replace(out)
 
 
+FRAME_FORMATS = (".csv", ".parquet")
+
+
+def check_frames(path: Path) -> None:
+    """``--frames`` names its format by its extension: .csv, or .parquet (pyarrow, of the
+    ``study`` extra, there before anything is written)."""
+    if path.suffix.lower() not in FRAME_FORMATS:
+        raise InputError(
+            Problem(
+                f"{path.suffix or 'no extension'}: --frames writes .csv or .parquet, by the "
+                "file's extension",
+                source=str(path),
+                field="--frames",
+            )
+        )
+    if path.suffix.lower() == ".parquet":
+        require_extra("study", "--frames FILE.parquet")
+
+
+def whole_frames(log: Path) -> tuple[list[str], list[list[str]]]:
+    """A log's header and its whole rows: those before a row torn or cut (the rows the
+    trial's replay used; the table's ``problem`` says which)."""
+    torn = torn_end(log)
+    with log.open(newline="", encoding="utf-8") as handle:
+        reader = csv.reader(handle if torn is None else whole_lines(handle))
+        header = next(reader, [])
+        rows = list(itertools.takewhile(lambda row: len(row) == len(header), reader))
+    return header, rows
+
+
 def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
-    """Every logged frame of every attempt in one long parquet table, keyed by participant,
-    position, condition and attempt (pyarrow, from the ``study`` extra). A torn row is
-    not a frame: the whole rows of its log are (the table's ``problem`` says which)."""
-    require_extra("study", "--frames")
+    """Every logged frame of every attempt in one long table, keyed by participant,
+    position, condition and attempt: CSV, or parquet (pyarrow) by the file's extension. A
+    torn row is not a frame: the whole rows before it are."""
+    logs = [(row, *whole_frames(loaded.folder / row["log"])) for row in table]
+    if not logs:
+        raise InputError(Problem("no trial has been run yet", source=str(loaded.data_dir)))
+    keys = [column.name for column in KEYS]
+    if out.suffix.lower() == ".csv":
+        names = [*keys, *dict.fromkeys(name for _, header, _ in logs for name in header)]
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(names)
+        for row, header, frames in logs:
+            for frame in frames:
+                cells = {**{k: row[k] for k in keys}, **dict(zip(header, frame, strict=True))}
+                writer.writerow([cells.get(name, "") for name in names])
+        write_whole(out, buffer.getvalue().encode())
+        return
     import pyarrow as pa
     import pyarrow.csv as pacsv
     import pyarrow.parquet as pq
 
     tables = []
-    for row in table:
-        frames = pacsv.read_csv(
-            loaded.folder / row["log"],
-            parse_options=pacsv.ParseOptions(invalid_row_handler=lambda _: "skip"),
+    for row, header, frames in logs:
+        text = io.StringIO()
+        csv.writer(text, lineterminator="\n").writerows([header, *frames])
+        one = pacsv.read_csv(
+            io.BytesIO(text.getvalue().encode()),
             convert_options=pacsv.ConvertOptions(strings_can_be_null=True),
         )
-        keys = {k: row[k] for k in ("participant", "position", "condition", "attempt")}
-        for i, (name, value) in enumerate(keys.items()):
-            frames = frames.add_column(i, name, pa.array([value] * frames.num_rows))
-        tables.append(frames)
-    if not tables:
-        raise InputError(Problem("no trial has been run yet", source=str(loaded.data_dir)))
+        for i, name in enumerate(keys):
+            one = one.add_column(i, name, pa.array([row[name]] * one.num_rows))
+        tables.append(one)
     partial = out.with_name(out.name + ".partial")
     pq.write_table(pa.concat_tables(tables, promote_options="default"), partial)
     partial.replace(out)
