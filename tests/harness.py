@@ -50,6 +50,21 @@ def start_study_run(
     )
 
 
+def run_simulated_participants(study: Path, participants: str, spec: str) -> None:
+    """`avoidctl study run --participants FIRST-LAST --sim --yes --sim-participant SPEC`,
+    to its end (several trials: longer than run_cli waits)."""
+    command = ["study", "run", str(study), "--participants", participants, "--sim", "--yes"]
+    done = subprocess.run(
+        [sys.executable, "-m", "avoidctl", *command, "--no-live", "--sim-participant", spec],
+        cwd=study.parent,
+        env={**os.environ, "AVOIDCTL_CONFIG_DIR": str(study.parent / "config")},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+
+
 def rows(log: Path) -> list[dict[str, str]]:
     if not log.exists():
         return []

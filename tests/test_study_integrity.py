@@ -7,16 +7,13 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.records.participant_lock import identity, lock_path
 from conftest import run_cli
-from harness import start_study_run, wait_rows
+from harness import run_simulated_participants, start_study_run, wait_rows
 
 STUDY = """\
 title: a lock
@@ -230,17 +227,7 @@ def test_a_simulated_participant_marks_where_its_robot_would_avoid(tmp_path: Pat
             "relationship: acquaintance", "relationship: friend"
         )
     )
-    spec = "tolerance=0.9,reaction_s=0.3,noise_s=0.05"
-    command = ["study", "run", str(study), "--participants", "P01-P02", "--sim", "--yes"]
-    done = subprocess.run(  # four trials of 8 s: longer than run_cli waits
-        [sys.executable, "-m", "avoidctl", *command, "--no-live", "--sim-participant", spec],
-        cwd=tmp_path,
-        env={**os.environ, "AVOIDCTL_CONFIG_DIR": str(tmp_path / "config")},
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
+    run_simulated_participants(study, "P01-P02", "tolerance=0.9,reaction_s=0.3,noise_s=0.05")
     logs = sorted((study / "data").glob("P0*/*.csv"))
     assert [p.parent.name for p in logs] == ["P01", "P01", "P02", "P02"]
     for log in logs:

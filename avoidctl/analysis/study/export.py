@@ -1,11 +1,15 @@
-"""``avoidctl study export``: one row per trial attempt, ready for pandas or R.
+"""``avoidctl study export``: one row per trial attempt, ready for pandas or R, and one row
+per event of each (``--events``).
 
 The per-trial figures are replay's own: each trial's log is replayed under its sidecar
 exactly as ``avoidctl replay LOG --json`` replays it (the stored profile and motion
 files, the run's --set values, relationship, Dominance, calibration and reloads), and
-the row takes ``duration_s`` and ``Summary.stats()`` from that replay. An interrupted
-attempt is a row too, with ``complete`` false, so that nothing the participant saw is
-silently left out.
+the row takes ``duration_s`` and ``Summary.stats()`` from that replay, its events the
+avoidances felt, shown and masked in it (one replay serves both). Its settings are those
+the run recorded: every ``--set`` key of any trial, each with the value this trial ran
+with. An interrupted attempt is a row too, with ``complete`` false, so that nothing the
+participant saw is silently left out. The columns are those of the codebook
+(``config/study_codebook``, ``codebook``), which is written from the same description.
 """
 
 from __future__ import annotations
