@@ -5,6 +5,7 @@ terminal reads no keys."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import subprocess
@@ -18,6 +19,7 @@ from test_study_run import make_study
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from avoidctl.live.keys import KeyReader
+from conftest import run_cli
 from harness import NEUTRAL, assert_arm_safe, rows, wait_rows
 
 STUDY = """\
@@ -108,6 +110,19 @@ def test_keys_at_a_terminal(tmp_path: Path) -> None:
     assert json.loads((log.parent / "end.json").read_text())["answers"] == {"comments": "bye"}
     consent = json.loads((log.parent / "consent.json").read_text())
     assert consent["confirmed_by"] == "the experimenter"
+    # the export's events table: each key's event at its frame and time, the end's code
+    events = tmp_path / "events.csv"
+    out = ("--out", str(tmp_path / "trials.csv"), "--events", str(events))
+    done = run_cli("study", "export", str(study), *out)
+    assert done.returncode == 0, done.stderr
+    with events.open(newline="") as handle:
+        table = [(e["kind"], e["frame"], e["time_s"], e["value"]) for e in csv.DictReader(handle)]
+    keyed = [(kind, f"{e['frame']}", repr(e["time_s"])) for kind, e in (
+        ("mark", mark), ("note", note), ("audience_change", change)
+    )]  # fmt: skip
+    assert [row[:3] for row in table if row[0] != "trial_end"] == keyed
+    assert [row[3] for row in table] == ["1", "hello there", "3", "end_key"]
+    assert table[-1][:2] == ("trial_end", rows(log)[-1]["frame"])
 
 
 def test_no_keys_from_what_is_not_a_terminal(tmp_path: Path) -> None:
