@@ -60,6 +60,15 @@ def start_study_run(
     return start([*command, "--arm", "none", "--no-live", "--yes", *args], study.parent)
 
 
+def run_simulated_participants(study: Path, participants: str, spec: str) -> None:
+    """`avoidctl study run --participants FIRST-LAST --sim --yes --sim-participant SPEC`,
+    to its end (several trials: longer than run_cli waits)."""
+    command = ["study", "run", str(study), "--participants", participants, "--sim", "--yes"]
+    proc = start([*command, "--no-live", "--sim-participant", spec], study.parent)
+    code, _out, err = finish(proc, timeout_s=300)
+    assert code == 0, err
+
+
 def rows(log: Path) -> list[dict[str, str]]:
     if not log.exists():
         return []
@@ -76,7 +85,9 @@ def wait_rows(log: Path, n: int, timeout_s: float = 20) -> None:
     raise AssertionError(f"the log never reached {n} frames")
 
 
-def finish(proc: subprocess.Popen[str], timeout_s: float = 30) -> tuple[int, str, str]:
+def finish(
+    proc: subprocess.Popen[str] | cli_server.Forked, timeout_s: float = 30
+) -> tuple[int, str, str]:
     out, err = proc.communicate(timeout=timeout_s)
     return proc.returncode, out, err
 
