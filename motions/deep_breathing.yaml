@@ -3,8 +3,9 @@ name: deep_breathing
 kind: endurance
 description: >-
   Noticeable endurance: the arm rises and opens as if drawing a deep breath, pauses at
-  the top, and sinks back as it breathes out, a 4 s cycle at rest. The higher the
-  dislike, the deeper and quicker the breaths (down to a 2.5 s cycle).
+  the top, and sinks back as it breathes out: 4 s of keyframes, a 5 s cycle at the
+  least dislike (tempo 0.8). The higher the dislike, the deeper and quicker the breaths
+  (down to a 2.5 s cycle at tempo 1.6).
 interpolation: smooth
 loop: true
 scales: both             # s/e_th sets the depth and the pace of the breaths

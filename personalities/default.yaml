@@ -6,7 +6,7 @@
 name: default
 description: >-
   The paper's robot: friend and acquaintance fitted to its worked examples, stranger
-  and partner from Hall's zones and the paper's rules: the less close, the later it avoids.
+  and partner by the paper's rules at Hall's zone bounds: the less close, the later it avoids.
 relationship: friend    # who it faces unless --relationship says otherwise
 dominance: medium       # PAD Dominance: deep breathing / push away (Table I)
 decay: 0.7              # c, the paper's example value (s_t = n_t + 0.7 s_{t-1})
@@ -15,7 +15,7 @@ clamp:                  # the paper's HC-SR04 clamp
   min_cm: 2             # the sensor's near limit...
   below_min_cm: 0       # ...below it the hand counts as touching
   max_cm: 450           # the sensor's far limit (datasheet 2-450 cm)...
-  above_max_cm: 700     # ...beyond it nobody is there (past Hall's public zone)
+  above_max_cm: 700     # ...beyond it nobody is there (far past every personal space)
 idle_floor: 0.01        # endurance while s > 1% of e_th; below it the robot rests
 missing_reading:
   hold_s: 0.5           # a lost reading keeps the last one for 5 frames (10 fps)
