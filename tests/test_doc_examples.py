@@ -129,9 +129,7 @@ def run_block(block: Block, folder: Path) -> None:
         "AVOIDCTL_DATA_DIR": str(folder / ".data"),
         "COLUMNS": "120",
         "NO_COLOR": "1",
-        "PYTHONPATH": os.pathsep.join(
-            [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]
-        ),
+        "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
     }
     for step in steps(block.text):
         done = subprocess.run(
@@ -168,7 +166,7 @@ def test_every_page_has_its_examples_found() -> None:
     """The runner sees the blocks: each page with a ```sh fence has as many blocks."""
     for page in pages():
         text = page.read_text()
-        fences = len(re.findall(r"^```sh\s*$", text, flags=re.MULTILINE))
+        fences = len(re.findall(r"^\s*```sh\s*$", text, flags=re.MULTILINE))
         assert len(blocks(text, page.name)) == fences, page.name
     assert sum(block.skip is None for block in ALL) >= 10
 

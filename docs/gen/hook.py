@@ -7,22 +7,30 @@ rebuild for ever."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import figures  # noqa: E402
-import reference  # noqa: E402
+import figures
+import reference
 
 DOCS = Path(__file__).resolve().parents[1]
 ROOT = DOCS.parent
 
+
+
+def measurements() -> str:
+    """BENCHMARKS.md as a page of the site (it lives at the top of the checkout)."""
+    return (ROOT / "BENCHMARKS.md").read_text()
+
+
 # The pages this hook writes (git ignores them; tests/test_doc_examples.py skips them).
-GENERATED = {
+GENERATED: dict[str, Callable[[], str]] = {
     "cli.md": reference.cli_reference,
     "profile-reference.md": reference.profile_reference,
-    "measurements.md": lambda: (ROOT / "BENCHMARKS.md").read_text(),
+    "measurements.md": measurements,
 }
 
 

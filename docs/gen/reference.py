@@ -26,8 +26,9 @@ UNITS_BY_KEY = {"b": "1/cm", "gain_per_s": "1/s"}
 
 def cli_reference() -> str:
     """Markdown: every command and group of the app with its --help, in the order listed."""
-    from avoidctl.cli.app import app
     from typer.main import get_command
+
+    from avoidctl.cli.app import app
 
     root = get_command(app)
     lines = [
@@ -181,9 +182,9 @@ def _bounds(schema: dict[str, Any], entry: dict[str, Any]) -> str:
             option, each = option["prefixItems"][0], " each"
         if "prefixItems" in option:  # a list of pairs, such as joint limits
             return ""
-        low = _end(option, "minimum", "[{}", "exclusiveMinimum", "({}", "(−∞")
+        low = _end(option, "minimum", "[{}", "exclusiveMinimum", "({}", "(-∞")
         high = _end(option, "maximum", "{}]", "exclusiveMaximum", "{})", "∞)")
-        if low != "(−∞" or high != "∞)":
+        if low != "(-∞" or high != "∞)":
             return f"{low}, {high}{each}"
         if "pattern" in option:
             return f"`{option['pattern']}`"
@@ -192,7 +193,9 @@ def _bounds(schema: dict[str, Any], entry: dict[str, Any]) -> str:
     return ""
 
 
-def _end(option: dict[str, Any], closed: str, closed_form: str, open_: str, open_form: str, none: str) -> str:
+def _end(
+    option: dict[str, Any], closed: str, closed_form: str, open_: str, open_form: str, none: str
+) -> str:
     if closed in option:
         return closed_form.format(f"{option[closed]:g}")
     if open_ in option:
