@@ -20,7 +20,6 @@ DOCS = Path(__file__).resolve().parents[1]
 ROOT = DOCS.parent
 
 
-
 def measurements() -> str:
     """BENCHMARKS.md as a page of the site (it lives at the top of the checkout)."""
     return (ROOT / "BENCHMARKS.md").read_text()
