@@ -27,10 +27,12 @@ from avoidctl.step.names import Dominance, RelationshipName
 class Clamp(StrictModel):
     """The paper's clamp of the HC-SR04 reading."""
 
-    min_cm: NonNegative = 2.0
-    below_min_cm: NonNegative = 0.0
-    max_cm: Positive = 450.0
-    above_max_cm: Positive = 700.0
+    min_cm: NonNegative = Field(2.0, description="the sensor's near limit (HC-SR04: 2 cm)")
+    below_min_cm: NonNegative = Field(0.0, description="a reading below min_cm counts as this")
+    max_cm: Positive = Field(450.0, description="the sensor's far limit (HC-SR04: 450 cm)")
+    above_max_cm: Positive = Field(
+        700.0, description="a reading above max_cm counts as this: nobody there"
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> Clamp:
@@ -100,8 +102,8 @@ JointRange = tuple[float, float]
 class ZoneConvention(StrictModel):
     """n at the near and far bound of a Hall zone (``calibrate curve --zone``)."""
 
-    near: Positive = 0.8
-    far: Positive = 0.2
+    near: Positive = Field(0.8, description="n at the zone's near bound")
+    far: Positive = Field(0.2, description="n at the zone's far bound, below near")
 
     @model_validator(mode="after")
     def _falls(self) -> ZoneConvention:
@@ -113,10 +115,18 @@ class ZoneConvention(StrictModel):
 class Safety(StrictModel):
     """The envelope every joint target passes through before it reaches the arm."""
 
-    joint_limits_deg: tuple[JointRange, JointRange, JointRange, JointRange, JointRange, JointRange]
-    max_speed_pct: Annotated[int, Field(ge=1, le=100)] = 80
-    strike_max_speed_pct: Annotated[int, Field(ge=1, le=100)] = 50
-    max_step_deg: Annotated[float, Field(gt=0, le=15)] = 8.0
+    joint_limits_deg: tuple[
+        JointRange, JointRange, JointRange, JointRange, JointRange, JointRange
+    ] = Field(description="[low, high] of J1..J6, within the myCobot 280's own ranges")
+    max_speed_pct: Annotated[int, Field(ge=1, le=100)] = Field(
+        80, description="no target is sent faster (pymycobot's speed)"
+    )
+    strike_max_speed_pct: Annotated[int, Field(ge=1, le=100)] = Field(
+        50, description="the cap of every motion with approaches_person: true"
+    )
+    max_step_deg: Annotated[float, Field(gt=0, le=15)] = Field(
+        8.0, description="no joint's target moves further than this from one frame to the next"
+    )
 
     @field_validator("joint_limits_deg")
     @classmethod
@@ -169,8 +179,8 @@ class Robot(StrictModel):
 class Profile(StrictModel):
     """A personality: everything that decides when and how the robot avoids."""
 
-    name: str = Field(min_length=1)
-    description: str = ""
+    name: str = Field(min_length=1, description="the profile's name (profiles list)")
+    description: str = Field("", description="who this robot is, in a sentence")
     relationship: RelationshipName = Field(description="the default relationship")
     dominance: Dominance = Field(description="the robot's Dominance (PAD model)")
     decay: Decay
