@@ -4,7 +4,7 @@ For every case: no target outside the envelope (or stepping too far) ever reache
 arm, the arm ends at neutral and held when it can still be reached, the exit status is
 the documented one, and the log holds every frame up to the end. (Signals, kill -9, a
 vanished or replugged sensor, a silent or late arm and an unwritable log folder are in
-test_run.py; the README's fault table lists them all.)
+test_run.py; the fault table of docs/robot.md lists them all.)
 """
 
 from __future__ import annotations

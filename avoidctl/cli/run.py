@@ -100,7 +100,7 @@ def run(
             "--ros2",
             help="Publish each frame on ROS 2 as node /avoidctl: its range, dislike, "
             "momentary, phase, joint_targets and events; joint_states, tf_static and "
-            "diagnostics (needs pip install 'avoidctl[ros2]'). See README, ROS 2.",
+            "diagnostics (needs pip install 'avoidctl[ros2]'). See the docs: ROS 2.",
         ),
     ] = False,
     ros2_domain: Annotated[
