@@ -17,11 +17,26 @@ from pathlib import Path
 
 import pytest
 
+from conftest import skip_for_missing_extra
+
 ROOT = Path(__file__).resolve().parents[1]
 # The pages docs/gen/hook.py writes at each build: generated, with no examples of their own.
 GENERATED = {"cli.md", "profile-reference.md", "measurements.md"}
 NOT_RUN = "# not run:"
 CI_MARK = "<!-- ci:"
+# `avoidctl` on the examples' PATH: the entry point the console script runs, in this
+# interpreter, with the packages AVOIDCTL_TEST_HIDE names hidden (as cli_server does).
+SHIM = """#!{python}
+import os
+import sys
+
+for name in filter(None, os.environ.get("AVOIDCTL_TEST_HIDE", "").split(",")):
+    sys.modules[name] = None
+from avoidctl.cli import main
+
+sys.argv[0] = "avoidctl"
+main()
+"""
 BLOCK_TIMEOUT_S = 600  # a simulated study is the longest: trials run in real time
 
 
@@ -120,7 +135,7 @@ def run_block(block: Block, folder: Path) -> None:
     tools = folder / ".bin"
     tools.mkdir()
     shim = tools / "avoidctl"
-    shim.write_text(f'#!/bin/sh\nexec "{sys.executable}" -m avoidctl "$@"\n')
+    shim.write_text(SHIM.format(python=sys.executable))
     shim.chmod(0o755)
     env = {
         **os.environ,
@@ -142,6 +157,8 @@ def run_block(block: Block, folder: Path) -> None:
             text=True,
             timeout=BLOCK_TIMEOUT_S,
         )
+        if done.returncode != 0:
+            skip_for_missing_extra(done.stdout)  # an example of an extra this machine lacks
         assert done.returncode == 0, (
             f"{block.name}: `{step.command}` exited {done.returncode}:\n{done.stdout}"
         )
