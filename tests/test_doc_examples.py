@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 GENERATED = {"cli.md", "profile-reference.md", "measurements.md"}
 NOT_RUN = "# not run:"
 CI_MARK = "<!-- ci:"
-# `avoidctl` on the examples' PATH: the entry point the console script runs, in this
+# `avoidctl` on the examples' PATH: the entry point pip's console script runs, in this
 # interpreter, with the packages AVOIDCTL_TEST_HIDE names hidden (as cli_server does).
 SHIM = """#!{python}
 import os
@@ -32,10 +32,11 @@ import sys
 
 for name in filter(None, os.environ.get("AVOIDCTL_TEST_HIDE", "").split(",")):
     sys.modules[name] = None
-from avoidctl.cli import main
+if __name__ == "__main__":  # as pip's console script: worker processes import this file
+    from avoidctl.cli import main
 
-sys.argv[0] = "avoidctl"
-main()
+    sys.argv[0] = "avoidctl"
+    main()
 """
 BLOCK_TIMEOUT_S = 600  # a simulated study is the longest: trials run in real time
 
