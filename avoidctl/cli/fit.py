@@ -26,7 +26,7 @@ from avoidctl.step.names import RelationshipName
 
 if TYPE_CHECKING:
     from avoidctl.analysis.fit.pooling import ParticipantFit
-    from avoidctl.analysis.fit.search import Estimate, Fit
+    from avoidctl.analysis.fit.search import Check, Estimate, Fit
     from avoidctl.analysis.fit.trials import Trial
     from avoidctl.config.pipeline import Setup
 
@@ -109,6 +109,16 @@ def fit(
         ),
     ] = None,
     set_: SetOpt = None,
+    check: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--check",
+            metavar="KEY=V,KEY=V",
+            help="A point to score beside the fit (repeatable), a value for each --params "
+            "key: its loss is printed beside the fit's; one better than the grid's best "
+            "starts a local search, and one better than the fit's answer is taken (said).",
+        ),
+    ] = None,
     miss_penalty: Annotated[
         float,
         typer.Option(
@@ -178,7 +188,7 @@ def fit(
     from avoidctl.analysis.fit.pooling import fit_participants, participants_of
     from avoidctl.analysis.fit.search import as_json as fit_json
     from avoidctl.analysis.fit.search import fit_group
-    from avoidctl.analysis.fit.space import axes_of, parse_bounds
+    from avoidctl.analysis.fit.space import axes_of, parse_bounds, parse_checks
     from avoidctl.analysis.fit.table import FitTask
     from avoidctl.analysis.fit.trials import select
     from avoidctl.analysis.sweep.workers import open_workers
@@ -208,12 +218,13 @@ def fit(
     if per_participant:
         participants_of(kept)  # every trial names its participant, before any work
     axes = axes_of(setup, keys, limits, rel)
+    checks = parse_checks(check or [], axes)
     task = FitTask(setup, rel, axes, kept, miss_penalty)
     with (
         open_workers(workers, scheduler) as pool,
         _progress(shown=not as_json and sys.stderr.isatty()) as progress,
     ):
-        result = fit_group(task, grid, bootstrap, seed, progress, pool)
+        result = fit_group(task, grid, bootstrap, seed, progress, pool, checks)
         people = (
             fit_participants(result, bootstrap, seed, progress, pool) if per_participant else []
         )
@@ -354,12 +365,29 @@ def _print(result: "Fit", people: "list[ParticipantFit]") -> None:
     print(f"  intervals: {METHOD}")
     rmse = "none avoided on both sides" if result.rmse_s is None else f"{result.rmse_s:.3f} s"
     print(f"  rmse {rmse}; misses {result.misses} (avoided when not wanted, or not when wanted)")
+    print(f"  loss {result.mean_loss:.6g} s² a trial (squared error; a miss at the penalty)")
+    for check in result.checks:
+        print("  " + _check_line(result, check))
     for person in people:
         shown = ", ".join(
             f"{k} {e.value:.4g} {_interval(e)} (alone {person.unpooled[k]:.4g})"
             for k, e in person.params.items()
         )
         print(f"  {person.name} ({len(person.trials)} trials): {shown}")
+
+
+def _check_line(result: "Fit", check: "Check") -> str:
+    """A --check point's loss beside the fit's, and what the fit made of it."""
+    from avoidctl.analysis.fit.search import check_json
+
+    said = check_json(result, check)
+    values = ",".join(f"{k}={v:.6g}" for k, v in said["params"].items())
+    line = f"--check {values}: loss {said['loss']:.6g} (the fit's {said['fit_loss']:.6g})"
+    if said["searched_from"]:
+        line += "; better than the grid's best cell: a local search started from it"
+    if said["is_answer"]:
+        line += "; better than where the searches ended: it is the answer"
+    return line
 
 
 def _interval(e: "Estimate") -> str:

@@ -71,7 +71,7 @@ def _times(ax: Any, fit: Fit, people: list[ParticipantFit]) -> None:
 
 def _surface(fig: Any, ax: Any, fit: Fit) -> None:
     axes = fit.task.axes
-    points, totals = fit.coarse.points, fit.coarse.losses.mean(axis=1)
+    points, totals = fit.coarse.points, fit.coarse.totals / len(fit.task.trials)
     values = [np.unique(points[:, k]) for k in range(len(axes))]
     profiles = [
         np.array([totals[points[:, k] == v].min() for v in values[k]]) for k in range(len(axes))

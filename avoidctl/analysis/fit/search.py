@@ -1,15 +1,24 @@
 """Fitting profile values to people: the values under which the model's first avoidance
 comes when each trial's person wanted it, with a bootstrap interval for each.
 
-The model fires on the first frame whose s passes e_th, so its first-avoidance time moves
-in whole frames: the loss is piecewise constant in the parameters, flat almost everywhere,
-with no gradient to follow and with local minima. So the search is global first and
-local after: a coarse grid over the bounds, computed by the vectorized sweep (thousands
-of combinations at once), then a derivative-free local search (Nelder-Mead, in the unit
-cube of the bounds) from the best few cells that are not neighbours, each step of which
-replays the trials at one point; then a finer grid around the best point (and a search
-from its best cell, if that is better). A minimum that is a flat region is estimated by
-its centre.
+The predicted time is the crossing of the threshold placed inside its frame (see
+``table``), so the loss moves continuously with the parameters, except where a trial's
+first avoidance appears, disappears (the miss penalty) or jumps to an earlier approach:
+local minima, and flat regions where the parameters change nothing (a robot that never
+avoids). So the search is global first and local after: a coarse grid over the bounds,
+computed by the vectorized sweep (thousands of combinations at once), then a
+derivative-free local search (Nelder-Mead, in the unit cube of the bounds), each step of
+which replays the trials at one point: a short one from each of the best few cells that
+are not neighbours, to see whose valley is lowest, then the best of them followed until
+it closes in on its minimum (on a continuous loss it converges; on a loss in whole
+frames it stopped on the first flat step); then a finer grid around the best point (and
+a search from its best cell, if that is better). A minimum that is a flat region is
+estimated by its centre. The answer is never worse than the best point of either grid,
+nor than a point the user names (``--check``): one better than the grid's best cell is
+a start of the local search, and one still better than where the searches ended is the
+answer. The bootstrap below re-picks among the points whose per-trial losses the grids
+kept: all of them for a fit of a few thousand trials, each grid's best beyond that
+(``GridLoss``), so that memory stays bounded.
 
 The interval: a bootstrap over trials (resampled with replacement, seeded), each sample
 re-picking the best point of the coarse and fine grids and the refined point, from the
@@ -23,8 +32,8 @@ grid's away from it.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -32,6 +41,7 @@ import numpy as np
 from avoidctl.analysis.fit.space import Axis
 from avoidctl.analysis.fit.table import (
     FitTask,
+    GridLoss,
     LossTable,
     Progress,
     Replayer,
@@ -44,7 +54,8 @@ from avoidctl.analysis.fit.table import (
 from avoidctl.analysis.sweep.workers import Report, Workers
 
 STARTS = 4  # local searches, from the best distinct cells of the coarse grid
-EVALUATIONS_PER_KEY = 60  # each local search's budget of replays, per fitted key
+SCOUTING_PER_KEY = 15  # each start's first look (replays per fitted key): which is best
+EVALUATIONS_PER_KEY = 60  # a local search's budget of replays to its minimum, per fitted key
 MAX_PER_AXIS = 64
 PROFILE_BUILD_S, FRAME_STEP_S = 2e-3, 1e-6  # a run's profile built, a frame stepped: about
 
@@ -93,18 +104,30 @@ def estimate(axis: Axis, u: float, picks: np.ndarray, trials: int) -> Estimate:
 
 
 @dataclass(frozen=True)
+class Check:
+    """A point the user named (``--check``, unit coordinates), the trials' summed loss
+    there, and whether it beat the coarse grid's best cell (a local search started from it)."""
+
+    point: np.ndarray
+    loss: float
+    start: bool
+
+
+@dataclass(frozen=True)
 class Fit:
     """The group's fit: the point, the values with their intervals, the trials' predicted
-    times there; ``coarse`` is the coarse grid (for the loss figure), ``table`` every
-    point whose losses are known (for the bootstrap and the participants' fits)."""
+    times there; ``coarse`` is the coarse grid (for the loss figure), ``table`` the points
+    whose per-trial losses are kept (for the bootstrap and the participants' fits), and
+    ``checks`` the points the user named."""
 
     task: FitTask
     point: np.ndarray
     params: dict[str, Estimate]
     predicted: np.ndarray
-    coarse: LossTable
+    coarse: GridLoss
     table: LossTable
     step: float  # the coarse grid's spacing in unit coordinates
+    checks: list[Check] = field(default_factory=list)
 
     @property
     def rmse_s(self) -> float | None:
@@ -125,47 +148,67 @@ def per_axis(keys: int, grid_size: int) -> int:
 
 
 def fit_group(
-    task: FitTask, grid_size: int, draws: int, seed: int, progress: Progress, workers: Workers
+    task: FitTask,
+    grid_size: int,
+    draws: int,
+    seed: int,
+    progress: Progress,
+    workers: Workers,
+    checks: Sequence[np.ndarray] = (),
 ) -> Fit:
     """The global search, the local refinement (from each start at once, on ``workers``),
-    the fine grid and the bootstrap."""
+    the fine grid and the bootstrap. Each of ``checks`` (points the user names) is scored;
+    one better than the coarse grid's best cell is a start of the local search too. The
+    answer is the best of all that was scored: never worse than a grid's best point or a
+    check."""
     keys = len(task.axes)
     m = per_axis(keys, grid_size)
     step = 1.0 / (m - 1)
-    coarse_points, predicted = grid_table(task, [np.linspace(0, 1, m)] * keys, progress, workers)
+    coarse = grid_table(task, [np.linspace(0, 1, m)] * keys, step, progress, workers)
     observed, penalty = task.observed, task.miss_penalty_s
-    coarse = LossTable.of_grid(coarse_points, losses(predicted, observed, penalty), step)
     replayer = Replayer(task)
-    starts = distinct_best(coarse.points, coarse.losses.sum(axis=1), step)
-    budget = EVALUATIONS_PER_KEY * keys
-    tick = progress("refining from the best cells", float(len(starts) * budget))
-    refined = list(
+    best_cell = coarse.totals[coarse.lowest]
+    checked = [Check(u, loss, loss < best_cell) for u in checks for loss in [replayer.loss(u)]]
+    starts = [coarse.points[i] for i in distinct_best(coarse.points, coarse.totals, step)]
+    starts += [c.point for c in checked if c.start]
+    budget, scouting = EVALUATIONS_PER_KEY * keys, SCOUTING_PER_KEY * keys
+    tick = progress("refining from the best cells", float(len(starts) * scouting + budget))
+    scouted = list(
         workers.map(
             _refined,
-            _Refining(task, step, budget),
-            [coarse.points[i] for i in starts],
+            _Refining(task, step, scouting),
+            starts,
             tick,
-            len(starts) * budget * replay_seconds(task),
+            len(starts) * scouting * replay_seconds(task),
         )
     )
-    point, loss = min(refined, key=lambda r: r[1])
+    point, loss = min(scouted, key=lambda r: r[1])
+    # the best start's valley, followed to its minimum
+    point, loss = min(
+        [(point, loss), refine(replayer.loss, point, step / 4, budget, tick)], key=lambda r: r[1]
+    )
     odd = m | 1  # the fine grid's values per axis: the point itself among them
     fine_step = 2 * step / (odd - 1)
     fine_axes = [np.unique(np.clip(np.linspace(u - step, u + step, odd), 0, 1)) for u in point]
-    fine_points, fine_predicted = grid_table(task, fine_axes, progress, workers)
-    fine = LossTable.of_grid(fine_points, losses(fine_predicted, observed, penalty), fine_step)
-    lowest = int(np.argmin(fine.losses.sum(axis=1)))
-    if fine.losses[lowest].sum() < loss:  # a finer cell beats the search: search from it
+    fine = grid_table(task, fine_axes, fine_step, progress, workers)
+    if fine.totals[fine.lowest] < loss:  # a finer cell beats the search: search from it
         tick = progress("refining from the finer cell", float(budget))
-        again = refine(replayer.loss, fine.points[lowest], fine_step, budget, tick)
+        again = refine(replayer.loss, fine.points[fine.lowest], fine_step, budget, tick)
         point, loss = min([(point, loss), again], key=lambda r: r[1])
     grids = coarse + fine
     # a flat minimum: its centre, the estimate, when it is as good as the search's point
-    centre = grids.best(grids.losses.sum(axis=1, keepdims=True))[0]
-    if replayer.loss(centre) <= loss:
-        point = centre
+    centre = grids.centre()
+    if (scored := replayer.loss(centre)) <= loss:
+        point, loss = centre, scored
+    # never worse than the grids' best point (should the search have ended worse) or a check
+    for candidate, scored in [
+        (grids.points[grids.lowest], replayer.loss(grids.points[grids.lowest])),
+        *((c.point, c.loss) for c in checked),
+    ]:
+        if scored < loss:
+            point, loss = candidate, scored
     at_point = replayer.predicted(point)
-    table = grids + LossTable.of_grid(
+    table = grids.table + LossTable.of_grid(
         point[None, :], losses(at_point, observed, penalty)[None, :], fine_step
     )
     rng = np.random.default_rng(seed)
@@ -175,7 +218,7 @@ def fit_group(
         axis.key: estimate(axis, float(u), picks[:, k], count)
         for k, (axis, u) in enumerate(zip(task.axes, point, strict=True))
     }
-    return Fit(task, point, params, at_point, coarse, table, step)
+    return Fit(task, point, params, at_point, coarse, table, step, checked)
 
 
 @dataclass(frozen=True)
@@ -240,7 +283,7 @@ def refine(
         options={
             "initial_simplex": np.array(simplex),
             "xatol": 1e-3,
-            "fatol": 1e-9,
+            "fatol": math.inf,
             "maxfev": budget,
         },
     )
@@ -249,7 +292,8 @@ def refine(
 
 def as_json(fit: Fit, participants: list[dict[str, Any]]) -> dict[str, Any]:
     """``--json``: the relationship, each key's value and interval, the fit's RMSE and
-    misses, and the participants' fits (empty without --per-participant)."""
+    misses, the participants' fits (empty without --per-participant), its mean loss a
+    trial and the ``--check`` points'."""
     return {
         "relationship": fit.task.relationship.value,
         "params": {key: found.as_json() for key, found in fit.params.items()},
@@ -258,4 +302,18 @@ def as_json(fit: Fit, participants: list[dict[str, Any]]) -> dict[str, Any]:
         "trials": len(fit.task.trials),
         "misses": fit.misses,
         "per_participant": participants,
+        "loss": fit.mean_loss,
+        "checks": [check_json(fit, c) for c in fit.checks],
+    }
+
+
+def check_json(fit: Fit, check: Check) -> dict[str, Any]:
+    """A ``--check`` point: its values, its mean loss a trial beside the fit's, whether a
+    local search started from it and whether it is the answer."""
+    return {
+        "params": {a.key: a.value(u) for a, u in zip(fit.task.axes, check.point, strict=True)},
+        "loss": check.loss / len(fit.task.trials),
+        "fit_loss": fit.mean_loss,
+        "searched_from": check.start,
+        "is_answer": bool(np.array_equal(check.point, fit.point)),
     }

@@ -186,3 +186,41 @@ def parse_bounds(specs: Sequence[str]) -> dict[str, tuple[float, float]]:
             raise InputError(Problem("is given twice", field=where))
         out[key.strip()] = (lo, hi)
     return out
+
+
+def parse_checks(specs: Sequence[str], axes: Sequence[Axis]) -> list[np.ndarray]:
+    """``--check KEY=V,KEY=V``: a value for each fitted key, within its bounds; the
+    points in unit coordinates."""
+    points = []
+    keys = [a.key for a in axes]
+    for spec in specs:
+        where = f"--check {spec}"
+        values: dict[str, float] = {}
+        for part in spec.split(","):
+            key, sep, text = (x.strip() for x in part.partition("="))
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if not sep or not math.isfinite(value):
+                raise InputError(
+                    Problem("expected KEY=V,KEY=V with numbers, e.g. tolerance=1.1", field=where)
+                )
+            if key not in keys or key in values:
+                said = "is given twice" if key in values else "is not among --params"
+                raise InputError(Problem(f"{key} {said} ({', '.join(keys)})", field=where))
+            values[key] = value
+        missing = [k for k in keys if k not in values]
+        if missing:
+            raise InputError(Problem(f"give a value for {', '.join(missing)} too", field=where))
+        for axis in axes:
+            if not axis.lo <= values[axis.key] <= axis.hi:
+                raise InputError(
+                    Problem(
+                        f"{axis.key} {values[axis.key]:g} is outside its bounds {axis.lo:g} "
+                        f"to {axis.hi:g}: widen --bounds {axis.key}=LO:HI",
+                        field=where,
+                    )
+                )
+        points.append(np.clip([axis.unit(values[axis.key]) for axis in axes], 0.0, 1.0))
+    return points

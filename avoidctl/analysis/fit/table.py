@@ -1,17 +1,27 @@
 """The model's first avoidance for the trials: at every point of a grid (the sweep,
 vectorized) or at one point (the model's step over each log), and the loss it scores.
 
-Both give the very frame ``replay --set ... --json`` reports as ``first_avoid_frame``,
-turned into the log's time as replay turns it (``first_avoid_time_s``). The loss of a
-trial is the squared difference between that time and the observed one; a trial where
-one of them is an avoidance and the other none scores the declared penalty squared.
+Both find the very frame ``replay --set ... --json`` reports as ``first_avoid_frame``,
+and place the crossing inside it: with s_{k-1} <= e_th < s_k at that frame k, the
+predicted time is
+
+    t = t_{k-1} + (e_th - s_{k-1}) / (s_k - s_{k-1}) * (t_k - t_{k-1})
+
+on the log's own clock (its ``time_s``, else frame x 0.1 s; the frame before the first
+is 0.1 s before it, with s_0 = 0). So the time moves smoothly with the constants, not
+in whole frames, and meets itself where the crossing moves from one frame to the next:
+a loss a local search can follow. The replayed frames themselves are unchanged. The
+loss of a trial is the squared difference between that time and the observed one; a
+trial where one of them is an avoidance and the other none scores the declared penalty
+squared.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import itertools
-from collections.abc import Callable, Sequence
+import math
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +29,7 @@ import numpy as np
 from avoidctl.analysis.fit.space import Axis, overrides
 from avoidctl.analysis.fit.trials import Trial, TrialLog
 from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid
-from avoidctl.analysis.sweep.simulate import DEFAULT_BUDGET_MB, run_sweep
+from avoidctl.analysis.sweep.simulate import DEFAULT_BUDGET_MB, crossing_fraction, run_sweep
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError
@@ -87,21 +97,61 @@ def rmse_s(predicted: np.ndarray, observed: np.ndarray) -> float | None:
     return float(np.sqrt(np.mean((predicted[both] - observed[both]) ** 2)))
 
 
+TABLE_BYTES = 128 * 2**20  # the per-trial losses kept of the fit's two grids, in all
+CHUNK_BYTES = 48 * 2**20  # a chunk of trials' predictions and loss temporaries at a grid's points
+LOSS_ARRAYS = 6  # arrays of a point x trial each that scoring a chunk holds at once
+
+
+@dataclass(frozen=True)
+class GridLoss:
+    """A grid swept: its points, each one's loss summed over the trials, and the per-trial
+    losses (``table``) of its best points: all of them when half of TABLE_BYTES holds
+    them (a fit of a few thousand trials), else as many of the best as it holds. Only
+    those can be a bootstrap sample's best: a sample of thousands of trials picks near
+    the minimum of all of them."""
+
+    points: np.ndarray
+    totals: np.ndarray
+    volumes: np.ndarray
+    table: LossTable
+
+    @property
+    def lowest(self) -> int:
+        return int(np.argmin(self.totals))
+
+    def __add__(self, other: GridLoss) -> GridLoss:
+        return GridLoss(
+            np.vstack([self.points, other.points]),
+            np.concatenate([self.totals, other.totals]),
+            np.concatenate([self.volumes, other.volumes]),
+            self.table + other.table,
+        )
+
+    def centre(self) -> np.ndarray:
+        """The centre (by volume) of the points sharing the least total: the estimate of
+        a minimum that is a region."""
+        points = LossTable(self.points, np.empty((len(self.points), 0)), self.volumes)
+        centre: np.ndarray = points.best(self.totals[:, None])[0]
+        return centre
+
+
 def grid_table(
-    task: FitTask, units: Sequence[np.ndarray], progress: Progress, workers: Workers
-) -> tuple[np.ndarray, np.ndarray]:
-    """(points, predicted): every combination of the per-axis unit values, one row each
-    (the last axis varying fastest, as the sweep orders them), and the predicted time of
-    every trial at each (NaN: no avoidance), from a sweep over each run's log."""
+    task: FitTask, units: Sequence[np.ndarray], spacing: float, progress: Progress, workers: Workers
+) -> GridLoss:
+    """Every combination of the per-axis unit values (the last axis varying fastest, as
+    the sweep orders them; ``spacing`` apart), scored over the trials by sweeps of a
+    chunk of the runs' logs at a time, so that what is held at once is one chunk's
+    predictions (CHUNK_BYTES) and the per-trial losses kept. When the grid's are more
+    than TABLE_BYTES / 2, a first sweep sums each point's loss and a second keeps the
+    per-trial losses of the best points only: no array of trials x grid is ever held."""
     params = [
         SweepParam(a.override, [repr(a.value(u)) for u in us.tolist()])
         for a, us in zip(task.axes, units, strict=True)
     ]
     points = np.array(list(itertools.product(*units)), dtype=float)
-    count = len(points)
+    count, trials = len(points), len(task.trials)
     rel = RelationshipChoice(name=task.relationship)
-    runs = task.runs()
-    settings = list(dict.fromkeys(s for s, _ in runs))
+    settings = list(dict.fromkeys(s for s, _ in task.runs()))
     checking = progress("checking the grid", float(count * len(settings)))
     grids = {
         s: _calibrated(
@@ -109,21 +159,99 @@ def grid_table(
         )
         for s in settings
     }
+    rows = max(1, TABLE_BYTES // (2 * 4 * max(trials, 1)))  # float32, half for each grid
+    kept = np.arange(count) if count <= rows else None
+    per_trial = np.empty((count if kept is not None else 0, trials), dtype=np.float32)
+    totals = _scored(task, grids, None, per_trial if kept is not None else None, progress, workers)
+    if kept is None:  # the best points' per-trial losses, from a second sweep of them alone
+        kept = np.sort(np.argsort(totals, kind="stable")[:rows])
+        per_trial = np.empty((rows, trials), dtype=np.float32)
+        _scored(task, grids, kept, per_trial, progress, workers)
+    table = LossTable.of_grid(points[kept], per_trial, spacing)
+    return GridLoss(points, totals, np.full(count, table.volumes[0]), table)
+
+
+def _scored(
+    task: FitTask,
+    grids: dict[Settings, Grid],
+    subset: np.ndarray | None,
+    into: np.ndarray | None,
+    progress: Progress,
+    workers: Workers,
+) -> np.ndarray:
+    """Each combination's (or ``subset``'s) loss summed over the trials, from sweeps of
+    each settings' runs a chunk of logs at a time; with ``into``, each trial's too (a row
+    per combination, a column per trial)."""
+    runs = task.runs()
+    index = task.run_index()
+    order = np.argsort(index, kind="stable")
+    of_run = np.split(order, np.flatnonzero(np.diff(index[order])) + 1)  # each run's trials
+    observed, penalty = task.observed, task.miss_penalty_s
+    count = next(iter(grids.values())).count if subset is None else len(subset)
     frames = sum(len(log.readings) for _, log in runs)
-    sweeping = progress(f"sweeping {count:,} combinations", float(count * frames))
-    by_run = np.full((count, len(runs)), np.nan)
-    first = np.zeros(count, dtype=np.int64)
-    for s in settings:  # the runs of each settings in one sweep: its logs at once
+    what = "sweeping" if subset is None else "keeping the trials' losses of the best"
+    sweeping = progress(f"{what} {count:,} combinations", float(count * frames))
+    totals = np.zeros(count)
+    at_once = max(1, CHUNK_BYTES // (8 * LOSS_ARRAYS * count))
+    for s, grid in grids.items():  # the runs of each settings, a chunk of their logs a sweep
+        grid = grid if subset is None else _rows(grid, subset)
         mine = [j for j, (sj, _) in enumerate(runs) if sj == s]
-        rows = run_sweep(
-            grids[s], [runs[j][1].source for j in mine], DEFAULT_BUDGET_MB, sweeping, workers
-        )
-        for j in mine:
-            for c, row in enumerate(itertools.islice(rows, count)):
-                first[c] = row["first_avoid_frame"] or 0
-            fired = first > 0
-            by_run[fired, j] = runs[j][1].times_of(first[fired])
-    return points, by_run[:, task.run_index()]
+        for chunk in _chunked(mine, [len(of_run[j]) for j in mine], at_once):
+            by_run = _predicted(grid, [runs[j][1] for j in chunk], sweeping, workers)
+            trials = np.concatenate([of_run[j] for j in chunk])
+            column = np.repeat(np.arange(len(chunk)), [len(of_run[j]) for j in chunk])
+            scored = losses(by_run[:, column], observed[trials], penalty)
+            totals += scored.sum(axis=1)
+            if into is not None:
+                into[:, trials] = scored
+    return totals
+
+
+def _rows(grid: Grid, rows: np.ndarray) -> Grid:
+    """The grid's combinations ``rows`` alone, to sweep them again; ``params`` stays the
+    whole grid's, so the sweep's rows are labelled wrong: only their figures are read."""
+    return dataclasses.replace(
+        grid,
+        count=len(rows),
+        columns={name: column[rows] for name, column in grid.columns.items()},
+        group=grid.group[rows],
+        curve=grid.curve[rows],
+    )
+
+
+def _chunked(runs: list[int], sizes: list[int], most: int) -> Iterator[list[int]]:
+    """Consecutive runs whose trials (``sizes``) number at most ``most`` (one run at least)."""
+    chunk: list[int] = []
+    held = 0
+    for run, size in zip(runs, sizes, strict=True):
+        if chunk and held + size > most:
+            yield chunk
+            chunk, held = [], 0
+        chunk.append(run)
+        held += size
+    if chunk:
+        yield chunk
+
+
+def _predicted(
+    grid: Grid, logs: Sequence[TrialLog], progress: Callable[[float], None], workers: Workers
+) -> np.ndarray:
+    """Each combination's predicted time over each log (a column each; NaN: no
+    avoidance): the crossing in its first avoidance's frame, on the log's clock."""
+    count = grid.count
+    rows = run_sweep(
+        grid, [log.source for log in logs], DEFAULT_BUDGET_MB, progress, workers, crossing=True
+    )
+    by_log = np.full((count, len(logs)), np.nan)
+    first = np.zeros(count, dtype=np.int64)
+    fraction = np.zeros(count)
+    for j, log in enumerate(logs):
+        for c, row in enumerate(itertools.islice(rows, count)):
+            first[c] = row["first_avoid_frame"] or 0
+            fraction[c] = row["crossing_fraction"] or 0.0
+        fired = first > 0
+        by_log[fired, j] = log.crossing_times(first[fired], fraction[fired])
+    return by_log
 
 
 def _calibrated(grid: Grid, calibration: tuple[float, float]) -> Grid:
@@ -161,9 +289,7 @@ class Replayer:
                 setup = with_overrides(self.task.setup, [*sets, *fitted])
                 pipe = Pipeline.build(setup, self.rel, None, calibration)
                 built[sets, calibration] = pipe.params
-            _, frames = advance(built[sets, calibration], State(), log.readings)
-            fired = np.flatnonzero(frames.fired)
-            times[j] = log.time_of(int(fired[0]) + frames.first) if len(fired) else np.nan
+            times[j] = first_crossing(built[sets, calibration], log)
         return np.array([times[j] for j in chosen.tolist()])
 
     def loss(self, point: np.ndarray, trials: np.ndarray | None = None) -> float:
@@ -176,6 +302,24 @@ class Replayer:
         return float(losses(predicted, observed, self.task.miss_penalty_s).sum())
 
 
+def first_crossing(params: Params, log: TrialLog) -> float:
+    """When the model's s first passes its threshold over ``log`` (NaN: it never does):
+    in the frame k of the first avoidance, s rose from s_{k-1} <= e_th to s_k > e_th
+    (s_k before any discharge; s_0 = 0, the state before the log; e_th the tolerance
+    in force at k), and the crossing is placed that far along the straight line between
+    the two frames' times (``TrialLog.crossing_times``)."""
+    _, frames = advance(params, State(), log.readings)
+    fired = np.flatnonzero(frames.fired)
+    if not len(fired):
+        return math.nan
+    i = int(fired[0])
+    before = float(frames.s[i - 1]) if i else 0.0
+    at = float(frames.n[i]) + params.decay * before  # frames.s[i] is after a discharge
+    fraction = crossing_fraction(before, at, float(frames.tolerance_eff[i]))
+    frame = np.array([frames.first + i])
+    return float(log.crossing_times(frame, np.array([fraction]))[0])
+
+
 @dataclass(frozen=True)
 class LossTable:
     """Points (unit coordinates, one row each), every trial's loss at each, and the volume
@@ -183,8 +327,11 @@ class LossTable:
     more than the coarse cells they share the cube with."""
 
     points: np.ndarray
-    losses: np.ndarray
+    losses: np.ndarray  # float32: exact enough for sums and 4 bytes a point and trial
     volumes: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "losses", np.asarray(self.losses, dtype=np.float32))
 
     @classmethod
     def of_grid(cls, points: np.ndarray, losses: np.ndarray, spacing: float) -> LossTable:
@@ -200,9 +347,10 @@ class LossTable:
 
     def best(self, totals: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         """For each column of ``totals`` (a loss per row), a point among the rows sharing
-        its least value. The loss is piecewise constant, so that minimum is a region: with
-        ``rng`` (the bootstrap), a point of it drawn by volume, so that a flat minimum shows
-        as wide as it is; without, its centre by volume, the estimate."""
+                its least value. That minimum can be a region (where the robot never avoids, say, or
+        a key the trials do not reach): with
+                ``rng`` (the bootstrap), a point of it drawn by volume, so that a flat minimum shows
+                as wide as it is; without, its centre by volume, the estimate."""
         least = totals.min(axis=0)
         tied = totals <= least + 1e-9 * (1.0 + np.abs(least))
         weight = np.where(tied, self.volumes[:, None], 0.0)

@@ -24,7 +24,7 @@ from avoidctl.errors import InputError, Problem
 from avoidctl.records.csvfile import check_width, opened
 from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.names import RelationshipName
-from avoidctl.step.rate import FPS
+from avoidctl.step.rate import FPS, FRAME_S
 
 LOG, OBSERVED, PARTICIPANT, RELATIONSHIP = "log", "observed_avoid_s", "participant", "relationship"
 COLUMNS = (LOG, OBSERVED, PARTICIPANT, RELATIONSHIP)
@@ -48,13 +48,20 @@ class TrialLog:
         when it has one, else frame x 0.1 s."""
         return self.times_s[frame - 1] if self.times_s is not None else frame / FPS
 
-    def times_of(self, frames: np.ndarray) -> np.ndarray:
-        """``time_of`` for an array of frames."""
+    def crossing_times(self, frames: np.ndarray, fractions: np.ndarray) -> np.ndarray:
+        """When s crossed the threshold, for first-avoidance ``frames`` (from 1) and how far
+        into each frame it did (``crossing_fraction``): that far from the frame before's
+        time to the frame's own, on the log's clock. The frame before the first is one
+        nominal frame (0.1 s) before it, where the model's s starts at 0."""
         if self.times_s is None:
-            out: np.ndarray = frames / FPS
-            return out
-        picked: np.ndarray = np.asarray(self.times_s)[frames - 1]
-        return picked
+            at: np.ndarray = frames / FPS
+            before = (frames - 1) / FPS
+        else:
+            clock = np.asarray(self.times_s)
+            at = clock[frames - 1]
+            before = np.where(frames > 1, clock[np.maximum(frames - 2, 0)], at - FRAME_S)
+        crossed: np.ndarray = before + fractions * (at - before)
+        return crossed
 
     @property
     def end_s(self) -> float:

@@ -10,6 +10,10 @@ phases advance for a chunk of the group's combinations at once, with the same
 floating-point operations, in the same order, as the scalar step. Chunks are sized so
 that the work stays within a memory budget, however many combinations and however long
 the logs.
+
+Asked for it (``crossing``), the sweep also records, for each combination, how far into
+its first avoidance's frame s crossed the threshold (``crossing_fraction``), from s just
+before and at that frame: what a fit needs to place the crossing between frames.
 """
 
 from __future__ import annotations
@@ -38,6 +42,13 @@ CHUNK_BYTES = 8 * 36  # a combination's settings gathered and the temporaries of
 FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 25e-6, 1e-8, 12
 
 Progress = Callable[[int], None]
+
+
+def crossing_fraction(before: Any, at: Any, threshold: Any) -> Any:
+    """How far into the frame where s passes ``threshold`` it does so, in [0, 1): s rises
+    from ``before`` (s of the frame before, at most the threshold) to ``at`` (above it),
+    taken as a straight line; for floats or arrays alike."""
+    return (threshold - before) / (at - before)
 
 
 def avoidance_frames(
@@ -108,12 +119,14 @@ class _Figures:
     """What each combination has done so far over one log."""
 
     count: int
+    crossing: bool = False  # also each one's crossing_fraction at its first avoidance
     s: np.ndarray = field(init=False)
     until: np.ndarray = field(init=False)
     first: np.ndarray = field(init=False)
     avoid_count: np.ndarray = field(init=False)
     intensity_sum: np.ndarray = field(init=False)
     endurance: np.ndarray = field(init=False)
+    fraction: np.ndarray | None = field(init=False)
 
     def __post_init__(self) -> None:
         self.s = np.zeros(self.count)
@@ -122,16 +135,20 @@ class _Figures:
         self.avoid_count = np.zeros(self.count, dtype=np.int64)
         self.intensity_sum = np.zeros(self.count)
         self.endurance = np.zeros(self.count, dtype=np.int64)
+        self.fraction = np.zeros(self.count) if self.crossing else None
 
     def stats(self, i: int, frames: int) -> dict[str, Any]:
         """The replay figures (Summary.stats, without times) of combination ``i``."""
         count = int(self.avoid_count[i])
-        return {
+        stats = {
             "first_avoid_frame": int(self.first[i]) if self.first[i] else None,
             "avoid_count": count,
             "mean_intensity": float(self.intensity_sum[i]) / count if count else None,
             "endurance_share": int(self.endurance[i]) / max(frames, 1),
         }
+        if self.fraction is not None:
+            stats["crossing_fraction"] = float(self.fraction[i]) if self.first[i] else None
+        return stats
 
 
 def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator[slice]:
@@ -155,11 +172,11 @@ def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator
 
 
 def _simulate(
-    grid: Grid, log: Blocks, budget: float, progress: Progress | None
+    grid: Grid, log: Blocks, budget: float, progress: Progress | None, crossing: bool = False
 ) -> tuple[_Figures, int]:
     """Every combination over one log, its chunks' work within ``budget`` bytes;
     (figures, frames)."""
-    figures = _Figures(grid.count)
+    figures = _Figures(grid.count, crossing)
     cols = grid.columns
     order = np.lexsort((grid.curve, grid.group))
     members = np.split(order, np.flatnonzero(np.diff(grid.group[order])) + 1)
@@ -222,15 +239,21 @@ def _step(
     s, until = figures.s[idx], figures.until[idx]
     first, avoid_count = figures.first[idx], figures.avoid_count[idx]
     intensity_sum, endurance = figures.intensity_sum[idx], figures.endurance[idx]
+    fraction = None if figures.fraction is None else figures.fraction[idx]
     for t, row in enumerate(lookup.rows.tolist(), start=done + 1):
         n = n_of[row] if n_of is not None else table[row][local]
         if speeds is not None:  # as the model: n * (1 + k * v / v_ref)
             n = n * (1.0 + gain * speeds[t - done - 1] / ref)
+        if fraction is not None:
+            before = s
         s = n + decay * s
         free = until <= t
         fire = free & (s > tolerance)
         if np.count_nonzero(fire):  # as fire.any(), without its Python-level wrapper
             at = np.flatnonzero(fire)
+            if fraction is not None:  # before a discharge changes s
+                new = at[first[at] == 0]
+                fraction[new] = crossing_fraction(before[new], s[new], tolerance[new])
             intensity = np.minimum(s[at] / max_dislike[at], 1.0)
             until[at] = t + avoidance_frames(
                 speed_min[at], speed_max[at], speed_gain[at], speed_cap[at], total_s[at], intensity
@@ -248,6 +271,8 @@ def _step(
     figures.s[idx], figures.until[idx] = s, until
     figures.first[idx], figures.avoid_count[idx] = first, avoid_count
     figures.intensity_sum[idx], figures.endurance[idx] = intensity_sum, endurance
+    if fraction is not None:
+        figures.fraction[idx] = fraction  # type: ignore[index]
 
 
 class Blocks(Protocol):
@@ -277,12 +302,14 @@ class _Shared:
     grid: Grid
     logs: Sequence[Blocks]
     budget: float
+    crossing: bool = False
 
 
 def _sweep_part(shared: _Shared, item: tuple[int, slice], report: Progress) -> tuple[_Figures, int]:
     """The combinations of one slice of the grid over one log (a worker's task)."""
     log, part = item
-    return _simulate(shared.grid.part(part), shared.logs[log], shared.budget, report)
+    grid, budget = shared.grid.part(part), shared.budget
+    return _simulate(grid, shared.logs[log], budget, report, shared.crossing)
 
 
 def run_sweep(
@@ -291,9 +318,11 @@ def run_sweep(
     budget_mb: float = DEFAULT_BUDGET_MB,
     progress: Progress | None = None,
     workers: Workers | None = None,
+    crossing: bool = False,
 ) -> Iterator[dict[str, Any]]:
     """One row per combination and log, log by log: the parameter values, then the
-    figures. ``progress(n)`` is told of every n frames stepped for a combination. With
+    figures (with ``crossing``, also its first avoidance's ``crossing_fraction``).
+    ``progress(n)`` is told of every n frames stepped for a combination. With
     ``workers``, each log's combinations are cut into as many slices as make one for
     each worker, and the slices x logs are stepped at once; the budget is shared among
     the workers (``held_bytes``, then the chunks' work divided among them)."""
@@ -309,7 +338,7 @@ def run_sweep(
     frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
     seconds = frames * (len(parts) * FRAME_S + grid.count * COMBINATION_FRAME_S)
     results = workers.map(
-        _sweep_part, _Shared(grid, shipped, max(work, 0.0)), items, progress, seconds
+        _sweep_part, _Shared(grid, shipped, max(work, 0.0), crossing), items, progress, seconds
     )
     keys = [p.key for p in grid.params]
     for log in logs:
