@@ -29,12 +29,19 @@ import numpy as np
 from avoidctl.analysis.fit.space import Axis, overrides
 from avoidctl.analysis.fit.trials import Trial, TrialLog
 from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid
-from avoidctl.analysis.sweep.simulate import DEFAULT_BUDGET_MB, crossing_fraction, run_sweep
+from avoidctl.analysis.sweep.grid import _group_key as sensing_key
+from avoidctl.analysis.sweep.simulate import (
+    DEFAULT_BUDGET_MB,
+    crossing_fraction,
+    first_avoidances,
+)
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError
 from avoidctl.step.model import Params, State, advance
 from avoidctl.step.names import RelationshipChoice, RelationshipName
+from avoidctl.step.readings import dislike
+from avoidctl.step.recurrence import decayed_sum
 
 Progress = Callable[[str, float | None], Callable[[float], None]]
 """``progress(description, total)`` starts a stage and returns what to tell of work done."""
@@ -97,8 +104,8 @@ def rmse_s(predicted: np.ndarray, observed: np.ndarray) -> float | None:
     return float(np.sqrt(np.mean((predicted[both] - observed[both]) ** 2)))
 
 
-TABLE_BYTES = 128 * 2**20  # the per-trial losses kept of the fit's two grids, in all
-CHUNK_BYTES = 48 * 2**20  # a chunk of trials' predictions and loss temporaries at a grid's points
+TABLE_BYTES = 32 * 2**20  # the per-trial losses kept of the fit's two grids, in all
+CHUNK_BYTES = 8 * 2**20  # a chunk of trials' predictions and loss temporaries at a grid's points
 LOSS_ARRAYS = 6  # arrays of a point x trial each that scoring a chunk holds at once
 
 
@@ -208,8 +215,8 @@ def _scored(
 
 
 def _rows(grid: Grid, rows: np.ndarray) -> Grid:
-    """The grid's combinations ``rows`` alone, to sweep them again; ``params`` stays the
-    whole grid's, so the sweep's rows are labelled wrong: only their figures are read."""
+    """The grid's combinations ``rows`` alone, to sweep them again (their figures only:
+    ``params`` stays the whole grid's, which would label rows of them wrong)."""
     return dataclasses.replace(
         grid,
         count=len(rows),
@@ -238,17 +245,10 @@ def _predicted(
 ) -> np.ndarray:
     """Each combination's predicted time over each log (a column each; NaN: no
     avoidance): the crossing in its first avoidance's frame, on the log's clock."""
-    count = grid.count
-    rows = run_sweep(
-        grid, [log.source for log in logs], DEFAULT_BUDGET_MB, progress, workers, crossing=True
-    )
-    by_log = np.full((count, len(logs)), np.nan)
-    first = np.zeros(count, dtype=np.int64)
-    fraction = np.zeros(count)
-    for j, log in enumerate(logs):
-        for c, row in enumerate(itertools.islice(rows, count)):
-            first[c] = row["first_avoid_frame"] or 0
-            fraction[c] = row["crossing_fraction"] or 0.0
+    sources = [log.source for log in logs]
+    swept = first_avoidances(grid, sources, DEFAULT_BUDGET_MB, progress, workers)
+    by_log = np.full((grid.count, len(logs)), np.nan)
+    for j, (log, (first, fraction)) in enumerate(zip(logs, swept, strict=True)):
         fired = first > 0
         by_log[fired, j] = log.crossing_times(first[fired], fraction[fired])
     return by_log
@@ -267,14 +267,17 @@ def _calibrated(grid: Grid, calibration: tuple[float, float]) -> Grid:
 
 class Replayer:
     """The trials replayed at one point: the profile built with each run's settings and
-    the point's overrides, the model's step run over each log's readings (the step replay
-    runs first: the first avoidance is the first frame it fires)."""
+    the point's overrides, and the model over each log's readings. What the model senses
+    (the distances and approach speeds, from the calibration, clamp, missing-reading and
+    median settings) is stepped once per run and such settings, by the model's own step;
+    n and s, and so the first crossing, at every point (``first_crossing``)."""
 
     def __init__(self, task: FitTask) -> None:
         self.task = task
         self.runs = task.runs()
         self.index = task.run_index()
         self.rel = RelationshipChoice(name=task.relationship)
+        self.sensed: dict[tuple[int, tuple[float | int, ...]], Sensed] = {}
 
     def predicted(self, point: np.ndarray, trials: np.ndarray | None = None) -> np.ndarray:
         """Each trial's (or those ``trials`` index) predicted time; an InputError when the
@@ -289,7 +292,12 @@ class Replayer:
                 setup = with_overrides(self.task.setup, [*sets, *fitted])
                 pipe = Pipeline.build(setup, self.rel, None, calibration)
                 built[sets, calibration] = pipe.params
-            times[j] = first_crossing(built[sets, calibration], log)
+            p = built[sets, calibration]
+            key = (j, sensing_key(p))
+            if key not in self.sensed:
+                _, frames = advance(p, State(), log.readings)
+                self.sensed[key] = Sensed(frames.distance_cm, frames.approach_cm_s)
+            times[j] = first_crossing(p, log, self.sensed[key])
         return np.array([times[j] for j in chosen.tolist()])
 
     def loss(self, point: np.ndarray, trials: np.ndarray | None = None) -> float:
@@ -302,22 +310,31 @@ class Replayer:
         return float(losses(predicted, observed, self.task.miss_penalty_s).sum())
 
 
-def first_crossing(params: Params, log: TrialLog) -> float:
-    """When the model's s first passes its threshold over ``log`` (NaN: it never does):
-    in the frame k of the first avoidance, s rose from s_{k-1} <= e_th to s_k > e_th
-    (s_k before any discharge; s_0 = 0, the state before the log; e_th the tolerance
-    in force at k), and the crossing is placed that far along the straight line between
-    the two frames' times (``TrialLog.crossing_times``)."""
-    _, frames = advance(params, State(), log.readings)
-    fired = np.flatnonzero(frames.fired)
-    if not len(fired):
+@dataclass(frozen=True)
+class Sensed:
+    """A log as the model sensed it: each frame's distance and approach speed (cm/s)."""
+
+    distance_cm: np.ndarray
+    approach_cm_s: np.ndarray
+
+
+def first_crossing(p: Params, log: TrialLog, sensed: Sensed) -> float:
+    """When the model's s first passes its threshold over ``log`` (NaN: it never does),
+    computed as the step computes it up to its first avoidance (n from the distances
+    and approach speeds, s = n + c s from s_0 = 0; no long-term strain or expression,
+    which a fit refuses): at that frame k, s rose from s_{k-1} <= e_th to s_k > e_th,
+    and the crossing is placed that far along the straight line between the two frames'
+    times (``TrialLog.crossing_times``)."""
+    n = dislike(p, sensed.distance_cm)
+    if p.approach_gain:
+        n = n * (1.0 + p.approach_gain * sensed.approach_cm_s / p.approach_ref_cm_s)
+    s = decayed_sum(n, p.decay, 0.0)
+    over = np.flatnonzero(s > p.tolerance)
+    if not len(over):
         return math.nan
-    i = int(fired[0])
-    before = float(frames.s[i - 1]) if i else 0.0
-    at = float(frames.n[i]) + params.decay * before  # frames.s[i] is after a discharge
-    fraction = crossing_fraction(before, at, float(frames.tolerance_eff[i]))
-    frame = np.array([frames.first + i])
-    return float(log.crossing_times(frame, np.array([fraction]))[0])
+    i = int(over[0])
+    fraction = crossing_fraction(float(s[i - 1]) if i else 0.0, float(s[i]), p.tolerance)
+    return float(log.crossing_times(np.array([i + 1]), np.array([fraction]))[0])
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ floating-point operations, in the same order, as the scalar step. Chunks are siz
 that the work stays within a memory budget, however many combinations and however long
 the logs.
 
-Asked for it (``crossing``), the sweep also records, for each combination, how far into
-its first avoidance's frame s crossed the threshold (``crossing_fraction``), from s just
+For a fit, ``first_avoidances`` also records, for each combination, how far into its
+first avoidance's frame s crossed the threshold (``crossing_fraction``), from s just
 before and at that frame: what a fit needs to place the crossing between frames.
 """
 
@@ -140,15 +140,12 @@ class _Figures:
     def stats(self, i: int, frames: int) -> dict[str, Any]:
         """The replay figures (Summary.stats, without times) of combination ``i``."""
         count = int(self.avoid_count[i])
-        stats = {
+        return {
             "first_avoid_frame": int(self.first[i]) if self.first[i] else None,
             "avoid_count": count,
             "mean_intensity": float(self.intensity_sum[i]) / count if count else None,
             "endurance_share": int(self.endurance[i]) / max(frames, 1),
         }
-        if self.fraction is not None:
-            stats["crossing_fraction"] = float(self.fraction[i]) if self.first[i] else None
-        return stats
 
 
 def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator[slice]:
@@ -318,14 +315,49 @@ def run_sweep(
     budget_mb: float = DEFAULT_BUDGET_MB,
     progress: Progress | None = None,
     workers: Workers | None = None,
-    crossing: bool = False,
 ) -> Iterator[dict[str, Any]]:
     """One row per combination and log, log by log: the parameter values, then the
-    figures (with ``crossing``, also its first avoidance's ``crossing_fraction``).
-    ``progress(n)`` is told of every n frames stepped for a combination. With
+    figures. ``progress(n)`` is told of every n frames stepped for a combination. With
     ``workers``, each log's combinations are cut into as many slices as make one for
     each worker, and the slices x logs are stepped at once; the budget is shared among
     the workers (``held_bytes``, then the chunks' work divided among them)."""
+    keys = [p.key for p in grid.params]
+    for log, parts in zip(logs, _stepped(grid, logs, budget_mb, progress, workers), strict=True):
+        combos = combinations(grid.params)
+        for figures, stepped in parts:
+            for i, combo in enumerate(itertools.islice(combos, figures.count)):
+                yield {
+                    **dict(zip(keys, combo, strict=True)),
+                    "log": str(log.path),
+                    **figures.stats(i, stepped),
+                }
+
+
+def first_avoidances(
+    grid: Grid,
+    logs: Sequence[DistanceLog],
+    budget_mb: float = DEFAULT_BUDGET_MB,
+    progress: Progress | None = None,
+    workers: Workers | None = None,
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """For each log, as ``run_sweep`` steps it: each combination's first avoidance frame
+    (0: none) and its ``crossing_fraction`` there; arrays, not rows (a fit reads
+    thousands of logs, and building a row per combination took it most of its time)."""
+    for parts in _stepped(grid, logs, budget_mb, progress, workers, crossing=True):
+        figures = [f for f, _ in parts]
+        fractions = [f.fraction for f in figures if f.fraction is not None]
+        yield np.concatenate([f.first for f in figures]), np.concatenate(fractions)
+
+
+def _stepped(
+    grid: Grid,
+    logs: Sequence[DistanceLog],
+    budget_mb: float,
+    progress: Progress | None,
+    workers: Workers | None,
+    crossing: bool = False,
+) -> Iterator[list[tuple[_Figures, int]]]:
+    """Each log's figures: its slices' (figures, frames stepped), in order."""
     each = grid.bytes_per_combination
     workers = budgeted(workers or Workers(), grid.count, budget_mb, each)
     work = (budget_mb * 2**20 - held_bytes(grid.count, each, workers.count)) / workers.count
@@ -340,17 +372,8 @@ def run_sweep(
     results = workers.map(
         _sweep_part, _Shared(grid, shipped, max(work, 0.0), crossing), items, progress, seconds
     )
-    keys = [p.key for p in grid.params]
-    for log in logs:
-        combos = combinations(grid.params)
-        for _ in parts:
-            figures, stepped = next(results)
-            for i, combo in enumerate(itertools.islice(combos, figures.count)):
-                yield {
-                    **dict(zip(keys, combo, strict=True)),
-                    "log": str(log.path),
-                    **figures.stats(i, stepped),
-                }
+    for _ in logs:
+        yield [next(results) for _ in parts]
 
 
 def _slices(count: int, pieces: int) -> list[slice]:
