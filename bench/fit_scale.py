@@ -7,7 +7,7 @@ resident memory (getrusage) is the fit's alone, with --workers 1 (a pool's worke
 be processes of their own); the machine's load is printed beside each row, as a busy
 machine slows every figure.
 
-    python bench/fit_scale.py [--trials 1000,5000,20000] [--json]
+    python bench/fit_scale.py [--trials 1000,5000,20000] [--grid 4096] [--json]
 """
 
 from __future__ import annotations
@@ -46,15 +46,17 @@ def write_trials(folder: Path, count: int, seed: int = 1) -> None:
         name = f"{i:05d}.csv"
         (folder / name).write_text("distance_cm\n" + "\n".join(map(repr, distances)) + "\n")
         t = first_avoidance_s(distances, TRUE)
-        observed = "" if t is None else f"{max(t + rng.gauss(0, NOISE_S), 0.0):.3f}"
+        end = len(distances) / 10
+        observed = "" if t is None else f"{min(max(t + rng.gauss(0, NOISE_S), 0.0), end):.3f}"
         rows.append(f"{name},{observed}")
     (folder / "trials.csv").write_text("log,observed_avoid_s\n" + "\n".join(rows) + "\n")
 
 
-def measured(folder: Path) -> dict[str, Any]:
+def measured(folder: Path, grid: int) -> dict[str, Any]:
     """Wall time, peak RSS and the result of one fit of ``folder``'s trials."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "AVOIDCTL_CONFIG_DIR": str(folder)}
     fit = ["fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--workers", "1"]
+    fit += ["--grid", str(grid)]
     load = os.getloadavg()[0]
     start = time.perf_counter()
     done = subprocess.run(
@@ -80,6 +82,7 @@ def measured(folder: Path) -> dict[str, Any]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", default="1000,5000,20000")
+    parser.add_argument("--grid", type=int, default=4096, help="the fit's --grid")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     counts = [int(c) for c in args.trials.split(",")]
@@ -87,11 +90,11 @@ def main() -> None:
     for count in counts:
         with tempfile.TemporaryDirectory() as tmp:
             write_trials(Path(tmp), count)
-            results[count] = measured(Path(tmp))
+            results[count] = measured(Path(tmp), args.grid)
         if not args.json:
             r = results[count]
             if count == counts[0]:
-                print(f"machine: {machine()}; the truth: {', '.join(TRUE)}")
+                print(f"machine: {machine()}; the truth: {', '.join(TRUE)}; --grid {args.grid}")
                 print(f"{'trials':>7}  {'time':>8}  {'peak RSS':>9}  {'load (1 min)':>14}  exit")
             print(
                 f"{count:>7,}  {r['seconds']:>6.1f} s  {r['peak_mb']:>6,} MB  "

@@ -7,38 +7,25 @@ grid over thousands of trials is scored without an array of trials x points."""
 from __future__ import annotations
 
 import json
+import math
 import random
 import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
-from test_fit import approach, overrides_of
+from test_fit import approach, first_avoidance_s, overrides_of
 
 from conftest import pipeline, run_cli
 
 REACTION_NOISE_S = 0.08
 
 
-def crossing_s(distances: list[float], overrides: list[str]) -> float | None:
-    """The paper's model by hand: s of each frame (frame k at k x 0.1 s), and the time at
-    which s passes e_th on the straight line from the frame before (s_0 = 0 at 0 s) to
-    the first frame whose s is above it; None when s never passes it."""
-    p = pipeline("friend", "medium", overrides).params
-    s, before = 0.0, 0.0
-    for k, d in enumerate(distances, start=1):
-        n = p.a * np.exp(p.b * d) if d < p.personal_space_cm else 0.0
-        before, s = s, n + p.decay * s
-        if s > p.tolerance:
-            return (k - 1 + (p.tolerance - before) / (s - before)) / 10
-    return None
-
-
 def loss_by_hand(trials: list[tuple[list[float], float | None]], overrides: list[str]) -> float:
     """The mean over trials of the squared error, 3 s (the default penalty) for a miss."""
     total = 0.0
     for distances, observed in trials:
-        predicted = crossing_s(distances, overrides)
+        predicted = first_avoidance_s(distances, overrides)
         if (predicted is None) != (observed is None):
             total += 3.0**2
         elif predicted is not None and observed is not None:
@@ -58,7 +45,7 @@ def people(
         (folder / f"t{i:03d}.csv").write_text(
             "distance_cm\n" + "\n".join(map(repr, distances)) + "\n"
         )
-        t = crossing_s(distances, overrides_of(truth))
+        t = first_avoidance_s(distances, overrides_of(truth))
         observed = None if t is None else round(max(t + rng.gauss(0, REACTION_NOISE_S), 0), 4)
         trials.append((distances, observed))
         rows.append(f"t{i:03d}.csv,{'' if observed is None else observed}")
@@ -84,7 +71,7 @@ def test_the_crossing_is_interpolated_inside_its_frame_on_the_logs_own_clock(
     (tmp_path / "held.csv").write_text("time_s,distance_cm\n" + "".join(f"{t},30\n" for t in times))
     (tmp_path / "trials.csv").write_text("log,observed_avoid_s\nheld.csv,1.3\n")
     p = pipeline("friend", "medium").params
-    n = p.a * np.exp(p.b * 30.0)
+    n = p.a * math.exp(p.b * 30.0)
     s = [0.0]
     for _ in times:
         s.append(n + p.decay * s[-1])
@@ -116,7 +103,7 @@ def test_the_answer_is_no_worse_than_the_truth_and_check_says_where_it_stands(
 ) -> None:
     """Trials of known tolerance and decay with reaction noise: unaided, the fit's loss
     at its answer is no larger than at the true constants (scored by --check, and by
-    hand); shown the truth it can only do better; the text says both losses."""
+    hand); shown the truth it can only do better."""
     truth = {"tolerance": 1.1, "decay": 0.75}
     trials = people(tmp_path, 40, truth, seed=21)
     check = ",".join(f"{k}={v}" for k, v in truth.items())
@@ -134,11 +121,6 @@ def test_the_answer_is_no_worse_than_the_truth_and_check_says_where_it_stands(
     assert at_truth["fit_loss"] == out["loss"] <= found["loss"], "a check only helps"
     values = {k: found["params"][k]["value"] for k in truth}
     assert found["loss"] == pytest.approx(loss_by_hand(trials, overrides_of(values)))
-    text = run_cli(*fit, "--bootstrap", "20", "--check", check, cwd=tmp_path)
-    assert text.returncode == 0, text.stderr
-    assert f"loss {out['loss']:.6g} s² a trial" in text.stdout
-    said = f"--check tolerance=1.1,decay=0.75: loss {at_truth['loss']:.6g} (the fit's "
-    assert said + f"{out['loss']:.6g})" in text.stdout
 
 
 def test_the_answer_is_never_worse_than_any_point_of_its_grid(tmp_path: Path) -> None:
@@ -165,20 +147,26 @@ def test_a_check_better_than_the_grid_starts_a_search_and_a_bad_one_is_named(
     A check that is not a point of --params is one line and exit 2."""
     people(tmp_path, 12, {"tolerance": 1.1}, seed=8)
     fit = ("fit", "trials.csv", "-r", "friend", "--params", "tolerance", "--grid", "27")
-    fit += ("--bounds", "tolerance=0.3:3", "--bootstrap", "20")
+    fit += ("--bounds", "tolerance=0.3:2.5", "--bootstrap", "20")
     result = run_cli(*fit, "--check", "tolerance=1.1", "--check", "tolerance=2.5", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     near, far = (line for line in result.stdout.splitlines() if "--check" in line)
     assert "better than the grid's best cell: a local search started from it" in near
-    assert near.startswith("  --check tolerance=1.1: loss ") and "searched" not in far
+    assert "searched" not in far
     as_json = run_cli(*fit, "--check", "tolerance=1.1", "--check", "tolerance=2.5", "--json",
                       cwd=tmp_path)  # fmt: skip
-    checks = json.loads(as_json.stdout)["checks"]
+    out = json.loads(as_json.stdout)
+    checks = out["checks"]
     assert [c["searched_from"] for c in checks] == [True, False]
-    assert checks[1]["loss"] > checks[0]["fit_loss"]
+    assert checks[0]["fit_loss"] == out["loss"] < checks[1]["loss"]
+    assert f"  loss {out['loss']:.6g} s² a trial (squared error" in result.stdout
+    for check, line in zip(checks, (near, far), strict=True):
+        value = check["params"]["tolerance"]
+        said = f"--check tolerance={value:.6g}: loss {check['loss']:.6g} (the fit's "
+        assert line.startswith("  " + said + f"{out['loss']:.6g})"), line
     for bad, said in [
         ("decay=0.7", "--check decay=0.7: decay is not among --params (tolerance)"),
-        ("tolerance=9", "--check tolerance=9: tolerance 9 is outside its bounds 0.3 to 3"),
+        ("tolerance=9", "--check tolerance=9: tolerance 9 is outside its bounds 0.3 to 2.5"),
         ("tolerance=x", "--check tolerance=x: expected KEY=V,KEY=V with numbers"),
     ]:
         refused = run_cli(*fit, "--check", bad, cwd=tmp_path)
@@ -186,10 +174,10 @@ def test_a_check_better_than_the_grid_starts_a_search_and_a_bad_one_is_named(
         assert "Traceback" not in refused.stderr
 
 
-def test_a_grid_over_thousands_of_trials_holds_no_array_of_trials_by_points(
+def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
     tmp_path: Path,
 ) -> None:
-    """2,500 trials of about a second each, a grid of 48 x 48 points: scoring it holds
+    """500 trials of about a second each, a grid of 100 x 100 points: scoring it holds
     less than one float64 array of trials x points would (the per-trial losses of its
     best points only, and one chunk of trials' predictions at a time), and its sums are
     those of the trials scored one by one at the grid's best point."""
@@ -201,7 +189,7 @@ def test_a_grid_over_thousands_of_trials_holds_no_array_of_trials_by_points(
     from avoidctl.step.names import RelationshipName
 
     rng = random.Random(3)
-    count, side = 2500, 48
+    count, side = 500, 100
     rows = []
     for i in range(count):
         near = rng.uniform(5, 30)

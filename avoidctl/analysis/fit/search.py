@@ -168,7 +168,9 @@ def fit_group(
     observed, penalty = task.observed, task.miss_penalty_s
     replayer = Replayer(task)
     best_cell = coarse.totals[coarse.lowest]
-    checked = [Check(u, loss, loss < best_cell) for u in checks for loss in [replayer.loss(u)]]
+    checked = [
+        Check(u, loss, bool(loss < best_cell)) for u in checks for loss in [replayer.loss(u)]
+    ]
     starts = [coarse.points[i] for i in distinct_best(coarse.points, coarse.totals, step)]
     starts += [c.point for c in checked if c.start]
     budget, scouting = EVALUATIONS_PER_KEY * keys, SCOUTING_PER_KEY * keys
