@@ -11,17 +11,20 @@ import json
 import math
 import random
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from avoidctl.analysis.fit.space import Axis
 from avoidctl.analysis.fit.trials import read_trials
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.errors import InputError
 from conftest import DEFAULT_PROFILE, pipeline, run_cli
 
 NOISE_S = 0.15
+REACTION_S = 0.25
 TRUE = {"tolerance": 1.1, "decay": 0.75}
 
 
@@ -46,18 +49,34 @@ def first_avoidance_s(distances: list[float], overrides: list[str]) -> float | N
     return (frames.first + int(fired[0])) / 10 if len(fired) else None
 
 
+def held(rng: random.Random) -> list[float]:
+    """A hand coming in to about 30 cm and staying there 4 s, every time alike (as --sim's
+    scene does): the crossing time is all that a trial says of tolerance and decay."""
+    way = [round(120 - 9.0 * i + rng.gauss(0, 0.5), 1) for i in range(10)]
+    return [400.0] * 3 + way + [round(30 + rng.gauss(0, 0.5), 1) for _ in range(40)] + [400.0] * 3
+
+
 def make_trials(
-    folder: Path, count: int, overrides: list[str], seed: int, participant: str = ""
+    folder: Path,
+    count: int,
+    overrides: list[str],
+    seed: int,
+    participant: str = "",
+    reaction_s: float = 0.0,
+    scene: Callable[[random.Random], list[float]] = approach,
 ) -> list[tuple[str, list[float], float | None, str]]:
-    """(log name, distances, observed time or None, participant), each log written."""
+    """(log name, distances, observed time or None, participant), each log written: the
+    observed time is the mark of a person reacting ``reaction_s`` late, give or take
+    NOISE_S."""
     rng = random.Random(seed)
     out = []
     for i in range(count):
-        distances = approach(rng)
+        distances = scene(rng)
         name = f"{participant or 'trial'}-{seed}-{i:03d}.csv"
         (folder / name).write_text("distance_cm\n" + "\n".join(map(repr, distances)) + "\n")
         t = first_avoidance_s(distances, overrides)
-        observed = None if t is None else round(max(t + rng.gauss(0, NOISE_S), 0.0), 3)
+        late = reaction_s + rng.gauss(0, NOISE_S)
+        observed = None if t is None else round(max(t + late, 0.0), 3)
         out.append((name, distances, observed, participant))
     return out
 
@@ -74,9 +93,12 @@ def overrides_of(values: dict[str, float]) -> list[str]:
 def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
     tmp_path: Path,
 ) -> None:
+    """Marks a reaction time late, with noise: told the reaction (--reaction), the fit finds
+    both constants within their intervals (the two correlate, but 40 varied approaches pin
+    them both), and predicts held-out marks."""
     truth = overrides_of(TRUE)
-    fitted_on = make_trials(tmp_path, 40, truth, seed=11)
-    held_out = make_trials(tmp_path, 15, truth, seed=2)
+    fitted_on = make_trials(tmp_path, 40, truth, seed=11, reaction_s=REACTION_S)
+    held_out = make_trials(tmp_path, 15, truth, seed=2, reaction_s=REACTION_S)
     assert 5 <= sum(obs is None for *_, obs, _ in fitted_on) <= 30, "both kinds of trial"
     write_table(tmp_path / "trials.csv", fitted_on)
     mine = tmp_path / "personalities" / "mine.yaml"
@@ -86,16 +108,23 @@ def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
     plot = ("--plot", "fit.png") if importlib.util.find_spec("matplotlib") else ()
     result = run_cli(
         "fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--grid", "400",
-        "--bootstrap", "100", "--write", "mine", *plot, "--json", cwd=tmp_path,
+        "--bootstrap", "100", "--reaction", repr(REACTION_S), "--write", "mine", *plot,
+        "--json", cwd=tmp_path,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
     assert list(out) == [
-        "relationship", "params", "interval", "rmse_s", "trials", "misses", "per_participant",
+        "relationship", "params", "interval", "correlation", "correlations", "reaction_s",
+        "rmse_s", "trials", "participants", "misses", "per_participant",
     ]  # fmt: skip
-    assert out["interval"].startswith("bootstrap over trials")
+    assert out["interval"].startswith("bootstrap over trials, ") and out["interval"].endswith(
+        "(no participant ids)"
+    )
     assert {k: out["params"][k]["determined"] for k in TRUE} == dict.fromkeys(TRUE, True)
     assert (out["relationship"], out["trials"], out["per_participant"]) == ("friend", 40, [])
+    assert (out["participants"], out["reaction_s"]) == (None, REACTION_S)
+    [pair] = out["correlations"]
+    assert pair["keys"] == ["tolerance", "decay"] and isinstance(pair["r"], float)
     for key, true in TRUE.items():
         value, (lo, hi) = out["params"][key]["value"], out["params"][key]["ci"]
         assert lo <= true <= hi, (key, true, lo, hi)
@@ -108,7 +137,7 @@ def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
         if (predicted is None) != (observed is None):
             missed += 1
         elif predicted is not None and observed is not None:
-            errors.append(predicted - observed)
+            errors.append(predicted + REACTION_S - observed)
     assert missed <= 1 and len(errors) >= 5
     assert math.sqrt(sum(e * e for e in errors) / len(errors)) < 2 * NOISE_S
     # --write: the values in the user's profile, every comment kept, the data named
@@ -116,7 +145,7 @@ def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
     comments = [line.strip() for line in before.splitlines() if line.strip().startswith("#")]
     assert all(c in after for c in comments), "every comment kept"
     note = f"# fitted by avoidctl fit on {datetime.date.today().isoformat()}: tolerance, decay"
-    assert note + " from trials.csv (40 trials)" in after
+    assert note + " from trials.csv (40 trials, marks less a reaction of 0.25 s)" in after
     friend = load(str(mine)).loaded.profile.relationships.friend
     assert (friend.tolerance, friend.decay) == pytest.approx(tuple(fitted.values()))
     assert not plot or (tmp_path / "fit.png").stat().st_size > 10_000
@@ -323,8 +352,7 @@ def test_an_interval_holds_its_estimate_and_says_when_the_data_do_not_determine_
     """The bootstrap's picks all on one side of the estimate (a refined point between the
     grid's cells): the interval is widened to hold it. An interval at a bound of the
     search, or over most of it, is "not determined"; with too few trials, no interval."""
-    from avoidctl.analysis.fit.search import estimate
-    from avoidctl.analysis.fit.space import Axis
+    from avoidctl.analysis.fit.certainty import estimate
 
     axis = Axis("tolerance", "friend.tolerance", 0.75, 0.5, 1.5)  # linear: 1 unit = 1.0
     one_side = estimate(axis, 0.6, np.array([0.40, 0.45, 0.5, 0.5]), trials=10)
@@ -338,7 +366,8 @@ def test_an_interval_holds_its_estimate_and_says_when_the_data_do_not_determine_
     few = estimate(axis, 0.5, np.array([0.5, 0.5]), trials=4)
     assert few.ci is None and few.undetermined == "too few trials (4) for an interval"
     assert few.as_json() == {
-        "value": 1.0, "ci": None, "determined": False, "why": "too few trials (4) for an interval",
+        "value": 1.0, "ci": None, "trials": 4, "participants": None, "determined": False,
+        "why": "too few trials (4) for an interval",
     }  # fmt: skip
 
 
@@ -362,3 +391,136 @@ def test_write_refuses_a_value_the_data_do_not_determine(tmp_path: Path) -> None
     assert forced.returncode == 0, forced.stderr
     assert json.loads(forced.stdout)["params"]["tolerance"]["determined"] is False
     assert mine.read_text() != before
+
+
+def test_the_group_is_resampled_by_participant_when_the_trials_name_enough_of_them() -> None:
+    """Every trial named, four participants or more: each sample draws participants, each
+    with all their trials. Otherwise over trials, the method saying why."""
+    from avoidctl.analysis.fit.certainty import group_sampling
+
+    names = ["P1"] * 6 + ["P2", "P3", "P4", "P5"]
+    sampling = group_sampling(names, 200, np.random.default_rng(0))
+    assert sampling.method.startswith("bootstrap over participants (each with all their trials)")
+    assert (sampling.trials, sampling.participants) == (10, 5)
+    weights = sampling.weights
+    assert (weights[:, :6] == weights[:, :1]).all(), "P1's trials are drawn together"
+    assert ((weights[:, :6].mean(axis=1) + weights[:, 6:].sum(axis=1)) == 5).all()
+    assert (weights[:, 0] == 0).any() and (weights[:, 0] >= 2).any()
+    for given, why, participants in (
+        (["P1", "P2", "P3"] * 3, "(3 participant(s), too few to resample: at least 4)", 3),
+        (["P1", "", "P2", "P3", "P4"], "(not every trial names its participant)", 4),
+        ([""] * 8, "(no participant ids)", None),
+    ):
+        over_trials = group_sampling(given, 200, np.random.default_rng(0))
+        assert over_trials.method.startswith("bootstrap over trials, ")
+        assert over_trials.method.endswith(why) and over_trials.participants == participants
+        assert (over_trials.weights.sum(axis=1) == len(given)).all()
+        assert len({tuple(row) for row in over_trials.weights[:, : len(given)]}) > 20
+
+
+def test_keys_that_trade_off_are_said_and_not_determined_unless_pinned() -> None:
+    """Picks along a valley (r near 1): a warning, and both keys not determined jointly;
+    the same trade-off within narrow intervals is determined all the same; independent
+    picks are neither."""
+    from avoidctl.analysis.fit.certainty import Sampling, certainty
+
+    axes = [
+        Axis("tolerance", "friend.tolerance", 0.75, 0.5, 1.5),
+        Axis("decay", "friend.decay", 0.7, 0.5, 0.9),
+    ]
+    rng = np.random.default_rng(1)
+    along = rng.uniform(0.35, 0.65, 300)
+    valley = np.column_stack([along, along + rng.normal(0, 0.02, 300)])
+    sampling = Sampling("a bootstrap", np.ones((300, 12)), 12, 3)
+    sure = certainty(axes, np.array([0.5, 0.5]), valley, sampling)
+    [pair] = sure.correlations
+    assert pair.keys == ("tolerance", "decay") and pair.r is not None and pair.r > 0.95
+    assert pair.trade_off and "tolerance and decay trade off (r = +0.9" in (pair.warning() or "")
+    assert {k: e.undetermined for k, e in sure.params.items()} == {
+        "tolerance": f"it trades off with decay (r = {pair.r:+.2f}): not determined jointly",
+        "decay": f"it trades off with tolerance (r = {pair.r:+.2f}): not determined jointly",
+    }
+    assert sure.params["tolerance"].as_json()["participants"] == 3
+    narrow = certainty(axes, np.array([0.5, 0.5]), 0.5 + (valley - 0.5) / 10, sampling)
+    assert narrow.correlations[0].trade_off
+    assert [e.undetermined for e in narrow.params.values()] == [None, None]
+    apart = certainty(axes, np.array([0.5, 0.5]), rng.uniform(0.4, 0.6, (300, 2)), sampling)
+    assert not apart.correlations[0].trade_off and apart.correlations[0].warning() is None
+    assert [e.undetermined for e in apart.params.values()] == [None, None]
+    flat = certainty(axes, np.array([0.5, 0.5]), np.column_stack([along, 0 * along]), sampling)
+    assert flat.correlations[0].r is None and not flat.correlations[0].trade_off
+
+
+def test_tolerance_and_decay_of_alike_approaches_trade_off_and_are_not_written(
+    tmp_path: Path,
+) -> None:
+    """Every hand held at about 30 cm, marked late by a reaction with noise: many
+    (tolerance, decay) pairs cross the threshold at the same frame, so the two trade off.
+    The fit warns (text and --json), reports both not determined jointly with intervals
+    wide enough to hold the truth, and --write refuses them unless --force."""
+    truth = {"tolerance": 0.9, "decay": 0.75}
+    trials = make_trials(
+        tmp_path, 16, overrides_of(truth), seed=3, reaction_s=REACTION_S, scene=held
+    )
+    assert all(observed is not None for _, _, observed, _ in trials)
+    write_table(tmp_path / "trials.csv", trials)
+    mine = tmp_path / "personalities" / "mine.yaml"
+    mine.parent.mkdir()
+    shutil.copy(DEFAULT_PROFILE, mine)
+    before = mine.read_text()
+    fit = ("fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--grid", "1024")
+    fit += ("--bootstrap", "100", "--reaction", repr(REACTION_S))  # a grid fine enough to
+    # put points on the valley's floor, all as good as the best: the picks are drawn among them
+    result = run_cli(*fit, "--json", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    out = json.loads(result.stdout)
+    [pair] = out["correlations"]
+    assert pair["keys"] == ["tolerance", "decay"] and pair["trade_off"] and pair["r"] > 0.9
+    assert f"tolerance and decay trade off (r = {pair['r']:+.2f} over the bootstrap)" in (
+        result.stderr
+    )
+    for key, other in (("tolerance", "decay"), ("decay", "tolerance")):
+        found = out["params"][key]
+        lo, hi = found["ci"]
+        assert lo <= truth[key] <= hi, (key, found)
+        assert not found["determined"] and f"it trades off with {other} (r = " in found["why"]
+    text = run_cli(*fit, "--write", "mine", cwd=tmp_path)
+    assert text.returncode == 2 and mine.read_text() == before
+    assert "--write mine: not written, as the data do not determine tolerance: " in text.stderr
+    forced = run_cli(*fit, "--write", "mine", "--force", cwd=tmp_path)
+    assert forced.returncode == 0, forced.stderr
+    assert "correlation of tolerance and decay: +0.9" in forced.stdout
+    assert "not determined: it trades off with decay" in forced.stdout
+    assert "they trade off (Spearman's rank correlation of the bootstrap's picks)" in forced.stdout
+    assert mine.read_text() != before
+
+
+def test_a_group_bootstrap_over_participants_counts_people_not_trials(tmp_path: Path) -> None:
+    """One participant with most of the trials (30, tolerance 0.6), three with five each
+    (1.1): resampled over trials, the first participant's trials outweigh the others in
+    every sample and the interval is narrow; resampled over participants, the samples
+    without them show how far the group's value rests on one person. The same trials
+    without participant ids are resampled over trials, and the output says which."""
+    many = make_trials(tmp_path, 30, ["friend.tolerance=0.6"], seed=21, participant="P1")
+    few = [
+        trial
+        for i, name in enumerate(("P2", "P3", "P4"))
+        for trial in make_trials(tmp_path, 5, ["friend.tolerance=1.1"], 30 + i, name)
+    ]
+    write_table(tmp_path / "people.csv", many + few)
+    write_table(tmp_path / "trials.csv", [(*trial[:3], "") for trial in many + few])
+    fit = ("--params", "tolerance", "-r", "friend", "--grid", "128", "--bootstrap", "200")
+    people = run_cli("fit", "people.csv", *fit, "--json", cwd=tmp_path)
+    trials = run_cli("fit", "trials.csv", *fit, "--json", cwd=tmp_path)
+    assert people.returncode == 0 and trials.returncode == 0, people.stderr + trials.stderr
+    by_people, by_trials = json.loads(people.stdout), json.loads(trials.stdout)
+    assert by_people["interval"].startswith("bootstrap over participants (each with all their")
+    assert by_trials["interval"].startswith("bootstrap over trials, ")
+    p, t = by_people["params"]["tolerance"], by_trials["params"]["tolerance"]
+    assert (p["trials"], p["participants"], t["trials"], t["participants"]) == (45, 4, 45, None)
+    assert p["value"] == t["value"], "the estimate is the same: only its interval differs"
+    assert p["ci"][1] - p["ci"][0] > 1.5 * (t["ci"][1] - t["ci"][0]), (p, t)
+    assert p["ci"][1] > 1.0 > t["ci"][1], "the samples without P1 reach the others' value"
+    text = run_cli("fit", "people.csv", *fit, cwd=tmp_path)
+    assert "; 45 trial(s), 4 participant(s))" in text.stdout
+    assert "intervals: bootstrap over participants (each with all their trials)" in text.stdout

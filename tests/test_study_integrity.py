@@ -220,8 +220,9 @@ def test_a_torn_trial_and_one_without_its_sidecar_are_exported_not_dropped(
 def test_a_simulated_participant_marks_where_its_robot_would_avoid(tmp_path: Path) -> None:
     """`study run --participants P01-P02 --sim --sim-participant ...` runs both, and each
     complete trial gets the mark of a robot with the participant's tolerance: its first
-    avoidance on the trial's own log, replayed under that tolerance, plus the reaction time
-    and the seeded noise, both recorded; then the export carries the marks into the fit."""
+    avoidance on the trial's own log, replayed under that tolerance (as the fit predicts
+    it), plus the reaction time and the seeded noise, both recorded; then the export
+    carries the marks into the fit."""
     import random
 
     study = make_study(tmp_path)
@@ -253,10 +254,15 @@ def test_a_simulated_participant_marks_where_its_robot_would_avoid(tmp_path: Pat
         )
         first = json.loads(replayed.stdout)["avoidances"][0]
         late = 0.3 + random.Random(record["seed"]).gauss(0.0, 0.05)
-        assert side["marks"] == [
-            {"frame": first["frame"] + round(late * 10), "time_s": first["time_s"] + late,
-             "by": "sim-participant"},
-        ]  # fmt: skip
+        with log.open(newline="") as handle:
+            clock = [float(row["time_s"]) for row in csv.DictReader(handle)]
+        [mark] = side["marks"]
+        assert mark["by"] == "sim-participant"
+        # the moment it marks, less its reaction: within the frame of the first avoidance
+        # (the fit's prediction of it, whether at the frame or inside it)
+        before = clock[first["frame"] - 2] if first["frame"] > 1 else clock[0] - 0.1
+        assert before < mark["time_s"] - late <= first["time_s"] + 1e-9, (mark, first)
+        assert clock[mark["frame"] - 1] <= mark["time_s"] < clock[mark["frame"]]
     table = tmp_path / "trials.csv"
     assert run_cli("study", "export", str(study), "--out", str(table)).returncode == 0
     fit = run_cli("fit", str(table), "--params", "tolerance", "--grid", "128", "--json")

@@ -25,8 +25,9 @@ from avoidctl.cli.options import (
 from avoidctl.step.names import RelationshipName
 
 if TYPE_CHECKING:
+    from avoidctl.analysis.fit.certainty import Estimate
     from avoidctl.analysis.fit.pooling import ParticipantFit
-    from avoidctl.analysis.fit.search import Estimate, Fit
+    from avoidctl.analysis.fit.search import Fit
     from avoidctl.analysis.fit.trials import Trial
     from avoidctl.config.pipeline import Setup
 
@@ -119,6 +120,17 @@ def fit(
             "much as a time this far off.",
         ),
     ] = 3.0,
+    reaction: Annotated[
+        float,
+        typer.Option(
+            "--reaction",
+            metavar="SECONDS",
+            min=0,
+            max=5,
+            help="The participants' reaction time, measured apart: a mark is taken to come "
+            "this long after the moment it marks (the model's first avoidance + this).",
+        ),
+    ] = 0.0,
     bootstrap: Annotated[
         int,
         typer.Option(
@@ -163,11 +175,13 @@ def fit(
     scheduler: SchedulerOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Fit profile values to people's trials: the model's first avoidance against the
-    observed time of each, a coarse vectorized grid then a local search, a bootstrap over
-    trials for 95 % intervals. A progress bar shows on a terminal (not with --json). The
-    grids' sweeps, the local searches and the participants' fits are split among
-    --workers processes, or a Dask cluster's workers (--scheduler), with the same result.
+    """Fit profile values to people's trials: the model's first avoidance (plus
+    --reaction) against the observed time of each, a coarse vectorized grid then a local
+    search, a bootstrap over participants (over trials without participant ids) for 95 %
+    intervals, and the fitted keys' correlations. A progress bar shows on a terminal (not
+    with --json). The grids' sweeps, the local searches and the participants' fits are
+    split among --workers processes, or a Dask cluster's workers (--scheduler), with the
+    same result.
 
     A study's trials (--study, or the table `study export` writes) replay as they ran;
     each is observed at --observed, and one without that observation is left out and
@@ -208,7 +222,7 @@ def fit(
     if per_participant:
         participants_of(kept)  # every trial names its participant, before any work
     axes = axes_of(setup, keys, limits, rel)
-    task = FitTask(setup, rel, axes, kept, miss_penalty)
+    task = FitTask(setup, rel, axes, kept, miss_penalty, reaction)
     with (
         open_workers(workers, scheduler) as pool,
         _progress(shown=not as_json and sys.stderr.isatty()) as progress,
@@ -231,6 +245,10 @@ def fit(
                 f"{axis.key}=LO:HI)",
                 file=sys.stderr,
             )
+    for pair in result.sure.correlations:
+        warning = pair.warning()
+        if warning is not None:
+            print(f"avoidctl: warning: {warning}", file=sys.stderr)
     if target is not None:
         loose = {k: e.undetermined for k, e in result.params.items() if e.undetermined}
         if loose and not force:
@@ -302,7 +320,9 @@ def _write(target: "Setup", result: "Fit", trials: str) -> None:
     changes = changes_for(target.loaded.doc.data, values, result.task.relationship)
     keys = ", ".join(axis.key for axis in result.task.axes)
     when = datetime.date.today().isoformat()
-    note = f"on {when}: {keys} from {trials} ({len(result.task.trials)} trials)"
+    reaction = result.task.reaction_s
+    late = f", marks less a reaction of {reaction:g} s" if reaction else ""
+    note = f"on {when}: {keys} from {trials} ({len(result.task.trials)} trials{late})"
     write_fit(target.loaded.path, changes, note)
     print(f"written to {target.loaded.path}", file=sys.stderr)
 
@@ -334,32 +354,46 @@ class _progress:
 
 
 def _print(result: "Fit", people: "list[ParticipantFit]") -> None:
-    from avoidctl.analysis.fit.search import METHOD
+    from avoidctl.analysis.fit.certainty import CORRELATION
 
     task = result.task
     unwanted = sum(t.observed_s is None for t in task.trials)
     print(
         f"{task.relationship.value}: {len(task.trials)} trial(s) ({unwanted} with no avoidance "
-        f"wanted), miss penalty {task.miss_penalty_s:g} s"
+        f"wanted), miss penalty {task.miss_penalty_s:g} s, marks taken as the first avoidance "
+        f"+ a reaction of {task.reaction_s:g} s"
     )
     width = max(len(a.key) for a in task.axes)
     for axis in task.axes:
         e = result.params[axis.key]
         print(
             f"  {axis.key:<{width}}  {e.value:.4g}  95% interval {_interval(e)}"
-            f"  (profile {axis.start:.4g}, bounds {axis.lo:.4g} to {axis.hi:.4g})"
+            f"  (profile {axis.start:.4g}, bounds {axis.lo:.4g} to {axis.hi:.4g}; {_behind(e)})"
         )
         if e.undetermined is not None:
             print(f"  {'':<{width}}  not determined: {e.undetermined}")
-    print(f"  intervals: {METHOD}")
+    print(f"  intervals: {result.sure.method}")
+    for pair in result.sure.correlations:
+        r = "none (one key's picks never varied)" if pair.r is None else f"{pair.r:+.2f}"
+        said = ": they trade off" if pair.trade_off else ""
+        print(f"  correlation of {pair.keys[0]} and {pair.keys[1]}: {r}{said} ({CORRELATION})")
     rmse = "none avoided on both sides" if result.rmse_s is None else f"{result.rmse_s:.3f} s"
     print(f"  rmse {rmse}; misses {result.misses} (avoided when not wanted, or not when wanted)")
+    if people:
+        print(f"  each participant's intervals: {people[0].sure.method}")
     for person in people:
         shown = ", ".join(
             f"{k} {e.value:.4g} {_interval(e)} (alone {person.unpooled[k]:.4g})"
+            + ("" if e.undetermined is None else " not determined")
             for k, e in person.params.items()
         )
         print(f"  {person.name} ({len(person.trials)} trials): {shown}")
+
+
+def _behind(e: "Estimate") -> str:
+    """The trials and participants an estimate stands on."""
+    who = "participants not named" if e.participants is None else f"{e.participants} participant(s)"
+    return f"{e.trials} trial(s), {who}"
 
 
 def _interval(e: "Estimate") -> str:

@@ -3,12 +3,16 @@ tolerance is known, so that the whole chain, run -> export -> fit, can be checke
 no person. After each trial it marks the moment a robot with its constants would first
 have avoided, on the trial's own log, plus a reaction time and a reaction's noise
 (seeded by participant, place and attempt, and recorded): the mark a participant
-pressing space at that moment would have made. A robot with its constants that never
-avoids, or not before the trial ended, leaves no mark.
+pressing space at that moment would have made. The moment is the fit's own prediction
+(``fit``'s replay of the trial under the run's settings with these constants on top), so
+that a fit told the reaction time can find the constants exactly: the participant is
+the fit's model, plus a reaction. A robot with its constants that never avoids, or not
+before the trial ended, leaves no mark.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 import random
 from dataclasses import dataclass
@@ -18,9 +22,8 @@ from typing import Any
 from avoidctl.analysis.fit.space import override_key
 from avoidctl.analysis.replay.settings import ReplayOptions, settings_for
 from avoidctl.errors import InputError, Problem
-from avoidctl.records.distance_log import read_distance_log
-from avoidctl.step.names import RelationshipChoice
-from avoidctl.step.rate import FPS
+from avoidctl.records.sidecar import read_sidecar
+from avoidctl.step.names import RelationshipChoice, RelationshipName
 
 TIMING_KEYS = ("reaction_s", "noise_s")
 
@@ -60,33 +63,33 @@ class SimParticipant:
 
     def overrides(self, relationship: RelationshipChoice) -> list[str]:
         """The ``--set`` values of its constants for a trial of ``relationship``."""
-        if not self.values:
-            return []
-        if relationship.name is None:
-            raise InputError(
-                Problem(
-                    f"a condition at closeness {relationship.value} has no relationship of "
-                    "its own for the participant's keys",
-                    field="--sim-participant",
-                )
-            )
-        rel = relationship.name
+        rel = _named(relationship)
         return [f"{override_key(key, rel)}={value!r}" for key, value in self.values.items()]
 
     def mark(self, log: Path, relationship: RelationshipChoice, seed: str) -> dict[str, Any] | None:
         """Its mark on a trial's log (its run's settings, its own constants on top), or
-        None when a robot with its constants does not avoid within the log."""
+        None when a robot with its constants does not avoid within the log; ``frame`` is
+        the log's frame during which it marks."""
+        import numpy as np
+
+        from avoidctl.analysis.fit.table import FitTask, Replayer
+        from avoidctl.analysis.fit.trials import Trial, read_trial_log
+
         options = ReplayOptions(overrides=self.overrides(relationship))
-        summary = settings_for(log, options).replay(read_distance_log(log))
-        if not summary.avoidances:
-            return None
-        first = summary.avoidances[0]
+        pipeline = settings_for(log, options).pipeline
+        run = read_sidecar(log)
+        calibration = (1.0, 0.0) if run is None else run.calibration
+        trial_log = read_trial_log(log, Problem("", str(log)))
+        trial = Trial(trial_log, None, "", relationship.name, str(log), (), calibration)
+        task = FitTask(pipeline.setup, _named(relationship), [], [trial], 0.0)
+        moment = float(Replayer(task).predicted(np.empty(0))[0])
         late = max(self.reaction_s + random.Random(seed).gauss(0.0, self.noise_s), 0.0)
-        if first.time_s + late > summary.duration_s:
-            return None  # the trial was over before it would have marked
+        if math.isnan(moment) or moment + late > trial_log.end_s:
+            return None  # no avoidance, or the trial was over before it would have marked
+        times = [trial_log.time_of(frame) for frame in range(1, len(trial_log.readings) + 1)]
         return {
-            "frame": first.frame + round(late * FPS),
-            "time_s": first.time_s + late,
+            "frame": max(bisect.bisect_right(times, moment + late), 1),
+            "time_s": moment + late,
             "by": "sim-participant",
         }
 
@@ -97,3 +100,17 @@ class SimParticipant:
             "noise_s": self.noise_s,
             "seed": seed,
         }
+
+
+def _named(relationship: RelationshipChoice) -> RelationshipName:
+    """The trial's relationship by name: its constants are a relationship's own, and the
+    fit, whose prediction marks the trial, replays relationships by name."""
+    if relationship.name is None:
+        raise InputError(
+            Problem(
+                f"a condition at closeness {relationship.value} has no relationship by name "
+                "for the participant's keys and the fit's replay",
+                field="--sim-participant",
+            )
+        )
+    return relationship.name

@@ -23,14 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit.search import (
-    EVALUATIONS_PER_KEY,
-    Estimate,
-    Fit,
-    estimate,
-    refine,
-    replay_seconds,
-)
+from avoidctl.analysis.fit.certainty import Certainty, Estimate, certainty, own_sampling
+from avoidctl.analysis.fit.search import EVALUATIONS_PER_KEY, Fit, refine, replay_seconds
 from avoidctl.analysis.fit.table import (
     FitTask,
     LossTable,
@@ -38,7 +32,6 @@ from avoidctl.analysis.fit.table import (
     Replayer,
     losses,
     misses,
-    resampled,
     rmse_s,
 )
 from avoidctl.analysis.fit.trials import Trial
@@ -53,10 +46,14 @@ SIGMA_MIN_S = 0.05
 class ParticipantFit:
     name: str
     trials: np.ndarray  # indices into the task's trials
-    params: dict[str, Estimate]
+    sure: Certainty
     unpooled: dict[str, float]
     predicted: np.ndarray
     observed: np.ndarray
+
+    @property
+    def params(self) -> dict[str, Estimate]:
+        return self.sure.params
 
     def as_json(self) -> dict[str, Any]:
         return {
@@ -66,6 +63,8 @@ class ParticipantFit:
                 key: {**estimate.as_json(), "unpooled": self.unpooled[key]}
                 for key, estimate in self.params.items()
             },
+            "interval": self.sure.method,
+            "correlations": [pair.as_json() for pair in self.sure.correlations],
             "rmse_s": rmse_s(self.predicted, self.observed),
             "misses": misses(self.predicted, self.observed),
         }
@@ -95,7 +94,8 @@ def fit_participants(
     task, table = fit.task, fit.table
     groups = participants_of(task.trials)
     rng = np.random.default_rng(seed)
-    samples = {name: resampled(len(idx), draws, rng) for name, idx in groups.items()}
+    samplings = {name: own_sampling(len(idx), draws, rng) for name, idx in groups.items()}
+    samples = {name: sampling.weights for name, sampling in samplings.items()}
     own = {name: _best(table, table.losses[:, idx]) for name, idx in groups.items()}
     alone = sum(float(table.losses[:, idx].sum(axis=1).min()) for idx in groups.values())
     sigma2 = max(alone / len(task.trials), SIGMA_MIN_S**2)
@@ -128,12 +128,9 @@ def fit_participants(
         )
         penalty = _spread(mine.points, fit.point, tau2)
         picks = mine.best(mine.losses @ samples[name].T / sigma2 + penalty[:, None], rng)
-        params = {
-            axis.key: estimate(axis, float(point[k]), picks[:, k], len(idx))
-            for k, axis in enumerate(task.axes)
-        }
+        sure = certainty(task.axes, point, picks, samplings[name])
         unpooled = {axis.key: axis.value(float(own[name][k])) for k, axis in enumerate(task.axes)}
-        out.append(ParticipantFit(name, idx, params, unpooled, predicted, observed))
+        out.append(ParticipantFit(name, idx, sure, unpooled, predicted, observed))
     return out
 
 

@@ -11,8 +11,8 @@ replays the trials at one point; then a finer grid around the best point (and a 
 from its best cell, if that is better). A minimum that is a flat region is estimated by
 its centre.
 
-The interval: a bootstrap over trials (resampled with replacement, seeded), each sample
-re-picking the best point of the coarse and fine grids and the refined point, from the
+The interval: a bootstrap (of participants or of trials, see ``certainty``; seeded), each
+sample re-picking the best point of the coarse and fine grids and the refined point, from the
 per-trial loss table the sweeps computed, with no replay per sample (a flat minimum: a
 point of it drawn by the volume it covers, so that a key the data cannot pin down gets an
 interval as wide as the region). The 2.5th and 97.5th percentiles of those picks are the
@@ -29,7 +29,13 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit.space import Axis
+from avoidctl.analysis.fit.certainty import (
+    CORRELATION,
+    Certainty,
+    Estimate,
+    certainty,
+    group_sampling,
+)
 from avoidctl.analysis.fit.table import (
     FitTask,
     LossTable,
@@ -38,7 +44,6 @@ from avoidctl.analysis.fit.table import (
     grid_table,
     losses,
     misses,
-    resampled,
     rmse_s,
 )
 from avoidctl.analysis.sweep.workers import Report, Workers
@@ -49,62 +54,24 @@ MAX_PER_AXIS = 64
 PROFILE_BUILD_S, FRAME_STEP_S = 2e-3, 1e-6  # a run's profile built, a frame stepped: about
 
 
-AT_BOUND = 0.02  # of a key's search range: an interval this near its end reaches it
-WIDE = 0.5  # an interval over more of the range than this: the data hardly pin the key
-MIN_TRIALS = 5  # fewer trials than this: a bootstrap of them gives no interval worth a number
-METHOD = "bootstrap over trials, percentile 95 %, widened to hold the estimate"
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """A fitted value, its 95 % interval (None: too few trials for one), and why the
-    value is not determined by the data, if it is not (its interval reaches a bound of
-    the search, or covers most of it; then --write refuses it unless --force)."""
-
-    value: float
-    ci: tuple[float, float] | None
-    undetermined: str | None = None
-
-    def as_json(self) -> dict[str, Any]:
-        out: dict[str, Any] = {
-            "value": self.value,
-            "ci": None if self.ci is None else list(self.ci),
-            "determined": self.undetermined is None,
-        }
-        if self.undetermined is not None:
-            out["why"] = self.undetermined
-        return out
-
-
-def estimate(axis: Axis, u: float, picks: np.ndarray, trials: int) -> Estimate:
-    """The value at ``u`` (unit coordinates) with the interval of the bootstrap's
-    ``picks`` of it, widened to hold the value when they all fall to one side of it (a
-    refined point between the grid's cells), and what, if anything, leaves it undetermined."""
-    if trials < MIN_TRIALS:
-        return Estimate(axis.value(u), None, f"too few trials ({trials}) for an interval")
-    lo, hi = np.percentile(picks, [2.5, 97.5]).tolist()
-    lo, hi = min(lo, u), max(hi, u)
-    why = None
-    if lo <= AT_BOUND or hi >= 1 - AT_BOUND:
-        why = "its interval reaches a bound of the search (widen --bounds)"
-    elif hi - lo > WIDE:
-        why = f"its interval covers {100 * (hi - lo):.0f} % of the range searched"
-    return Estimate(axis.value(u), (axis.value(lo), axis.value(hi)), why)
-
-
 @dataclass(frozen=True)
 class Fit:
-    """The group's fit: the point, the values with their intervals, the trials' predicted
-    times there; ``coarse`` is the coarse grid (for the loss figure), ``table`` every
-    point whose losses are known (for the bootstrap and the participants' fits)."""
+    """The group's fit: the point, the values with their intervals (and their method, the
+    keys' correlations), the trials' predicted times there; ``coarse`` is the coarse grid
+    (for the loss figure), ``table`` every point whose losses are known (for the bootstrap
+    and the participants' fits)."""
 
     task: FitTask
     point: np.ndarray
-    params: dict[str, Estimate]
+    sure: Certainty
     predicted: np.ndarray
     coarse: LossTable
     table: LossTable
     step: float  # the coarse grid's spacing in unit coordinates
+
+    @property
+    def params(self) -> dict[str, Estimate]:
+        return self.sure.params
 
     @property
     def rmse_s(self) -> float | None:
@@ -169,13 +136,10 @@ def fit_group(
         point[None, :], losses(at_point, observed, penalty)[None, :], fine_step
     )
     rng = np.random.default_rng(seed)
-    picks = table.best(table.losses @ resampled(len(task.trials), draws, rng).T, rng)
-    count = len(task.trials)
-    params = {
-        axis.key: estimate(axis, float(u), picks[:, k], count)
-        for k, (axis, u) in enumerate(zip(task.axes, point, strict=True))
-    }
-    return Fit(task, point, params, at_point, coarse, table, step)
+    sampling = group_sampling([t.participant for t in task.trials], draws, rng)
+    picks = table.best(table.losses @ sampling.weights.T, rng)
+    sure = certainty(task.axes, point, picks, sampling)
+    return Fit(task, point, sure, at_point, coarse, table, step)
 
 
 @dataclass(frozen=True)
@@ -248,14 +212,20 @@ def refine(
 
 
 def as_json(fit: Fit, participants: list[dict[str, Any]]) -> dict[str, Any]:
-    """``--json``: the relationship, each key's value and interval, the fit's RMSE and
-    misses, and the participants' fits (empty without --per-participant)."""
+    """``--json``: the relationship, each key's value and interval (and the trials and
+    participants behind it), the intervals' method, the keys' correlations, the reaction
+    time the marks were taken to include, the fit's RMSE and misses, and the participants'
+    fits (empty without --per-participant)."""
     return {
         "relationship": fit.task.relationship.value,
         "params": {key: found.as_json() for key, found in fit.params.items()},
-        "interval": METHOD,
+        "interval": fit.sure.method,
+        "correlation": CORRELATION,
+        "correlations": [pair.as_json() for pair in fit.sure.correlations],
+        "reaction_s": fit.task.reaction_s,
         "rmse_s": fit.rmse_s,
         "trials": len(fit.task.trials),
+        "participants": next(iter(fit.params.values())).participants,
         "misses": fit.misses,
         "per_participant": participants,
     }

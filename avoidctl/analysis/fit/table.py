@@ -38,8 +38,9 @@ Settings = tuple[tuple[str, ...], tuple[float, float]]
 
 @dataclass(frozen=True)
 class FitTask:
-    """What a fit is made of: the profile, the relationship, the axes, the trials and the
-    penalty (in seconds) for an avoidance where none was wanted, or none where one was.
+    """What a fit is made of: the profile, the relationship, the axes, the trials, the
+    penalty (in seconds) for an avoidance where none was wanted, or none where one was,
+    and the reaction time a mark comes after the moment it marks (``--reaction``).
     A run is a log under one trial's settings: the unit that is replayed."""
 
     setup: Setup
@@ -47,10 +48,14 @@ class FitTask:
     axes: list[Axis]
     trials: list[Trial]
     miss_penalty_s: float
+    reaction_s: float = 0.0
 
     @property
     def observed(self) -> np.ndarray:
-        return np.array([np.nan if t.observed_s is None else t.observed_s for t in self.trials])
+        """When each trial's person wanted the avoidance: their mark, less the reaction
+        time (a mark is the predicted first avoidance plus the reaction); NaN: none."""
+        marks = [np.nan if t.observed_s is None else t.observed_s for t in self.trials]
+        return np.array(marks) - self.reaction_s
 
     def runs(self) -> list[tuple[Settings, TrialLog]]:
         """The distinct (settings, log) pairs, in the order of their first trial."""
