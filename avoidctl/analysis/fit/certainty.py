@@ -180,12 +180,13 @@ def correlations(axes: Sequence[Axis], picks: np.ndarray) -> list[Correlation]:
 
 @dataclass(frozen=True)
 class Certainty:
-    """A fit's (or a participant's) estimates, the method of their intervals and the keys'
-    correlations."""
+    """A fit's (or a participant's) estimates, the keys' correlations, and the bootstrap's
+    method and the participants it stands on (None: the trials do not name them)."""
 
     params: dict[str, Estimate]
-    method: str
     correlations: list[Correlation]
+    method: str
+    participants: int | None
 
 
 def certainty(
@@ -211,4 +212,4 @@ def certainty(
             before = params[key].undetermined
             said = why if before is None else f"{before}; {why}"
             params[key] = dataclasses.replace(params[key], undetermined=said)
-    return Certainty(params, sampling.method, found)
+    return Certainty(params, found, sampling.method, sampling.participants)

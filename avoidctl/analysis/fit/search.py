@@ -225,7 +225,7 @@ def as_json(fit: Fit, participants: list[dict[str, Any]]) -> dict[str, Any]:
         "reaction_s": fit.task.reaction_s,
         "rmse_s": fit.rmse_s,
         "trials": len(fit.task.trials),
-        "participants": next(iter(fit.params.values())).participants,
+        "participants": fit.sure.participants,
         "misses": fit.misses,
         "per_participant": participants,
     }
