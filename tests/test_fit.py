@@ -18,10 +18,14 @@ import numpy as np
 import pytest
 
 from avoidctl.analysis.fit.space import Axis
-from avoidctl.analysis.fit.trials import read_trials
-from avoidctl.config.pipeline import Pipeline, load
-from avoidctl.errors import InputError
-from conftest import DEFAULT_PROFILE, pipeline, run_cli
+from avoidctl.analysis.fit.table import FitTask, Replayer
+from avoidctl.analysis.fit.trials import Trial, read_trial_log, read_trials
+from avoidctl.config.pipeline import Pipeline, Setup, load
+from avoidctl.errors import InputError, Problem
+from avoidctl.step.names import RelationshipName
+from conftest import DEFAULT_PROFILE, run_cli
+
+FRIEND = RelationshipName.friend
 
 NOISE_S = 0.15
 REACTION_S = 0.25
@@ -37,16 +41,18 @@ def approach(rng: random.Random) -> list[float]:
 
 
 @functools.cache
-def _pipeline(overrides: tuple[str, ...]) -> Pipeline:
-    return pipeline("friend", "medium", list(overrides))
+def _setup(overrides: tuple[str, ...]) -> Setup:
+    return load("default", list(overrides))
 
 
-def first_avoidance_s(distances: list[float], overrides: list[str]) -> float | None:
-    """The first avoidance as replay reports it (frame x 0.1 s), through Step.advance."""
-    pipe = _pipeline(tuple(overrides))
-    _, frames, _ = pipe.advance(pipe.start(), list(distances))
-    fired = np.flatnonzero(frames.fired)
-    return (frames.first + int(fired[0])) / 10 if len(fired) else None
+def first_avoidance_s(log: Path, overrides: list[str]) -> float | None:
+    """The model's first avoidance on a friend's log as the fit predicts it (its own
+    replay of the log), so that trials made from known constants are the fit's model
+    exactly, plus what the test adds."""
+    trial = Trial(read_trial_log(log, Problem("", str(log))), None, "", FRIEND, str(log))
+    task = FitTask(_setup(tuple(overrides)), FRIEND, [], [trial], 0.0)
+    moment = float(Replayer(task).predicted(np.empty(0))[0])
+    return None if math.isnan(moment) else moment
 
 
 def held(rng: random.Random) -> list[float]:
@@ -74,7 +80,7 @@ def make_trials(
         distances = scene(rng)
         name = f"{participant or 'trial'}-{seed}-{i:03d}.csv"
         (folder / name).write_text("distance_cm\n" + "\n".join(map(repr, distances)) + "\n")
-        t = first_avoidance_s(distances, overrides)
+        t = first_avoidance_s(folder / name, overrides)
         late = reaction_s + rng.gauss(0, NOISE_S)
         observed = None if t is None else round(max(t + late, 0.0), 3)
         out.append((name, distances, observed, participant))
@@ -132,8 +138,8 @@ def test_fit_recovers_the_constants_predicts_held_out_trials_writes_and_draws(
     assert out["rmse_s"] < 2 * NOISE_S and out["misses"] <= 2
     fitted = {k: out["params"][k]["value"] for k in TRUE}
     errors, missed = [], 0
-    for _, distances, observed, _ in held_out:
-        predicted = first_avoidance_s(distances, overrides_of(fitted))
+    for name, _, observed, _ in held_out:
+        predicted = first_avoidance_s(tmp_path / name, overrides_of(fitted))
         if (predicted is None) != (observed is None):
             missed += 1
         elif predicted is not None and observed is not None:

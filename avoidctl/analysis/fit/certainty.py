@@ -46,7 +46,7 @@ MIN_TRIALS = 5  # fewer trials than this: a bootstrap of them gives no interval 
 # the 40 that a 2.5th and a 97.5th percentile need to be distinct values
 MIN_PARTICIPANTS = 4
 TRADE_OFF = 0.9  # |r| beyond this: two keys trade off
-PINNED = 0.1  # two keys that trade off are determined all the same if each interval is this narrow
+PINNED = 0.15  # keys that trade off are determined all the same if each interval is this narrow
 PERCENTILE = "percentile 95 %, widened to hold the estimate"
 OVER_PARTICIPANTS = f"bootstrap over participants (each with all their trials), {PERCENTILE}"
 OVER_TRIALS = f"bootstrap over trials, {PERCENTILE}"
