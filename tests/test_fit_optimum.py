@@ -14,11 +14,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_fit import approach, first_avoidance_s, overrides_of
+from test_fit import approach, overrides_of
 
 from conftest import pipeline, run_cli
 
 REACTION_NOISE_S = 0.08
+
+
+def first_avoidance_s(distances: list[float], overrides: list[str]) -> float | None:
+    """The first avoidance worked out by hand: replay's first avoiding frame k (through
+    Step.advance), and the moment inside it that s passed e_th, on the straight line from
+    the frame before (frame k at k x 0.1 s; s_0 = 0 before the first)."""
+    pipe = pipeline("friend", "medium", overrides)
+    _, frames, _ = pipe.advance(pipe.start(), list(distances))
+    fired = np.flatnonzero(frames.fired)
+    if not len(fired):
+        return None
+    k, e_th = int(fired[0]), pipe.params.tolerance
+    before = float(frames.s[k - 1]) if k else 0.0
+    return (k + (e_th - before) / (float(frames.s[k]) - before)) / 10
 
 
 def loss_by_hand(trials: list[tuple[list[float], float | None]], overrides: list[str]) -> float:
