@@ -99,7 +99,7 @@ def make_inputs(folder: Path) -> None:
         done = avoidctl([*run, *extra, "--log", log], folder)
         if done.returncode != 0:
             raise SystemExit(done.stderr.decode())
-    sidecar = folder / "torn.json"
+    sidecar = folder / "torn.run.json"
     sidecar.write_bytes(sidecar.read_bytes()[:-40])
     shutil.copy(folder / "run.csv", folder / "frames-of-run.csv")
     shutil.copy(EXAMPLES.parent / "personalities" / "default.yaml", folder / "mine.yaml")

@@ -18,15 +18,14 @@ the limits) bounds every step whatever the motion asks: a jump in s is at most a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from avoidctl.step.clocks import Clocks, Held, run_clocks
 from avoidctl.step.curve import ZERO, Curve, Joints, frames_for, min_jerk
 from avoidctl.step.envelope import Command, Commands, Envelope
 from avoidctl.step.model import AVOIDANCE, ENDURANCE, IDLE, MASKED, PHASES, Frame, Frames, Phase
-from avoidctl.step.rate import FRAME_S
 
 BLEND_S = 0.5
 TEMPO_ONLY_FULL_AT = 0.25  # a tempo-only motion fades in up to a quarter of e_th
@@ -41,9 +40,14 @@ class Endurance:
     amplitude_gain: float
     approaches_person: bool
 
-    def tempo(self, amplitude: float) -> float:
+    def tempos(self, amplitude: np.ndarray) -> np.ndarray:
+        """The loop's tempo at each amplitude: from the low end at 0 to the high at 1."""
         lo, hi = self.tempo_range
-        return lo + (hi - lo) * min(amplitude, 1.0)
+        rates: np.ndarray = lo + (hi - lo) * np.minimum(amplitude, 1.0)
+        return rates
+
+    def tempo(self, amplitude: float) -> float:
+        return float(self.tempos(np.array([amplitude]))[0])
 
     def offsets(self, tau: np.ndarray, amplitude: np.ndarray) -> np.ndarray:
         """Intensity (s/e_th) times the looped offset (times the relationship's gain), a
@@ -117,20 +121,6 @@ class Pose:
     blend_left: int = 0
 
 
-@dataclass
-class _Clocks:
-    """The animation's per-frame scalars, each frame depending on the one before: the
-    endurance clock and amplitude, the avoidance clock, and the cross-fades."""
-
-    amplitude: np.ndarray
-    tau: np.ndarray
-    avoid_t: np.ndarray
-    avoid_speed: np.ndarray
-    weight: np.ndarray  # the cross-fade's weight, NaN where none plays
-    fades: list[int]  # frames where a cross-fade starts
-    pose: Pose  # everything but offset and sent, as after the last frame
-
-
 @dataclass(frozen=True, slots=True)
 class Animator:
     neutral: Joints
@@ -160,7 +150,7 @@ class Animator:
         count = len(frames)
         if not count:
             return pose, Commands(np.empty((0, 6)), np.empty(0, dtype=np.int64))
-        clocks = self._clocks(pose, frames)
+        clocks = self.clocks(pose, frames)
         phase = frames.phase
         wanted = np.zeros((count, 6))
         moving = phase != IDLE
@@ -192,106 +182,49 @@ class Animator:
             speeds,
             approaching & moving,
         )
+        end = clocks.held
         next_pose = replace(
-            clocks.pose,
+            pose,
+            source=PHASES[end.source],
+            tau=end.tau,
+            amplitude=end.amplitude,
+            avoid_t=end.avoid_t,
+            avoid_scale=end.avoid_scale,
+            avoid_speed=end.avoid_speed,
+            blend_left=end.blend_left,
             offset=tuple(wanted[-1].tolist()),
             sent=commands.command(count - 1).target,
             blend_from=blend_from,
         )
         return next_pose, commands
 
-    def _clocks(self, pose: Pose, frames: Frames) -> _Clocks:
-        count = len(frames)
-        # the frames stepped (resting ones are skipped) and their clocks, in plain lists
-        # while the loop runs: appending to a list is several times quicker
-        stepped: list[int] = []
-        amplitude_of: list[float] = []
-        tau_of: list[float] = []
-        avoid_t_of: list[float] = []
-        avoid_speed_of: list[float] = []
-        weight_of: list[float] = []
-        fades: list[int] = []
-        tau, amplitude = pose.tau, pose.amplitude
-        avoid_t, scale, avoid_speed = pose.avoid_t, pose.avoid_scale, pose.avoid_speed
-        source, blend_left = PHASES.index(pose.source), pose.blend_left
+    def clocks(self, pose: Pose, frames: Frames) -> Clocks:
+        """The clocks of ``frames`` from ``pose`` (avoidctl.step.clocks); the pose after
+        them is ``clocks.held``'s."""
+        source = PHASES.index(pose.source)
+        held = Held(
+            source,
+            pose.tau,
+            pose.amplitude,
+            pose.avoid_t,
+            pose.avoid_scale,
+            pose.avoid_speed,
+            pose.blend_left,
+        )
         # the wanted target is neutral and no cross-fade is under way: an endurance
         # starting now starts where its loop does, and is shown at once, without a fade
-        at_rest = source == IDLE and not blend_left and pose.offset == ZERO
-        fade_frames = frames_for(BLEND_S)
-        tempo = self.endurance.tempo
-        phases, fired, levels = (
-            frames.phase.tolist(),
-            frames.fired.tolist(),
-            frames.intensity.tolist(),
-        )
-        moving = np.flatnonzero(frames.phase != IDLE)
-        i = 0
-        while i < count:
-            phase = phases[i]
-            if phase == IDLE == source and not blend_left and tau == 0.0 and amplitude == 0.0:
-                # resting at neutral: nothing changes until a frame that is not idle
-                later = int(np.searchsorted(moving, i))
-                i = int(moving[later]) if later < len(moving) else count
-                at_rest = True  # the frames skipped want neutral, as the arm does
-                continue
-            if phase < AVOIDANCE:  # the amplitude is held while a one-shot plays
-                amplitude = levels[i] if phase == ENDURANCE else 0.0
-            if phase == IDLE == source:
-                tau = 0.0
-            else:
-                tau += FRAME_S * tempo(amplitude)
-            if fired[i]:
-                # the clock advances before it is read, as the endurance clock does, so the
-                # last frame of the window is at the end of the motion, its return done
-                action = self.action(phase)
-                scale = action.time_scale(levels[i])
-                avoid_t, avoid_speed = FRAME_S * scale, action.speed(levels[i])
-            elif phase >= AVOIDANCE:
-                avoid_t += FRAME_S * scale
-            if (fired[i] or phase != source) and not (phase == ENDURANCE and at_rest):
-                fades.append(i)  # cross-fade whenever the source changes, from the arm
-                blend_left = fade_frames
-            if blend_left > 0:
-                weight_of.append(min_jerk(1.0 - (blend_left - 1) / fade_frames))
-                blend_left -= 1
-            else:
-                weight_of.append(math.nan)
-            at_rest = phase == IDLE and not blend_left
-            stepped.append(i)
-            amplitude_of.append(amplitude)
-            tau_of.append(tau)
-            avoid_t_of.append(avoid_t)
-            avoid_speed_of.append(avoid_speed)
-            source = phase
-            i += 1
-        last = replace(
-            pose,
-            source=PHASES[source],
-            tau=tau,
-            amplitude=amplitude,
-            avoid_t=avoid_t,
-            avoid_scale=scale,
-            avoid_speed=avoid_speed,
-            blend_left=blend_left,
-        )
-
-        def spread(values: list[float], rest: float) -> np.ndarray:
-            column = np.full(count, rest)
-            column[stepped] = values
-            return column
-
-        return _Clocks(
-            spread(amplitude_of, 0.0),
-            spread(tau_of, 0.0),
-            spread(avoid_t_of, 0.0),
-            spread(avoid_speed_of, 0.0),
-            spread(weight_of, math.nan),
-            fades,
-            last,
+        at_rest = source == IDLE and not pose.blend_left and pose.offset == ZERO
+        return run_clocks(
+            held,
+            at_rest,
+            (frames.phase, frames.fired, frames.intensity),
+            self.endurance.tempos,
+            self.action,
+            frames_for(BLEND_S),
         )
 
     @staticmethod
-    def _cross_fade(pose: Pose, clocks: _Clocks, wanted: np.ndarray) -> tuple[float, ...]:
+    def _cross_fade(pose: Pose, clocks: Clocks, wanted: np.ndarray) -> tuple[float, ...]:
         """Blend ``wanted`` in place from where the arm was at each fade's start (a fade
         carried over from before these frames blends from ``pose.blend_from``); returns
         the last fade's origin."""
