@@ -78,6 +78,23 @@ def _rows(values: np.ndarray, *, blank_null: bool = False) -> list[bytes]:
     return text[2:-2].split(b"],[")
 
 
+def _changed(rows: np.ndarray) -> np.ndarray:
+    """Where a row differs from the one before, bit for bit (0.0 and -0.0 print
+    differently); the first row always."""
+    bits = np.ascontiguousarray(rows).view(np.int64).reshape(len(rows), -1)
+    new = np.ones(len(rows), dtype=bool)
+    new[1:] = (bits[1:] != bits[:-1]).any(axis=1)
+    return new
+
+
+def _spread(pieces: list[bytes], new: np.ndarray) -> list[bytes] | tuple[bytes, ...]:
+    """Each row's piece, from the pieces of the rows where ``new`` starts a run."""
+    if len(new) == 1:
+        return pieces
+    spread: tuple[bytes, ...] = itemgetter(*(np.cumsum(new) - 1).tolist())(pieces)
+    return spread
+
+
 def _csv_cell(text: str) -> bytes:
     """A text cell as the csv module writes it: quoted only when it must be."""
     if any(c in text for c in ',"\r\n'):
@@ -92,9 +109,10 @@ def frame_lines(
     ``each_cm`` (frames x sensors, NaN missing): each sensor's raw reading, last.
 
     Each column is printed at once (by orjson's shortest round-trip form) and the lines
-    are put together from them; the cells from the phase on are printed once for a run
-    of frames that repeat them (the arm resting at neutral): a million frames take well
-    under a second.
+    are put together from them; the cells from the phase to the speed, and from the
+    audience on, are printed once for a run of frames that repeat them (the arm resting
+    at neutral, an audience and a strain that hold): a million frames take well under a
+    second.
     """
     count = len(frames)
     if not count:
@@ -138,6 +156,29 @@ def frame_lines(
         )
     )
     felt_labels = [phase.value.encode() for phase in PHASES]
+    # the audience, felt phase, felt intensity, strain and tolerance: once per run of
+    # equal ones too (an audience and a strain that hold, a felt intensity of 0 at rest)
+    felt = np.column_stack(
+        [
+            frames.audience.astype(float),
+            frames.felt_phase.astype(float),
+            frames.felt_intensity,
+            frames.strain,
+            frames.tolerance_eff,
+        ]
+    )
+    felt_new = _changed(felt)
+    felt_tails = list(
+        map(
+            b",".join,
+            zip(
+                _cells(frames.audience[felt_new]),
+                [felt_labels[code] for code in frames.felt_phase[felt_new].tolist()],
+                _rows(felt[felt_new][:, 2:]),
+                strict=True,
+            ),
+        )
+    )
     # the time, reading (missing: NaN -> null -> blank), distance, n and s: numbers only
     numbers = np.column_stack(
         [
@@ -151,11 +192,9 @@ def frame_lines(
     lines = zip(
         _cells(np.arange(frames.first, frames.first + count)),
         _rows(numbers, blank_null=bool(np.isnan(frames.distance_raw_cm).any())),
-        itemgetter(*(np.cumsum(new) - 1).tolist())(tails) if count > 1 else tails,
+        _spread(tails, new),
         _cells(frames.approach_cm_s),
-        _cells(frames.audience),
-        [felt_labels[code] for code in frames.felt_phase.tolist()],
-        _rows(np.column_stack([frames.felt_intensity, frames.strain, frames.tolerance_eff])),
+        _spread(felt_tails, felt_new),
         strict=True,
     )
     rows = map(b",".join, lines)
