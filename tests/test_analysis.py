@@ -17,8 +17,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.analysis.replay.stepping import replay, trace
-from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid, parse_param
-from avoidctl.analysis.sweep.simulate import CHUNK_BYTES, STATE_BYTES, avoidance_frames, run_sweep
+from avoidctl.analysis.sweep.grid import SweepParam, build_grid, parse_param
+from avoidctl.analysis.sweep.simulate import (
+    CHUNK_BYTES,
+    RESERVE_BYTES,
+    avoidance_frames,
+    held_bytes,
+    run_sweep,
+)
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.animate import Avoidance
@@ -379,7 +385,7 @@ def test_sweep_in_small_blocks_and_chunks_gives_the_same_rows(
     whole = list(run_sweep(grid, logs))
     monkeypatch.setattr(distance_log, "BLOCK_ROWS", 64)
     chunks: list[int] = []
-    held = grid.count * (Grid.BYTES_PER_COMBINATION + STATE_BYTES)  # all of them, always
+    held = held_bytes(grid.count, grid.bytes_per_combination, 1) + RESERVE_BYTES  # always
     tight = (held + 20 * CHUNK_BYTES) / 2**20  # and room for a few more at a time
     pieces = list(run_sweep(grid, logs, budget_mb=tight, progress=chunks.append))
     assert pieces == whole
@@ -427,7 +433,7 @@ def test_sweep_with_the_approach_term_and_a_discharge_agrees_exactly_with_replay
     assert any(c["1", log] > c["0", log] for c in counts.values() for (_, log) in c)
     assert_sampled_rows_are_replays(rows, params, logs, profile, 30, seed=5)
     monkeypatch.setattr(distance_log, "BLOCK_ROWS", 64)
-    held = grid.count * (grid.bytes_per_combination + STATE_BYTES)
+    held = held_bytes(grid.count, grid.bytes_per_combination, 1) + RESERVE_BYTES
     tight = (held + 8 * CHUNK_BYTES) / 2**20
     assert list(run_sweep(grid, logs, budget_mb=tight)) == rows
 

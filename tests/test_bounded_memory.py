@@ -77,3 +77,23 @@ def test_sweep_memory_grows_by_bytes_not_profiles_per_combination(tmp_path: Path
         )  # fmt: skip
         assert out.read_text().count("\n") == 1 + 100 * round((float(last) - 0.499) * 1000)
     assert peaks[1] - peaks[0] < 40, peaks
+
+
+def test_sweep_of_the_curve_of_n_keeps_to_its_memory_budget(tmp_path: Path) -> None:
+    """friend.a x friend.b: each combination its own curve of n, each built as a profile.
+    Over 65,536 distinct distances (a column of n is 512 KB) the chunks' tables of n fill
+    the budget; the peak above a sweep of one combination of the same log stays within
+    it. Before, a chunk's table was still held while the next one's was made, and each
+    value's pipeline (some 20 KB) was kept: 101 MB above it with --memory-budget 64."""
+    log = tmp_path / "far.csv"  # beyond the friend's personal space, each distance once
+    rows = (f"{i / 10:.1f},{100 + i * 0.005:.3f}" for i in range(1 << 16))
+    log.write_text("time_s,distance_cm\n" + "\n".join(rows) + "\n")
+    sweep = ["sweep", str(log), "-r", "friend", "--workers", "1"]
+    one = peak_mb(*sweep, "--out", str(tmp_path / "one.csv"), "--param", "decay=0.5")
+    out = tmp_path / "curves.csv"
+    peak = peak_mb(
+        *sweep, "--out", str(out), "--memory-budget", "64",
+        "--param", "friend.a=0.5:0.599:0.001", "--param", "friend.b=-0.05,-0.04",
+    )  # fmt: skip
+    assert out.read_text().count("\n") == 1 + 100 * 2
+    assert 32 < peak - one <= 64, (one, peak)  # the budget used, and kept to

@@ -22,17 +22,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from avoidctl.analysis.sweep.merge import merged_combinations
+from avoidctl.analysis.sweep.merge import Built, Delta, delta, merged_combinations
 from avoidctl.config.overrides import full_key
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
-from avoidctl.step.animate import Avoidance
 from avoidctl.step.model import Params
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
 CLOSENESS_KEY = "closeness"
 
 MAX_COMBINATIONS = 1_000_000
+STEP = 1 << 14  # rows of the whole grid worked on at a time (numpy's temporaries bounded)
 
 
 @dataclass(frozen=True)
@@ -128,6 +128,9 @@ _COLUMNS = (
 # Kept only when a combination needs them, else what the step does without them: n with
 # no approach factor (gain 0; its v_ref then is any), s kept when an avoidance fires.
 OPTIONAL_COLUMNS = {"approach_gain": 0.0, "approach_ref_cm_s": 1.0, "discharge": 1.0}
+# What building takes a combination besides its numbers: its row of a, b and personal
+# space, and the finding of the distinct rows (``_distinct``)
+BUILD_BYTES = 8 * 3 + 56
 
 
 @dataclass(frozen=True)
@@ -152,11 +155,15 @@ class Grid:
         a, b, personal_space_cm = self.curves[c].tolist()
         return dataclasses.replace(self.groups[0], a=a, b=b, personal_space_cm=personal_space_cm)
 
-    BYTES_PER_COMBINATION = 8 * (len(_COLUMNS) + 2)  # the columns, group and curve: at least
+    # the most a combination's numbers take (every column, group, curve, and its curve's
+    # row when each has its own), for the budget before a grid is built
+    BYTES_PER_COMBINATION = 8 * (len(_COLUMNS) + len(OPTIONAL_COLUMNS) + 2 + 3)
 
     @property
     def bytes_per_combination(self) -> int:
-        return 8 * (len(self.columns) + 2)
+        """What this grid's numbers take a combination: its columns, group, curve, and its
+        share of the distinct curves' rows."""
+        return 8 * (len(self.columns) + 2) + -(-self.curves.nbytes // max(self.count, 1))
 
     def part(self, combos: slice) -> Grid:
         """The combinations of ``combos`` (views of the columns, not copies): a worker's
@@ -229,9 +236,15 @@ def build_grid(
             )
         return pipe
 
-    # each value alone first: one out of range is said at once
-    singles = [[build([f"{param.key}={text}"]) for text in param.texts] for param in params]
-    built = _combinations_built(setup, params, singles, build)
+    base = build([])
+    start = (base.params, base.animator.avoidance)
+    # each value alone first: one out of range is said at once; of its pipeline only what
+    # it changes is kept (each held some 20 KB: a sweep of 1,000 values, 20 MB)
+    deltas = [
+        [delta(start, _built(build([f"{param.key}={text}"]))) for text in param.texts]
+        for param in params
+    ]
+    built = _combinations_built(setup, params, start, deltas, build)
     columns = {name: np.empty(count) for name in _COLUMNS}
     group = np.empty(count, dtype=np.intp)
     shapes = np.empty((count, 3))  # each combination's a, b and personal space
@@ -266,37 +279,60 @@ def build_grid(
 
 def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(each row's index among the distinct rows, the distinct rows), numbered in the
-    order they first appear, at numpy's speed and memory (a dict of tuples took some
-    200 bytes a combination)."""
-    if len(rows) == 0:
-        return np.empty(0, dtype=np.intp), rows
-    distinct, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
-    order = np.argsort(first)
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return rank[inverse.reshape(-1)], distinct[order]
+    order they first appear. Rows are alike when their bits are (a, b and personal space
+    are finite numbers): sorted by them once, then walked STEP rows at a time, so that
+    besides the answer this takes some 32 bytes a row (np.unique took 100, and a dict of
+    tuples 200)."""
+    count = len(rows)
+    bits = rows.view(np.uint64)
+    order = np.lexsort(bits.T[::-1])  # stable: the first of equal rows is the first seen
+    curve = np.empty(count, dtype=np.intp)
+    firsts, made, last = [], 0, None
+    for at in (order[i : i + STEP] for i in range(0, count, STEP)):
+        sorted_rows = bits[at]
+        new = np.empty(len(at), dtype=bool)
+        new[0] = last is None or bool((sorted_rows[0] != last).any())
+        new[1:] = (sorted_rows[1:] != sorted_rows[:-1]).any(axis=1)
+        ids = np.cumsum(new) + (made - 1)
+        curve[at] = ids
+        firsts.append(at[new])
+        made, last = int(ids[-1]) + 1, sorted_rows[-1]
+    del order
+    first = np.concatenate(firsts) if firsts else np.empty(0, dtype=np.intp)
+    del firsts
+    rank = np.empty(len(first), dtype=np.intp)  # sorted order -> order of first appearance
+    rank[np.argsort(first)] = np.arange(len(first))
+    for i in range(0, count, STEP):
+        curve[i : i + STEP] = rank[curve[i : i + STEP]]
+    first.sort()
+    return curve, rows[first]
+
+
+def _built(pipe: Pipeline) -> Built:
+    return pipe.params, pipe.animator.avoidance
 
 
 def _combinations_built(
     setup: Setup,
     params: Sequence[SweepParam],
-    singles: list[list[Pipeline]],
+    start: Built,
+    deltas: list[list[Delta]],
     build: Callable[[list[str]], Pipeline],
-) -> Iterator[tuple[Params, Avoidance]]:
-    """Each combination's (Params, Avoidance): merged from its values' pipelines where
-    that is exact (``sweep.merge``), with the combinations invalid together found by one
-    check; else each built the ordinary way."""
+) -> Iterator[Built]:
+    """Each combination's (Params, Avoidance), one at a time: merged from what its values
+    change from ``start`` where that is exact (``sweep.merge``), with the combinations
+    invalid together found by one check; else each built the ordinary way (and dropped
+    once its numbers are taken)."""
     keys = [p.key for p in params]
 
-    def ordinary(combo: Sequence[str]) -> tuple[Params, Avoidance]:
-        pipe = build([f"{k}={v}" for k, v in zip(keys, combo, strict=True)])
-        return pipe.params, pipe.animator.avoidance
+    def ordinary(combo: Sequence[str]) -> Built:
+        return _built(build([f"{k}={v}" for k, v in zip(keys, combo, strict=True)]))
 
     rels = setup.loaded.profile.relationships
     merged = merged_combinations(
         keys,
-        singles,
-        build([]),
+        deltas,
+        start,
         [[float(text) for text in p.texts] for p in params],
         lambda rel, name: float(getattr(rels.get(rel), name)),
     )

@@ -18,12 +18,12 @@ validated as a profile.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
 
-from avoidctl.config.pipeline import Pipeline
 from avoidctl.step.animate import Avoidance
 from avoidctl.step.model import Params
 from avoidctl.step.names import RelationshipName
@@ -46,6 +46,7 @@ AVOIDANCE_FIELDS = ("speed_min", "speed_max", "speed_gain", "speed_cap", "return
 Built = tuple[Params, Avoidance]
 Target = tuple[RelationshipName | None, str]
 Delta = tuple[dict[str, Any], dict[str, Any]]  # the Params and Avoidance fields changed
+STEP = 1 << 16  # combinations checked at a time
 
 
 def local_key(key: str) -> Target | None:
@@ -61,7 +62,8 @@ def local_key(key: str) -> Target | None:
     return (RelationshipName(parts[0]), parts[1]) if parts[1] in LOCAL_KEYS else None
 
 
-def _delta(base: Built, built: Built) -> Delta:
+def delta(base: Built, built: Built) -> Delta:
+    """The Params and Avoidance fields of ``built`` that differ from ``base``'s."""
     (p0, av0), (p1, av1) = base, built
     params = {
         f.name: getattr(p1, f.name)
@@ -74,19 +76,18 @@ def _delta(base: Built, built: Built) -> Delta:
 
 def merged_combinations(
     keys: Sequence[str],
-    singles: Sequence[Sequence[Pipeline]],
-    base: Pipeline,
+    deltas: list[list[Delta]],
+    start: Built,
     values: Sequence[Sequence[float]],
     base_values: Callable[[RelationshipName, str], float],
 ) -> tuple[Iterator[Built], int | None] | None:
-    """Every combination's (Params, Avoidance), in ``combinations`` order, and the index
-    of the first combination that breaks e_max > e_th (None: none does); None when the
-    keys cannot be merged (then each combination is built the ordinary way)."""
+    """Every combination's (Params, Avoidance), in ``combinations`` order, from each
+    value's ``delta`` from ``start`` (the sweep's base), and the index of the first
+    combination that breaks e_max > e_th (None: none does); None when the keys cannot be
+    merged (then each combination is built the ordinary way)."""
     targets = [local_key(key) for key in keys]
     if any(t is None for t in targets) or len(set(targets)) != len(targets):
         return None
-    start: Built = (base.params, base.animator.avoidance)
-    deltas = [[_delta(start, (s.params, s.animator.avoidance)) for s in each] for each in singles]
     declared = [set(_declared(target)) for target in targets]  # type: ignore[arg-type]
     if sum(len(d) for d in declared) != len(set().union(*declared)):
         return None  # two keys can change one number: merging them would not be exact
@@ -124,15 +125,22 @@ def _first_invalid(
     base_values: Callable[[RelationshipName, str], float],
 ) -> int | None:
     """The first combination (in ``combinations`` order) with a relationship's swept
-    max_dislike not above its tolerance, by one vectorized check over the grid."""
+    max_dislike not above its tolerance, checked vectorized, STEP combinations at a time
+    (a grid of the whole product took 8 bytes a combination for each key)."""
     shape = tuple(len(v) for v in values)
-    grids = np.meshgrid(*(np.asarray(v, dtype=float) for v in values), indexing="ij")
-    bad = np.zeros(shape, dtype=bool)
-    for rel in {r for r, _ in targets if r is not None}:
-        limits = {}
-        for name in ("tolerance", "max_dislike"):
-            at = [k for k, t in enumerate(targets) if t == (rel, name)]
-            limits[name] = grids[at[0]] if at else np.full(shape, base_values(rel, name))
-        bad |= limits["max_dislike"] <= limits["tolerance"]
-    flat = np.flatnonzero(bad.reshape(-1))
-    return int(flat[0]) if len(flat) else None
+    swept = [np.asarray(v, dtype=float) for v in values]
+    rels = {r for r, _ in targets if r is not None}
+    total = math.prod(shape)
+    for first in range(0, total if rels else 0, STEP):
+        at = np.unravel_index(np.arange(first, min(first + STEP, total)), shape)
+        bad = np.zeros(len(at[0]), dtype=bool)
+        for rel in rels:
+            limits: dict[str, Any] = {}
+            for name in ("tolerance", "max_dislike"):
+                k = [k for k, t in enumerate(targets) if t == (rel, name)]
+                limits[name] = swept[k[0]][at[k[0]]] if k else base_values(rel, name)
+            bad |= limits["max_dislike"] <= limits["tolerance"]
+        hit = np.flatnonzero(bad)
+        if len(hit):
+            return first + int(hit[0])
+    return None

@@ -22,17 +22,22 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from avoidctl.analysis.sweep.grid import Grid, combinations
+from avoidctl.analysis.sweep.grid import BUILD_BYTES, Grid, combinations
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.input_files import check_input
 from avoidctl.errors import InputError
+from avoidctl.records import distance_log
 from avoidctl.records.distance_log import Block, DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
 from avoidctl.step.rate import FPS
 
 DEFAULT_BUDGET_MB = 1024
 STATE_BYTES = 8 * 6  # s, until, first, count, intensity sum, endurance
+SORT_BYTES = 8 * 8  # the combinations sorted by group and curve, and each group's chunking
 CHUNK_BYTES = 8 * 36  # a combination's settings gathered and the temporaries of a frame
+# of the budget, kept from the chunks: what building and stepping leave in Python's memory
+# beyond what a sweep of one combination does (some 2 MB measured, building 1,200)
+RESERVE_BYTES = 4 << 20
 # about how long a chunk takes (for whether a pool is worth starting): each frame's
 # steps over the chunk, and each combination's share of them; and a log row's bytes
 FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 25e-6, 1e-8, 12
@@ -70,24 +75,32 @@ def estimated_frames(path: Path) -> int:
 
 def held_bytes(count: int, each: int, workers: int) -> int:
     """What the combinations hold however they are chunked: their numbers (``each``
-    bytes a combination) and one log's figures here; with a pool or a cluster, also each
-    worker's copy of the numbers and the state of the chunks being stepped."""
-    here = count * (each + STATE_BYTES)
-    return here if workers == 1 else here + count * (workers * each + STATE_BYTES)
+    bytes a combination), one log's figures and the combinations' sorting here (or, while
+    the grid is built, what building takes: ``BUILD_BYTES``); with a pool or a cluster,
+    also each worker's copy of the numbers and the state of the chunks being stepped."""
+    here = count * (each + max(STATE_BYTES + SORT_BYTES, BUILD_BYTES))
+    return here if workers == 1 else here + count * (workers * each + STATE_BYTES + SORT_BYTES)
+
+
+def smallest_chunk() -> int:
+    """The work of a chunk of one combination: its settings and state, and its column of
+    n for a block's distances (as many as its rows, at most)."""
+    return CHUNK_BYTES + 8 * distance_log.BLOCK_ROWS
 
 
 def check_budget(
     count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION, workers: int = 1
 ) -> None:
-    """An error when what the combinations hold (``held_bytes``) alone passes the budget."""
-    need = held_bytes(count, each, workers)
+    """An error when what the combinations hold (``held_bytes``) and the smallest chunk
+    of work of each worker do not fit the budget."""
+    need = held_bytes(count, each, workers) + RESERVE_BYTES + workers * smallest_chunk()
     if need > budget_mb * 2**20:
         by = f" (with {workers} workers, each holding a copy)" if workers > 1 else ""
         fewer = ", or use fewer --workers" if workers > 1 else ""
         raise InputError(
-            f"{count:,} combinations need about {need / 2**20:,.0f} MB for their settings "
-            f"and state{by}; --memory-budget is {budget_mb:,g} MB: raise it or sweep fewer "
-            f"values{fewer}"
+            f"{count:,} combinations need about {need / 2**20:,.0f} MB for their settings, "
+            f"state and work{by}; --memory-budget is {budget_mb:,g} MB: raise it or sweep "
+            f"fewer values{fewer}"
         )
 
 
@@ -97,8 +110,12 @@ def budgeted(
     """The workers the budget has room for: the default count cut to as many as have room
     for their copy of the combinations' numbers (a count the user chose is kept, and
     refused when there is no room for it)."""
-    room = (budget_mb * 2**20 - count * (each + 2 * STATE_BYTES)) // max(count * each, 1)
-    workers = workers.within(max(int(room), 1))
+    room = [
+        n
+        for n in range(1, workers.count + 1)
+        if held_bytes(count, each, n) + RESERVE_BYTES + n * smallest_chunk() <= budget_mb * 2**20
+    ]
+    workers = workers.within(max(room, default=1))
     check_budget(count, budget_mb, each, workers.count)
     return workers
 
@@ -180,6 +197,7 @@ def _simulate(
                 n_of = table[:, 0] if len(curves) == 1 else None
                 lookup = _Lookup(rows, table, n_of, local, frames.approach_cm_s)
                 _step(figures, cols, idx, lookup, done, progress)
+                del table, n_of, lookup  # before the next chunk's: one table at a time
         done += len(block.readings)
     return figures, done
 
@@ -299,7 +317,8 @@ def run_sweep(
     the workers (``held_bytes``, then the chunks' work divided among them)."""
     each = grid.bytes_per_combination
     workers = budgeted(workers or Workers(), grid.count, budget_mb, each)
-    work = (budget_mb * 2**20 - held_bytes(grid.count, each, workers.count)) / workers.count
+    held = held_bytes(grid.count, each, workers.count) + RESERVE_BYTES
+    work = (budget_mb * 2**20 - held) / workers.count
     slices = -(-workers.count // len(logs)) if logs else 1
     parts = _slices(grid.count, min(slices, grid.count))
     shipped: Sequence[Blocks] = (
@@ -322,6 +341,7 @@ def run_sweep(
                     "log": str(log.path),
                     **figures.stats(i, stepped),
                 }
+            del figures  # before the next log's are made: one log's at a time
 
 
 def _slices(count: int, pieces: int) -> list[slice]:
