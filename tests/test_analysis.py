@@ -17,14 +17,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from avoidctl.analysis.replay.stepping import replay, trace
+from avoidctl.analysis.sweep.budget import CHUNK_BYTES, RESERVE_BYTES, held_bytes
 from avoidctl.analysis.sweep.grid import SweepParam, build_grid, parse_param
-from avoidctl.analysis.sweep.simulate import (
-    CHUNK_BYTES,
-    RESERVE_BYTES,
-    avoidance_frames,
-    held_bytes,
-    run_sweep,
-)
+from avoidctl.analysis.sweep.simulate import avoidance_frames, run_sweep
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.animate import Avoidance

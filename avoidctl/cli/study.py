@@ -305,6 +305,7 @@ def study_export(
     TABLE.codebook.md: each column's meaning, unit and type, the items and the codes."""
     from avoidctl.analysis.study import codebook
     from avoidctl.analysis.study import export as export
+    from avoidctl.analysis.study import frames as study_frames
     from avoidctl.config.study import load_study, study_file
     from avoidctl.config.study_codebook import EVENT_COLUMNS
 
@@ -323,7 +324,7 @@ def study_export(
         )
     ]
     if frames is not None:
-        export.check_frames(frames)
+        study_frames.check_frames(frames)
         outputs.append((frames, "--frames"))
     if plot is not None:
         from avoidctl.analysis.figures.output import check_output
@@ -344,7 +345,7 @@ def study_export(
         paths = codebook.write_codebook(book, events)
         print(f"wrote {events}: {len(found.events)} events (codebook {paths[0]}, {paths[1]})")
     if frames is not None:
-        export.write_frames(loaded, found.trials, frames)
+        study_frames.write_frames(loaded, found.trials, frames)
         print(f"wrote {frames}")
     if plot is not None:
         from avoidctl.analysis.figures.output import save

@@ -97,13 +97,14 @@ def sweep(
     combinations x logs are split among --workers processes, or a Dask cluster's workers
     (--scheduler); the memory budget is for them all.
     """
+    from avoidctl.analysis.sweep.budget import budgeted
     from avoidctl.analysis.sweep.grid import (
         CLOSENESS_KEY,
         build_grid,
         count_combinations,
         parse_param,
     )
-    from avoidctl.analysis.sweep.simulate import budgeted, estimated_frames, run_sweep
+    from avoidctl.analysis.sweep.simulate import estimated_frames, run_sweep
     from avoidctl.analysis.sweep.workers import open_workers
     from avoidctl.records.distance_log import read_distance_log
 

@@ -28,13 +28,9 @@ import numpy as np
 
 from avoidctl.analysis.fit.space import Axis, overrides
 from avoidctl.analysis.fit.trials import Trial, TrialLog
-from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid
-from avoidctl.analysis.sweep.grid import _group_key as sensing_key
-from avoidctl.analysis.sweep.simulate import (
-    DEFAULT_BUDGET_MB,
-    crossing_fraction,
-    first_avoidances,
-)
+from avoidctl.analysis.sweep.budget import DEFAULT_BUDGET_MB
+from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid, sensing_key
+from avoidctl.analysis.sweep.simulate import crossing_fraction, first_avoidances
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError

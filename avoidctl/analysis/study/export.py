@@ -30,10 +30,10 @@ from avoidctl.analysis.replay.settings import as_run
 from avoidctl.analysis.replay.summary import Summary
 from avoidctl.config.overrides import full_key
 from avoidctl.config.study import LoadedStudy
-from avoidctl.config.study_codebook import EVENT_KINDS, KEYS, Column, end_code
-from avoidctl.errors import InputError, Problem, require_extra
+from avoidctl.config.study_codebook import EVENT_KINDS, Column, end_code
+from avoidctl.errors import InputError, Problem
 from avoidctl.records.distance_log import read_distance_log
-from avoidctl.records.frame_log import torn_end, torn_note, whole_lines
+from avoidctl.records.frame_log import torn_note
 from avoidctl.records.sidecar import read_sidecar
 from avoidctl.records.study_trials import (
     Attempt,
@@ -315,75 +315,6 @@ def write_whole(out: Path, data: bytes) -> None:
     """``data`` written to ``OUT.partial`` and renamed: no half file passes for one."""
     partial = out.with_name(out.name + ".partial")
     partial.write_bytes(data)
-    partial.replace(out)
-
-
-FRAME_FORMATS = (".csv", ".parquet")
-
-
-def check_frames(path: Path) -> None:
-    """``--frames`` names its format by its extension: .csv, or .parquet (pyarrow, of the
-    ``study`` extra, there before anything is written)."""
-    if path.suffix.lower() not in FRAME_FORMATS:
-        raise InputError(
-            Problem(
-                f"{path.suffix or 'no extension'}: --frames writes .csv or .parquet, by the "
-                "file's extension",
-                source=str(path),
-                field="--frames",
-            )
-        )
-    if path.suffix.lower() == ".parquet":
-        require_extra("study", "--frames FILE.parquet")
-
-
-def whole_frames(log: Path) -> tuple[list[str], list[list[str]]]:
-    """A log's header and its whole rows: those before a row torn or cut (the rows the
-    trial's replay used; the table's ``problem`` says which)."""
-    torn = torn_end(log)
-    with log.open(newline="", encoding="utf-8") as handle:
-        reader = csv.reader(handle if torn is None else whole_lines(handle))
-        header = next(reader, [])
-        rows = list(itertools.takewhile(lambda row: len(row) == len(header), reader))
-    return header, rows
-
-
-def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) -> None:
-    """Every logged frame of every attempt in one long table, keyed by participant,
-    position, condition and attempt: CSV, or parquet (pyarrow) by the file's extension. A
-    torn row is not a frame: the whole rows before it are."""
-    logs = [(row, *whole_frames(loaded.folder / row["log"])) for row in table]
-    if not logs:
-        raise InputError(Problem("no trial has been run yet", source=str(loaded.data_dir)))
-    keys = [column.name for column in KEYS]
-    if out.suffix.lower() == ".csv":
-        names = [*keys, *dict.fromkeys(name for _, header, _ in logs for name in header)]
-        buffer = io.StringIO()
-        writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerow(names)
-        for row, header, frames in logs:
-            for frame in frames:
-                cells = {**{k: row[k] for k in keys}, **dict(zip(header, frame, strict=True))}
-                writer.writerow([cells.get(name, "") for name in names])
-        write_whole(out, buffer.getvalue().encode())
-        return
-    import pyarrow as pa
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
-
-    tables = []
-    for row, header, frames in logs:
-        text = io.StringIO()
-        csv.writer(text, lineterminator="\n").writerows([header, *frames])
-        one = pacsv.read_csv(
-            io.BytesIO(text.getvalue().encode()),
-            convert_options=pacsv.ConvertOptions(strings_can_be_null=True),
-        )
-        for i, name in enumerate(keys):
-            one = one.add_column(i, name, pa.array([row[name]] * one.num_rows))
-        tables.append(one)
-    partial = out.with_name(out.name + ".partial")
-    pq.write_table(pa.concat_tables(tables, promote_options="default"), partial)
     partial.replace(out)
 
 

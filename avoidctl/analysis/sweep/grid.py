@@ -96,7 +96,7 @@ def combinations(params: Sequence[SweepParam]) -> Iterator[tuple[str, ...]]:
     return itertools.product(*(p.texts for p in params))
 
 
-def _group_key(p: Params) -> tuple[float | int, ...]:
+def sensing_key(p: Params) -> tuple[float | int, ...]:
     """What the distances and approach speeds depend on: the calibration, clamp,
     missing-reading and median settings and the speed cap (combinations sharing them see
     the same distances and speeds)."""
@@ -264,7 +264,7 @@ def build_grid(
         ):
             columns[name][i] = value
         _set_optional(columns, i, p)
-        g = groups.setdefault(_group_key(p), len(groups))
+        g = groups.setdefault(sensing_key(p), len(groups))
         if g == len(group_params):  # for distances and speeds: n and s are the sweep's own
             group_params.append(dataclasses.replace(p, approach_gain=0.0, discharge=1.0))
         group[i] = g

@@ -26,22 +26,20 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from avoidctl.analysis.sweep.grid import BUILD_BYTES, Grid, combinations
+from avoidctl.analysis.sweep.budget import (
+    CHUNK_BYTES,
+    DEFAULT_BUDGET_MB,
+    RESERVE_BYTES,
+    budgeted,
+    held_bytes,
+)
+from avoidctl.analysis.sweep.grid import Grid, combinations
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.input_files import check_input
-from avoidctl.errors import InputError
-from avoidctl.records import distance_log
 from avoidctl.records.distance_log import Block, DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
 from avoidctl.step.rate import FPS
 
-DEFAULT_BUDGET_MB = 1024
-STATE_BYTES = 8 * 6  # s, until, first, count, intensity sum, endurance
-SORT_BYTES = 8 * 8  # the combinations sorted by group and curve, and each group's chunking
-CHUNK_BYTES = 8 * 36  # a combination's settings gathered and the temporaries of a frame
-# of the budget, kept from the chunks: what building and stepping leave in Python's memory
-# beyond what a sweep of one combination does (some 2 MB measured, building 1,200)
-RESERVE_BYTES = 4 << 20
 # about how long a chunk takes (for whether a pool is worth starting): each frame's
 # steps over the chunk, and each combination's share of them; and a log row's bytes
 FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 25e-6, 1e-8, 12
@@ -82,53 +80,6 @@ def estimated_frames(path: Path) -> int:
         while chunk := handle.read(1 << 20):
             lines += chunk.count(b"\n")
     return max(lines - 1, 1)
-
-
-def held_bytes(count: int, each: int, workers: int) -> int:
-    """What the combinations hold however they are chunked: their numbers (``each``
-    bytes a combination), one log's figures and the combinations' sorting here (or, while
-    the grid is built, what building takes: ``BUILD_BYTES``); with a pool or a cluster,
-    also each worker's copy of the numbers and the state of the chunks being stepped."""
-    here = count * (each + max(STATE_BYTES + SORT_BYTES, BUILD_BYTES))
-    return here if workers == 1 else here + count * (workers * each + STATE_BYTES + SORT_BYTES)
-
-
-def smallest_chunk() -> int:
-    """The work of a chunk of one combination: its settings and state, and its column of
-    n for a block's distances (as many as its rows, at most)."""
-    return CHUNK_BYTES + 8 * distance_log.BLOCK_ROWS
-
-
-def check_budget(
-    count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION, workers: int = 1
-) -> None:
-    """An error when what the combinations hold (``held_bytes``) and the smallest chunk
-    of work of each worker do not fit the budget."""
-    need = held_bytes(count, each, workers) + RESERVE_BYTES + workers * smallest_chunk()
-    if need > budget_mb * 2**20:
-        by = f" (with {workers} workers, each holding a copy)" if workers > 1 else ""
-        fewer = ", or use fewer --workers" if workers > 1 else ""
-        raise InputError(
-            f"{count:,} combinations need about {need / 2**20:,.0f} MB for their settings, "
-            f"state and work{by}; --memory-budget is {budget_mb:,g} MB: raise it or sweep "
-            f"fewer values{fewer}"
-        )
-
-
-def budgeted(
-    workers: Workers, count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION
-) -> Workers:
-    """The workers the budget has room for: the default count cut to as many as have room
-    for their copy of the combinations' numbers (a count the user chose is kept, and
-    refused when there is no room for it)."""
-    room = [
-        n
-        for n in range(1, workers.count + 1)
-        if held_bytes(count, each, n) + RESERVE_BYTES + n * smallest_chunk() <= budget_mb * 2**20
-    ]
-    workers = workers.within(max(room, default=1))
-    check_budget(count, budget_mb, each, workers.count)
-    return workers
 
 
 @dataclass
