@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from loop import machine
 from memory import PEAK_OF
-from test_fit import first_avoidance_s
+from test_fit_optimum import first_avoidance_s
 
 ROOT = Path(__file__).resolve().parent.parent
 TRUE = ["friend.tolerance=1.1", "friend.decay=0.75"]

@@ -1,11 +1,13 @@
 """The study chain as a user runs it, no person needed: `study new` -> `study run
---participants P01-P04 --sim --sim-participant ...` -> `study export --out trials.csv` ->
+--participants P01-P04 --sim --sim-participant ...` -> `study export --out trials.csv
+--events events.csv` ->
 `fit trials.csv --params tolerance --reaction 0.3 --json` gives back the simulated
 participant's tolerance, its interval holding it, from a bootstrap over the four
 participants (real `python -m avoidctl` processes, the virtual devices, real time)."""
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import subprocess
@@ -50,8 +52,13 @@ def test_the_readme_chain_recovers_the_simulated_tolerance(tmp_path: Path) -> No
         "--sim-participant", SIMULATED, cwd=tmp_path,
     )  # fmt: skip
     assert ran.returncode == 0, ran.stderr
-    exported = avoidctl("study", "export", "pilot", "--out", "trials.csv", cwd=tmp_path)
+    exported = avoidctl(
+        "study", "export", "pilot", "--out", "trials.csv", "--events", "events.csv", cwd=tmp_path
+    )
     assert exported.returncode == 0, exported.stderr
+    with (tmp_path / "events.csv").open(newline="") as handle:
+        marks = [row for row in csv.DictReader(handle) if row["kind"] == "mark"]
+    assert len(marks) == 8 and {m["participant"] for m in marks} == {"P01", "P02", "P03", "P04"}
     fitted = avoidctl(
         "fit", "trials.csv", "--params", "tolerance", "--reaction", "0.3", "--json", cwd=tmp_path
     )
