@@ -6,6 +6,7 @@ fade or a one-shot, at rest or not, with a fire where nothing plays)."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -139,8 +140,10 @@ def test_the_clocks_of_a_session_are_the_loops_block_after_block(
     log = read_distance_log(session_log(tmp_path / "log.csv", 4000, seed=3, times=True))
     state = pipe.start()
     seen = np.zeros(len(PHASES), dtype=int)
-    for size in (1, 7, 333, 1000, 2659):
-        for block in log.blocks(size):
+    # tiny blocks over the session's first 420 frames (a block of one is a frame at a
+    # time, which the live loop already is), the larger over the whole of it
+    for size, blocks in ((1, 420), (7, 60), (333, None), (1000, None), (2659, None)):
+        for block in itertools.islice(log.blocks(size), blocks):
             audience = np.full(len(block.readings), 2 if overrides else 0)
             pose = state.pose
             state, frames, _ = pipe.advance(state, block.readings, audience)
