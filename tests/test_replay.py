@@ -524,7 +524,7 @@ def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
     """SIGINT while a long replay computes and writes: exit 130, no traceback from either
     process, the writer process does not outlive it, and no half-written frame log is
     left, under its name or another; the file of that name from before is kept."""
-    log = long_log(tmp_path / "long.csv", 12 * BLOCK_FRAMES)
+    log = long_log(tmp_path / "long.csv", 30 * BLOCK_FRAMES)
     out = tmp_path / "interrupted.csv"
     out.write_text("frames of an earlier replay\n")
     proc = subprocess.Popen(
