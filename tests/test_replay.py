@@ -534,9 +534,11 @@ def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
         text=True,
     )
     partial = partial_path(out)
-    deadline = time.monotonic() + 20
-    while not (partial.exists() and partial.stat().st_size > 0) and time.monotonic() < deadline:
-        time.sleep(0.01)  # the writer process has started writing
+    deadline = time.monotonic() + 60
+    # the writer process is well into its writing (past the replay's start-up)
+    while not (partial.exists() and partial.stat().st_size > 1 << 20):
+        assert time.monotonic() < deadline and proc.poll() is None, "it never wrote a block"
+        time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
