@@ -25,6 +25,7 @@ from test_fit import TRUE, make_trials, overrides_of, write_table
 from conftest import EXAMPLES, run_cli
 
 distributed = pytest.importorskip("distributed")
+dask = pytest.importorskip("dask")
 
 GRID = ["--param", "friend.tolerance=0.6:1.2:0.2", "--param", "decay=0.5,0.7,0.9"]  # 4 x 3
 
@@ -106,9 +107,14 @@ def test_fit_gives_the_same_result_on_any_number_of_workers_and_a_cluster(
 
 
 def test_a_cluster_worker_killed_mid_sweep_leaves_every_row_once(tmp_path: Path) -> None:
+    """The worker killed is one running the sweep's tasks and holding the only copy of
+    the data they share (the logs and the grid). The scheduler's memory manager, run
+    here every 50 ms (a user's runs every 2 s), drops the copies no waiting task needs, so
+    a lone copy is what a cluster has whenever few tasks wait."""
     logs = [str(walk(tmp_path / f"walk{i}.csv", 40_000, seed=i)) for i in range(4)]
     expected = sweep(*logs, "--workers", "1", cwd=tmp_path)
     with (
+        dask.config.set({"distributed.scheduler.active-memory-manager.interval": "50ms"}),
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as local,
@@ -122,7 +128,7 @@ def test_a_cluster_worker_killed_mid_sweep_leaves_every_row_once(tmp_path: Path)
             stderr=subprocess.PIPE,
             text=True,
         )
-        worker = busy_worker(client, proc)
+        worker = lone_holder(client, proc)
         pid = client.run(os.getpid, workers=[worker])[worker]
         os.kill(pid, signal.SIGKILL)
         out, err = proc.communicate(timeout=120)
@@ -132,16 +138,28 @@ def test_a_cluster_worker_killed_mid_sweep_leaves_every_row_once(tmp_path: Path)
     assert max(stories.values()) >= 2, f"no task ran again after the kill: {stories}"
 
 
-def busy_worker(client: Any, proc: subprocess.Popen[str], timeout_s: float = 60) -> str:
-    """The address of a worker running one of the sweep's tasks."""
+def lone_holder(client: Any, proc: subprocess.Popen[str], timeout_s: float = 60) -> str:
+    """The address of the one worker holding the data the sweep's tasks need, while
+    one of those tasks runs."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        assert proc.poll() is None, "the sweep ended before a worker was seen busy"
-        for worker, keys in client.processing().items():
-            if any(str(key).startswith("_on_worker") for key in keys):
-                return str(worker)
-        time.sleep(0.05)
-    raise AssertionError("no worker took a task of the sweep")
+        assert proc.poll() is None, "the sweep ended before its shared data had one copy"
+        holder = client.run_on_scheduler(_lone_holder)
+        if holder is not None:
+            return str(holder)
+        time.sleep(0.01)
+    raise AssertionError("the sweep's shared data never had only one copy")
+
+
+def _lone_holder(dask_scheduler: Any) -> str | None:
+    """The worker with the only copy of data a running sweep task depends on."""
+    for ts in dask_scheduler.tasks.values():
+        if str(ts.key).startswith("_on_worker") and ts.state == "processing":
+            for dep in ts.dependencies:
+                if dep.state == "memory" and len(dep.who_has) == 1:
+                    [ws] = dep.who_has
+                    return str(ws.address)
+    return None
 
 
 def _processing_counts(dask_scheduler: Any) -> dict[str, int]:

@@ -4,14 +4,17 @@ cluster.
 Each way runs one function over the same items and hands the results back in the items'
 order, whatever order they finish in, so that the rows come out as one worker writes
 them. What every item needs (the logs, the grid, the trials) is ``shared``: shipped once
-to each worker, not with each item (a pool's initializer; on a cluster, scattered to
-every worker, so that a worker lost mid-run does not take the only copy with it). Each
+to each worker, not with each item (a pool's initializer; on a cluster, a task of its own
+that every item's task depends on, fetched once by each worker that runs one). Each
 worker tells of its work as it goes (``report``), for the one progress bar.
 
 The pool's processes come from a fork server (spawn where there is none): a fork of this
 process would copy a progress bar's thread mid-stride. On a cluster, a task whose worker
 is lost is run again by Dask's scheduler; its result is taken from its one future, so no
-row is given twice or left out (its progress may then count some work twice).
+row is given twice or left out (its progress may then count some work twice). The shared
+data is a task, not scattered data, for the same reason: the scheduler's memory manager
+keeps one copy of data no task is waiting for, and a scattered copy lost with its worker
+cannot be made again (every task that needs it is cancelled), where a task is run again.
 """
 
 from __future__ import annotations
@@ -201,11 +204,17 @@ class Cluster(Workers):
     def _spread(
         self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
     ) -> Iterator[R]:
+        import dask
         from distributed import KilledWorker
+        from distributed.client import FutureCancelledError
 
         topic = f"avoidctl-progress-{uuid.uuid4().hex}"
         self.client.subscribe_topic(topic, lambda event: told(event[1]))
-        [on_workers] = self.client.scatter([shared], broadcast=True, hash=False)
+        with dask.config.set({"distributed.admin.large-graph-warning-threshold": "1TB"}):
+            # the logs go to the scheduler once, as this one task: not a graph too large
+            on_workers = self.client.submit(
+                _given, shared, key=f"avoidctl-shared-{uuid.uuid4().hex}", pure=False
+            )
         pending: list[Any] = []
 
         def submit(item: I) -> Any:
@@ -220,10 +229,20 @@ class Cluster(Workers):
                 f"the cluster's workers died running one task ({exc}): see their logs (out of "
                 "memory? lower --memory-budget)"
             ) from None
+        except FutureCancelledError as exc:
+            raise InputError(
+                f"the cluster dropped a task before it was done ({exc}): was its scheduler "
+                "restarted, or the task cancelled by another client?"
+            ) from None
         finally:
             self.client.cancel([f for f in pending if not f.done()])
             self.client.cancel([on_workers])
             self.client.unsubscribe_topic(topic)
+
+
+def _given(shared: S) -> S:
+    """The shared data as a task's result: what Dask can run again if it is lost."""
+    return shared
 
 
 def _on_worker(task: Task[S, I, R], shared: S, item: I, topic: str) -> R:
