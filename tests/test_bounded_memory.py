@@ -97,3 +97,28 @@ def test_sweep_of_the_curve_of_n_keeps_to_its_memory_budget(tmp_path: Path) -> N
     )  # fmt: skip
     assert out.read_text().count("\n") == 1 + 100 * 2
     assert 32 < peak - one <= 64, (one, peak)  # the budget used, and kept to
+
+
+def test_a_sweep_whose_every_combination_senses_differently_holds_what_it_charges(
+    tmp_path: Path,
+) -> None:
+    """missing_reading.then_cm x hold_s: each combination its own distances (a group of
+    its own). The peak resident memory grows with the combinations by no more than the
+    budget charges each (``held_bytes``): 6,000 more, 2.2 MB. Before, building the grid
+    held a Params and a dictionary entry for every group: some 2 KB each, 12 MB here."""
+    from avoidctl.analysis.sweep.budget import held_bytes
+    from avoidctl.analysis.sweep.grid import Grid
+
+    log = tmp_path / "near_then_gone.csv"  # a hand held near, then the readings stop
+    log.write_text("distance_cm\n" + "35\n" * 15 + "\n" * 30 + "35\n")
+    peaks = []
+    for last in ("0.9", "6.9"):  # 10 and 70 values of hold_s
+        out = tmp_path / f"hold-to-{last}.csv"
+        sweep = ["sweep", str(log), "-r", "friend", "--workers", "1", "--out", str(out)]
+        sweep += ["--param", "missing_reading.then_cm=100:199:1"]
+        peaks.append(peak_mb(*sweep, "--param", f"missing_reading.hold_s=0:{last}:0.1"))
+        shares = {row.split(",")[-1] for row in out.read_text().splitlines()[1:]}
+        assert len(shares) > 1, "the settings change what the sweep finds"
+    grown = (peaks[1] - peaks[0]) * 2**20
+    allowed = held_bytes(6000, Grid.BYTES_PER_COMBINATION, 1)
+    assert grown <= allowed, f"{grown / 6000:.0f} bytes a combination, {allowed / 6000:.0f} charged"

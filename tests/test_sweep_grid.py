@@ -75,7 +75,7 @@ def test_memory_budget_too_small_for_the_combinations_says_so() -> None:
     grid = ["--param", "decay=0.5:0.99:0.001", "--param", "friend.tolerance=0.5:1.5:0.0005"]
     result = run_cli("sweep", LOG, "-r", "friend", "--memory-budget", "64", *grid, "--workers", "1")
     assert result.returncode == 2, result.stderr
-    assert "982,491 combinations need about 237 MB" in result.stderr
+    assert "982,491 combinations need about 357 MB" in result.stderr
     assert "--memory-budget is 64 MB" in result.stderr
     low = run_cli("sweep", LOG, "-r", "friend", "--memory-budget", "8", "--param", "decay=0.5")
     assert low.returncode == 2 and "--memory-budget" in low.stderr

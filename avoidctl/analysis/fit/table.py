@@ -29,7 +29,13 @@ import numpy as np
 from avoidctl.analysis.fit.space import Axis, overrides
 from avoidctl.analysis.fit.trials import Trial, TrialLog
 from avoidctl.analysis.sweep.budget import DEFAULT_BUDGET_MB
-from avoidctl.analysis.sweep.grid import Grid, SweepParam, build_grid, sensing_key
+from avoidctl.analysis.sweep.grid import (
+    SENSING_FIELDS,
+    Grid,
+    SweepParam,
+    build_grid,
+    sensing_key,
+)
 from avoidctl.analysis.sweep.simulate import crossing_fraction, first_avoidances
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
@@ -42,6 +48,7 @@ from avoidctl.step.recurrence import decayed_sum
 Progress = Callable[[str, float | None], Callable[[float], None]]
 """``progress(description, total)`` starts a stage and returns what to tell of work done."""
 
+SENSING_COLUMN = {name: j for j, (name, _) in enumerate(SENSING_FIELDS)}
 INVALID = np.inf  # the loss of a point the profile refuses (possible only in combination)
 
 
@@ -258,11 +265,12 @@ def _predicted(
 def _calibrated(grid: Grid, calibration: tuple[float, float]) -> Grid:
     """The grid with a run's sensor calibration: build_grid builds every combination at
     none, and the calibration acts only on the distances, which the sweep computes with
-    the grid's ``groups`` (one Params per group of combinations): it is set there."""
+    the grid's ``groups`` (the sensing settings of each group of combinations): it is set
+    there."""
     if calibration == (1.0, 0.0):
         return grid
-    scale, offset = calibration
-    groups = [dataclasses.replace(p, scale=scale, offset_cm=offset) for p in grid.groups]
+    groups = grid.groups.copy()
+    groups[:, [SENSING_COLUMN["scale"], SENSING_COLUMN["offset_cm"]]] = calibration
     return dataclasses.replace(grid, groups=groups)
 
 

@@ -19,6 +19,7 @@ import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -96,22 +97,26 @@ def combinations(params: Sequence[SweepParam]) -> Iterator[tuple[str, ...]]:
     return itertools.product(*(p.texts for p in params))
 
 
+# What the distances and approach speeds depend on: the calibration, clamp,
+# missing-reading and median settings and the speed cap (combinations sharing them see
+# the same distances and speeds); each with its type in Params.
+SENSING_FIELDS: tuple[tuple[str, type[float] | type[int]], ...] = (
+    ("scale", float),
+    ("offset_cm", float),
+    ("min_cm", float),
+    ("below_min_cm", float),
+    ("max_cm", float),
+    ("above_max_cm", float),
+    ("hold_frames", int),
+    ("missing_cm", float),
+    ("median_window", int),
+    ("approach_max_cm_s", float),
+)
+
+
 def sensing_key(p: Params) -> tuple[float | int, ...]:
-    """What the distances and approach speeds depend on: the calibration, clamp,
-    missing-reading and median settings and the speed cap (combinations sharing them see
-    the same distances and speeds)."""
-    return (
-        p.scale,
-        p.offset_cm,
-        p.min_cm,
-        p.below_min_cm,
-        p.max_cm,
-        p.above_max_cm,
-        p.hold_frames,
-        p.missing_cm,
-        p.median_window,
-        p.approach_max_cm_s,
-    )
+    """What of ``p`` the distances and approach speeds depend on (SENSING_FIELDS)."""
+    return tuple(getattr(p, name) for name, _ in SENSING_FIELDS)
 
 
 _COLUMNS = (
@@ -128,42 +133,56 @@ _COLUMNS = (
 # Kept only when a combination needs them, else what the step does without them: n with
 # no approach factor (gain 0; its v_ref then is any), s kept when an avoidance fires.
 OPTIONAL_COLUMNS = {"approach_gain": 0.0, "approach_ref_cm_s": 1.0, "discharge": 1.0}
-# What building takes a combination besides its numbers: its row of a, b and personal
-# space, and the finding of the distinct rows (``_distinct``)
-BUILD_BYTES = 8 * 3 + 56
+# What building takes a combination besides its numbers: its rows of a, b and personal
+# space and of its sensing settings, and the finding of the distinct rows (``_distinct``)
+BUILD_BYTES = 8 * (3 + len(SENSING_FIELDS)) + 56
 
 
 @dataclass(frozen=True)
 class Grid:
     """Every combination's numbers, one array per column (of OPTIONAL_COLUMNS only those
-    some combination needs). ``group`` indexes ``groups`` (a representative Params for
-    the distances and approach speeds), ``curve`` indexes the distinct curves of n
-    (``curves``: a row of a, b and personal space each; ``curve_of`` gives its Params).
-    A curve is three numbers, not a Params: a sweep of a x b has one a combination, and
-    241k Params took 240 MB whatever --memory-budget said."""
+    some combination needs). ``group`` indexes the distinct sensing settings (``groups``:
+    a row of SENSING_FIELDS each; ``group_of`` gives the Params the distances and
+    approach speeds are computed with), ``curve`` the distinct curves of n (``curves``: a
+    row of a, b and personal space each; ``curve_of`` gives its Params). Both are rows of
+    numbers on ``base``, not a Params each: a sweep of a x b has a curve a combination,
+    one of clamp.min_cm x clamp.max_cm a group, and 241k Params took 240 MB whatever
+    --memory-budget said."""
 
     params: list[SweepParam]
     count: int
     columns: dict[str, np.ndarray]
     group: np.ndarray
     curve: np.ndarray
-    groups: list[Params]
+    base: Params  # the first combination's, without its approach factor and discharge
+    groups: np.ndarray  # distinct sensing settings x SENSING_FIELDS
     curves: np.ndarray  # distinct curves x (a, b, personal_space_cm)
 
-    def curve_of(self, c: int) -> Params:
-        """The Params of curve ``c``: the first group's with its a, b and personal space."""
-        a, b, personal_space_cm = self.curves[c].tolist()
-        return dataclasses.replace(self.groups[0], a=a, b=b, personal_space_cm=personal_space_cm)
+    def group_of(self, g: int) -> Params:
+        """The Params of group ``g``: ``base`` with its sensing settings."""
+        values = self.groups[g].tolist()
+        changes: dict[str, Any] = {
+            name: kind(v) for (name, kind), v in zip(SENSING_FIELDS, values, strict=True)
+        }
+        return dataclasses.replace(self.base, **changes)
 
-    # the most a combination's numbers take (every column, group, curve, and its curve's
-    # row when each has its own), for the budget before a grid is built
-    BYTES_PER_COMBINATION = 8 * (len(_COLUMNS) + len(OPTIONAL_COLUMNS) + 2 + 3)
+    def curve_of(self, c: int) -> Params:
+        """The Params of curve ``c``: ``base`` with its a, b and personal space."""
+        a, b, personal_space_cm = self.curves[c].tolist()
+        return dataclasses.replace(self.base, a=a, b=b, personal_space_cm=personal_space_cm)
+
+    # the most a combination's numbers take (every column, group, curve, and its group's
+    # and curve's rows when each has its own), for the budget before a grid is built
+    BYTES_PER_COMBINATION = 8 * (
+        len(_COLUMNS) + len(OPTIONAL_COLUMNS) + 2 + 3 + len(SENSING_FIELDS)
+    )
 
     @property
     def bytes_per_combination(self) -> int:
         """What this grid's numbers take a combination: its columns, group, curve, and its
-        share of the distinct curves' rows."""
-        return 8 * (len(self.columns) + 2) + -(-self.curves.nbytes // max(self.count, 1))
+        share of the distinct groups' and curves' rows."""
+        rows = self.groups.nbytes + self.curves.nbytes
+        return 8 * (len(self.columns) + 2) + -(-rows // max(self.count, 1))
 
     def part(self, combos: slice) -> Grid:
         """The combinations of ``combos`` (views of the columns, not copies): a worker's
@@ -246,10 +265,9 @@ def build_grid(
     ]
     built = _combinations_built(setup, params, start, deltas, build)
     columns = {name: np.empty(count) for name in _COLUMNS}
-    group = np.empty(count, dtype=np.intp)
+    senses = np.empty((count, len(SENSING_FIELDS)))  # each combination's sensing settings
     shapes = np.empty((count, 3))  # each combination's a, b and personal space
-    groups: dict[tuple[float | int, ...], int] = {}
-    group_params: list[Params] = []
+    basis: Params | None = None
     for i, (p, av) in enumerate(built):
         for name, value in (
             ("decay", p.decay),
@@ -264,23 +282,26 @@ def build_grid(
         ):
             columns[name][i] = value
         _set_optional(columns, i, p)
-        g = groups.setdefault(sensing_key(p), len(groups))
-        if g == len(group_params):  # for distances and speeds: n and s are the sweep's own
-            group_params.append(dataclasses.replace(p, approach_gain=0.0, discharge=1.0))
-        group[i] = g
+        if basis is None:  # for distances and speeds: n and s are the sweep's own
+            basis = dataclasses.replace(p, approach_gain=0.0, discharge=1.0)
+        senses[i] = sensing_key(p)
         shapes[i] = p.a, p.b, p.personal_space_cm
         if progress is not None and (i + 1) % 1000 == 0:
             progress(1000)
     if progress is not None:
         progress(count % 1000)
+    assert basis is not None  # a grid has a combination at least
     curve, curve_rows = _distinct(shapes)
-    return Grid(list(params), count, columns, group, curve, group_params, curve_rows)
+    del shapes
+    group, group_rows = _distinct(senses)
+    del senses
+    return Grid(list(params), count, columns, group, curve, basis, group_rows, curve_rows)
 
 
 def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(each row's index among the distinct rows, the distinct rows), numbered in the
-    order they first appear. Rows are alike when their bits are (a, b and personal space
-    are finite numbers): sorted by them once, then walked STEP rows at a time, so that
+    order they first appear. Rows are alike when their bits are (the settings are finite
+    numbers, or infinite: never NaN): sorted by them once, then walked STEP rows at a time, so that
     besides the answer this takes some 32 bytes a row (np.unique took 100, and a dict of
     tuples 200)."""
     count = len(rows)

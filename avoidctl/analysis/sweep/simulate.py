@@ -40,6 +40,10 @@ from avoidctl.records.distance_log import Block, DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
 from avoidctl.step.rate import FPS
 
+# groups of sensing settings stepped together over a log (each holds its Params and
+# State, some 2 KB, within RESERVE_BYTES): a sweep whose every combination senses
+# differently reads its log once for each GROUP_BATCH of them
+GROUP_BATCH = 1024
 # about how long a chunk takes (for whether a pool is worth starting): each frame's
 # steps over the chunk, and each combination's share of them; and a log row's bytes
 FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 25e-6, 1e-8, 12
@@ -142,15 +146,33 @@ def _simulate(
     """Every combination over one log, its chunks' work within ``budget`` bytes;
     (figures, frames)."""
     figures = _Figures(grid.count, crossing)
-    cols = grid.columns
     order = np.lexsort((grid.curve, grid.group))
-    members = np.split(order, np.flatnonzero(np.diff(grid.group[order])) + 1)
-    states = [State() for _ in grid.groups]
+    starts = np.flatnonzero(np.diff(grid.group[order], prepend=-1))
+    bounds = [*starts.tolist(), grid.count]
+    done = 0
+    for at in range(0, len(starts), GROUP_BATCH):
+        batch = [order[a:b] for a, b in itertools.pairwise(bounds[at : at + GROUP_BATCH + 1])]
+        done = _simulate_groups(grid, log, batch, figures, budget, progress)
+    return figures, done
+
+
+def _simulate_groups(
+    grid: Grid,
+    log: Blocks,
+    members: list[np.ndarray],
+    figures: _Figures,
+    budget: float,
+    progress: Progress | None,
+) -> int:
+    """The combinations of some groups (``members``: each group's, sorted by curve) over
+    the whole log, a block at a time; the frames stepped."""
+    cols = grid.columns
+    params = [grid.group_of(int(grid.group[group[0]])) for group in members]
+    states = [State() for _ in members]
     done = 0
     for block in log.blocks():
-        for group in members:
-            g = int(grid.group[group[0]])
-            states[g], frames = advance(grid.groups[g], states[g], block.readings)
+        for k, group in enumerate(members):
+            states[k], frames = advance(params[k], states[k], block.readings)
             unique, rows = np.unique(frames.distance_cm, return_inverse=True)
             for part in _chunks(grid.curve[group], len(unique), budget):
                 idx = group[part]
@@ -164,7 +186,7 @@ def _simulate(
                 _step(figures, cols, idx, lookup, done, progress)
                 del table, n_of, lookup  # before the next chunk's: one table at a time
         done += len(block.readings)
-    return figures, done
+    return done
 
 
 @dataclass(frozen=True)
