@@ -101,6 +101,8 @@ class Pool(Workers):
     def __init__(self, count: int, chosen: bool) -> None:
         self.count = count
         self.chosen = chosen
+        if chosen:  # the pool will be used: its server imports while this process builds
+            _start_server()
 
     def within(self, most: int) -> Workers:
         if self.chosen or most >= self.count:
@@ -145,6 +147,17 @@ def _context() -> Any:
             ["avoidctl.analysis.sweep.simulate", "avoidctl.analysis.fit.table"]
         )
     return context
+
+
+def _start_server() -> None:
+    """Start the fork server now, not at the first task: it imports the analysis (a
+    second or so) on another core while this process reads the profile and builds the
+    grid."""
+    context = _context()
+    if context.get_start_method() == "forkserver":
+        from multiprocessing import forkserver
+
+        forkserver.ensure_running()
 
 
 _shared: Any = None
