@@ -251,7 +251,9 @@ def _step(
             intensity_sum[at] += intensity
             avoid_count[at] += 1
             first[at[first[at] == 0]] = t
-        endurance += free & ~fire & (s > idle_floor)
+            endurance += free & ~fire & (s > idle_floor)
+        else:  # most frames: with nothing fired, free & ~fire is free (two steps fewer)
+            endurance += free & (s > idle_floor)
         if progress is not None and (t - done) % 1000 == 0:
             progress(1000 * len(idx))
     if progress is not None:
