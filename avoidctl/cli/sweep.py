@@ -7,7 +7,7 @@ import sys
 from collections.abc import Iterator
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TextIO
 
 import typer
 
@@ -188,35 +188,32 @@ def _write_json(rows: Iterator[dict[str, Any]], keys: list[str]) -> None:
 def _write_rows(rows: Iterator[dict[str, Any]], out: Path | None) -> None:
     """The rows as CSV, to ``out`` (as NAME.partial until the last row is written, so a
     sweep that fails leaves no file that passes for a whole one) or to stdout."""
-    import csv
+    import io
 
-    from avoidctl.records.frame_log import writing_path
+    from avoidctl.records.frame_log import whole_output
 
     first = next(rows, None)
     if first is None:
         return
-    writing = writing_path(out) if out is not None else None
-    handle = writing.open("w", newline="", encoding="utf-8") if writing is not None else sys.stdout
-    try:
-        writer = csv.DictWriter(handle, fieldnames=list(first), lineterminator="\n")
-        writer.writeheader()
-        count = 0
-        for row in itertools.chain([first], rows):
-            writer.writerow(
-                {
-                    k: ("" if v is None else repr(v) if isinstance(v, float) else v)
-                    for k, v in row.items()
-                }
-            )
-            count += 1
-    except BaseException:
-        if writing is not None:
-            handle.close()
-            if writing != out:
-                writing.unlink(missing_ok=True)
-        raise
-    if out is not None and writing is not None:
-        handle.close()
-        if writing != out:
-            writing.replace(out)
-        print(f"wrote {count} rows to {out}", file=sys.stderr)
+    if out is None:
+        _csv_rows(itertools.chain([first], rows), list(first), sys.stdout)
+        return
+    with whole_output(out) as handle, io.TextIOWrapper(handle, "utf-8", newline="") as text:
+        count = _csv_rows(itertools.chain([first], rows), list(first), text)
+    print(f"wrote {count} rows to {out}", file=sys.stderr)
+
+
+def _csv_rows(rows: Iterator[dict[str, Any]], names: list[str], handle: TextIO) -> int:
+    """The rows under ``names`` (floats as repr, None as empty); how many."""
+    import csv
+
+    writer = csv.DictWriter(handle, fieldnames=names, lineterminator="\n")
+    writer.writeheader()
+    count = 0
+    for row in rows:
+        cells = {
+            k: "" if v is None else repr(v) if isinstance(v, float) else v for k, v in row.items()
+        }
+        writer.writerow(cells)
+        count += 1
+    return count

@@ -139,6 +139,11 @@ class Questionnaire(StrictModel):
     after_trial: list[Item] = Field([], description="asked after each trial")
     at_end: list[Item] = Field([], description="asked once, after the last trial")
 
+    @property
+    def items(self) -> list[Item]:
+        """Every item, in the order they are asked."""
+        return [*self.after_trial, *self.at_end]
+
 
 class Study(StrictModel):
     title: str = Field(min_length=1)
@@ -161,7 +166,7 @@ class Study(StrictModel):
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
             raise ValueError(f"condition names must differ; given twice: {', '.join(twice)}")
-        items = [i.id for i in [*self.questionnaire.after_trial, *self.questionnaire.at_end]]
+        items = [i.id for i in self.questionnaire.items]
         settings = {key for c in self.conditions for key in c.settings()}
         settings |= {item.partition("=")[0].strip() for item in self.set}
         taken = [i for i in items if items.count(i) > 1 or i in EXPORT_COLUMNS or i in settings]

@@ -13,6 +13,7 @@ from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from operator import itemgetter
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 import orjson
@@ -216,6 +217,25 @@ def writing_path(path: Path) -> Path:
     if path.exists() and (not path.is_file() or names_a_stream(path)):
         return path
     return partial_path(path)
+
+
+@contextmanager
+def whole_output(out: Path) -> Iterator[BinaryIO]:
+    """``out`` opened for writing as NAME.partial (``writing_path``), which takes its name
+    once whole: output that fails leaves no file that passes for a whole one, and a
+    failed write is the user's one line (a full disk, a folder not writable)."""
+    writing = writing_path(out)
+    try:
+        with writing.open("wb") as handle:
+            yield handle
+    except BaseException as exc:
+        if writing != out:
+            writing.unlink(missing_ok=True)
+        if isinstance(exc, OSError) and not isinstance(exc, BrokenPipeError):
+            raise InputError(Problem(f"cannot write: {exc.strerror}", source=str(out))) from None
+        raise
+    if writing != out:
+        os.replace(writing, out)
 
 
 def names_a_stream(path: Path) -> bool:

@@ -15,8 +15,6 @@ from __future__ import annotations
 import csv
 import io
 import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -29,29 +27,11 @@ from avoidctl.analysis.export.frames import (
     log_clock,
 )
 from avoidctl.analysis.replay.settings import settings_for
-from avoidctl.errors import InputError, Problem, require_extra
+from avoidctl.errors import require_extra
 from avoidctl.records.foxglove_channels import FoxgloveChannels
-from avoidctl.records.frame_log import writing_path
+from avoidctl.records.frame_log import whole_output
 from avoidctl.records.ros2_topics import EVENTS, Distro, Topic, messages, offered_qos_profiles
 from avoidctl.records.run_files import existing_sidecar
-
-
-@contextmanager
-def _output(out: Path) -> Iterator[BinaryIO]:
-    """``out`` opened for writing as NAME.partial, which takes its name once whole: an
-    export that fails leaves no file that passes for a whole one."""
-    writing = writing_path(out)
-    try:
-        with writing.open("wb") as handle:
-            yield handle
-    except BaseException as exc:
-        if writing != out:
-            writing.unlink(missing_ok=True)
-        if isinstance(exc, OSError) and not isinstance(exc, BrokenPipeError):
-            raise InputError(Problem(f"cannot write: {exc.strerror}", source=str(out))) from None
-        raise
-    if writing != out:
-        os.replace(writing, out)
 
 
 def write_mcap(log: Path, out: Path, distro: Distro) -> int:
@@ -63,7 +43,7 @@ def write_mcap(log: Path, out: Path, distro: Distro) -> int:
     clock = log_clock(log)
     qos = {"offered_qos_profiles": offered_qos_profiles(distro)}
     frames = 0
-    with _output(out) as handle:
+    with whole_output(out) as handle:
         writer = Writer(handle)
         writer.start(profile="ros2", library="avoidctl")
         schemas: dict[str, int] = {}  # by type: one schema each, as rosbag2 writes them
@@ -105,7 +85,7 @@ def write_foxglove_mcap(log: Path, out: Path) -> int:
     frames = 0
     thresholds = _thresholds(log)
     context = foxglove.Context()
-    with _output(out) as handle:
+    with whole_output(out) as handle:
         forward = _Forward(handle)
         options = MCAPWriteOptions(disable_seeking=True)
         writer = foxglove.open_mcap(forward, context=context, writer_options=options)
@@ -177,7 +157,7 @@ def write_csv(log: Path, out: Path) -> int:
     frames."""
     columns = check_frame_log(log)
     frames = 0
-    with _output(out) as handle, io.TextIOWrapper(handle, "utf-8", newline="") as text:
+    with whole_output(out) as handle, io.TextIOWrapper(handle, "utf-8", newline="") as text:
         writer = csv.DictWriter(text, columns, lineterminator="\n")
         writer.writeheader()
         for row in frame_rows(log):

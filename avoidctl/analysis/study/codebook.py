@@ -11,7 +11,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from avoidctl.analysis.study.export import Export, item_columns, write_whole
+from avoidctl.analysis.study.export import Export, item_columns
 from avoidctl.config.study import Item, LoadedStudy
 from avoidctl.config.study_codebook import (
     END_REASONS,
@@ -23,6 +23,7 @@ from avoidctl.config.study_codebook import (
     Column,
     Kind,
 )
+from avoidctl.records.frame_log import whole_output
 
 # a --set key's unit, by how profile keys end
 UNITS = {"_cm": "cm", "_s": "s", "_cm_s": "cm/s", "_pct": "%", "_deg": "deg", "_c": "degC"}
@@ -36,7 +37,7 @@ def codebook_paths(table: Path) -> tuple[Path, Path]:
 def trial_columns(loaded: LoadedStudy, export: Export) -> list[Column]:
     """The trials table's columns: the trial's keys and settings, one per ``--set`` key
     any trial ran with, its figures, each questionnaire item, and its log."""
-    items = {item.id: item for item in _items(loaded)}
+    items = {item.id: item for item in loaded.study.questionnaire.items}
     return [
         *KEYS,
         *SETTINGS,
@@ -45,11 +46,6 @@ def trial_columns(loaded: LoadedStudy, export: Export) -> list[Column]:
         *(_item_column(items[name]) for name in item_columns(loaded)),
         LOG,
     ]
-
-
-def _items(loaded: LoadedStudy) -> list[Item]:
-    q = loaded.study.questionnaire
-    return [*q.after_trial, *q.at_end]
 
 
 def _set_column(key: str, by: list[str], export: Export) -> Column:
@@ -96,7 +92,7 @@ def codebook(
     if events:
         book["event_kinds"] = EVENT_KINDS
     else:
-        book["items"] = [_item(item, loaded) for item in _items(loaded)]
+        book["items"] = [_item(item, loaded) for item in loaded.study.questionnaire.items]
     book["end_reasons"] = END_REASONS
     return book
 
@@ -154,5 +150,6 @@ def write_codebook(book: dict[str, Any], table: Path) -> tuple[Path, Path]:
     paths = codebook_paths(table)
     texts = (json.dumps(book, indent=2) + "\n", markdown(book))
     for path, text in zip(paths, texts, strict=True):
-        write_whole(path, text.encode())
+        with whole_output(path) as handle:
+            handle.write(text.encode())
     return paths

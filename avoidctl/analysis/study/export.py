@@ -33,7 +33,7 @@ from avoidctl.config.study import LoadedStudy
 from avoidctl.config.study_codebook import EVENT_KINDS, Column, end_code
 from avoidctl.errors import InputError, Problem
 from avoidctl.records.distance_log import read_distance_log
-from avoidctl.records.frame_log import torn_note
+from avoidctl.records.frame_log import torn_note, whole_output
 from avoidctl.records.sidecar import read_sidecar
 from avoidctl.records.study_trials import (
     Attempt,
@@ -277,8 +277,7 @@ def events(
 
 
 def item_columns(loaded: LoadedStudy) -> list[str]:
-    q = loaded.study.questionnaire
-    return [item.id for item in [*q.after_trial, *q.at_end]]
+    return [item.id for item in loaded.study.questionnaire.items]
 
 
 def _cell(value: Any) -> str:
@@ -308,14 +307,8 @@ def write_csv(
                 os.path.relpath((loaded.folder / row["log"]).absolute(), here)
             ).as_posix()
         writer.writerow([_cell(cells.get(name)) for name in names])
-    write_whole(out, buffer.getvalue().encode())
-
-
-def write_whole(out: Path, data: bytes) -> None:
-    """``data`` written to ``OUT.partial`` and renamed: no half file passes for one."""
-    partial = out.with_name(out.name + ".partial")
-    partial.write_bytes(data)
-    partial.replace(out)
+    with whole_output(out) as handle:
+        handle.write(buffer.getvalue().encode())
 
 
 def figure(loaded: LoadedStudy, table: list[dict[str, Any]]) -> Any:

@@ -9,11 +9,10 @@ import itertools
 from pathlib import Path
 from typing import Any
 
-from avoidctl.analysis.study.export import write_whole
 from avoidctl.config.study import LoadedStudy
 from avoidctl.config.study_codebook import KEYS
 from avoidctl.errors import InputError, Problem, require_extra
-from avoidctl.records.frame_log import torn_end, whole_lines
+from avoidctl.records.frame_log import torn_end, whole_lines, whole_output
 
 FRAME_FORMATS = (".csv", ".parquet")
 
@@ -62,7 +61,8 @@ def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) ->
             for frame in frames:
                 cells = {**{k: row[k] for k in keys}, **dict(zip(header, frame, strict=True))}
                 writer.writerow([cells.get(name, "") for name in names])
-        write_whole(out, buffer.getvalue().encode())
+        with whole_output(out) as handle:
+            handle.write(buffer.getvalue().encode())
         return
     import pyarrow as pa
     import pyarrow.csv as pacsv
@@ -79,6 +79,5 @@ def write_frames(loaded: LoadedStudy, table: list[dict[str, Any]], out: Path) ->
         for i, name in enumerate(keys):
             one = one.add_column(i, name, pa.array([row[name]] * one.num_rows))
         tables.append(one)
-    partial = out.with_name(out.name + ".partial")
-    pq.write_table(pa.concat_tables(tables, promote_options="default"), partial)
-    partial.replace(out)
+    with whole_output(out) as handle:
+        pq.write_table(pa.concat_tables(tables, promote_options="default"), handle)
