@@ -30,18 +30,30 @@ def start(
     configuration folder under ``cwd``: forked from the pre-imported server, or a fresh
     interpreter (``fresh``, for a test of what other programs see of the process, such
     as its command line; or AVOIDCTL_TEST_FRESH=1, as for ``run_cli``)."""
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
     if not fresh and os.environ.get("AVOIDCTL_TEST_FRESH") != "1":
-        return cli_server.spawn(argv, cwd, env)
+        return cli_server.spawn(argv, cwd, _env(cwd))
+    return start_fresh(argv, cwd)
+
+
+def start_fresh(
+    argv: list[str], cwd: Path, stdin: int = subprocess.DEVNULL
+) -> subprocess.Popen[str]:
+    """``python -m avoidctl ARGV`` in a fresh interpreter, its output on pipes (and its
+    input, with ``stdin=subprocess.PIPE``: a command to talk to), its configuration folder
+    under ``cwd``."""
     return subprocess.Popen(
         [sys.executable, "-m", "avoidctl", *argv],
         cwd=cwd,
-        env=env,
-        stdin=subprocess.DEVNULL,
+        env=_env(cwd),
+        stdin=stdin,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def _env(cwd: Path) -> dict[str, str]:
+    return {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
 
 
 def start_run(

@@ -4,9 +4,7 @@ scripted input."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -17,23 +15,14 @@ from avoidctl.devices.atom import RELEASE_ALL
 from avoidctl.devices.virtual.arduino import VirtualArduino
 from avoidctl.devices.virtual.mycobot import VirtualMyCobot
 from conftest import DEFAULT_PROFILE, EXAMPLES, run_cli
-from harness import NEUTRAL, finish, hand_at, rows, start_run
+from harness import NEUTRAL, finish, hand_at, rows, start_fresh, start_run
 
 SCALE, OFFSET = 1.05, -2.0  # the virtual sensor reads raw = (true - OFFSET) / SCALE
 
 
 def interactive(*args: str, cwd: Path) -> subprocess.Popen[str]:
     """The CLI as a process to talk to, in ``cwd``, with its config folder cwd/config."""
-    env = {**os.environ, "AVOIDCTL_CONFIG_DIR": str(cwd / "config")}
-    return subprocess.Popen(
-        [sys.executable, "-m", "avoidctl", *args],
-        cwd=cwd,
-        env=env,
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    return start_fresh(list(args), cwd, stdin=subprocess.PIPE)
 
 
 def pose_calibration(

@@ -180,9 +180,7 @@ def advance(
         measured, recent = medians(measured, recent, p.median_window)
     distance, held, missing_run = with_missing(p, state, present, clamp(measured, p))
     speed = approach_speeds(p, state, present, distance)
-    n = dislike(p, distance)
-    if p.approach_gain:
-        n = n * (1.0 + p.approach_gain * speed / p.approach_ref_cm_s)
+    n = dislike(p, distance, speed)
     first = state.frame + 1  # frame number of n[0]
     felt = felt_avoidances(
         n,

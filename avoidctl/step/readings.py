@@ -113,10 +113,15 @@ def with_missing(
     return distance, held, int(run[-1]) if missing[-1] else 0
 
 
-def dislike(p: Params, distance: np.ndarray) -> np.ndarray:
+def dislike(p: Params, distance: np.ndarray, speed: np.ndarray) -> np.ndarray:
+    """n of each frame: a·exp(b·d) of its distance (``momentary_dislike``, once for each
+    distinct distance), times the approach factor 1 + k·v/v_ref of its approach speed
+    when k is not 0."""
     if not len(distance):
         return np.empty(0)
     unique, where = np.unique(distance, return_inverse=True)
     table = np.array([momentary_dislike(d, p) for d in unique.tolist()])
     result: np.ndarray = table[where.reshape(-1)]
+    if p.approach_gain:
+        result = result * (1.0 + p.approach_gain * speed / p.approach_ref_cm_s)
     return result

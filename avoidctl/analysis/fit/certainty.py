@@ -130,7 +130,7 @@ def estimate(
         return Estimate(axis.value(u), None, trials, participants, few)
     lo, hi = _span(u, picks)
     why = None
-    if lo <= AT_BOUND or hi >= 1 - AT_BOUND:
+    if _reaches_a_bound((lo, hi)):
         why = "its interval reaches a bound of the search (widen --bounds)"
     elif hi - lo > WIDE:
         why = f"its interval covers {100 * (hi - lo):.0f} % of the range searched"
@@ -141,6 +141,17 @@ def _span(u: float, picks: np.ndarray) -> tuple[float, float]:
     """The picks' 95 % interval in unit coordinates, widened to hold ``u``."""
     lo, hi = np.percentile(picks, [2.5, 97.5]).tolist()
     return min(lo, u), max(hi, u)
+
+
+def _reaches_a_bound(span: tuple[float, float]) -> bool:
+    lo, hi = span
+    return lo <= AT_BOUND or hi >= 1 - AT_BOUND
+
+
+def _also_undetermined(found: Estimate, why: str) -> Estimate:
+    """``found`` with one more reason it is not determined."""
+    said = why if found.undetermined is None else f"{found.undetermined}; {why}"
+    return dataclasses.replace(found, undetermined=said)
 
 
 @dataclass(frozen=True)
@@ -199,34 +210,29 @@ def certainty(
     """The estimates at ``point`` from the bootstrap's ``picks`` (samples x keys, unit
     coordinates) under ``sampling``; a key that trades off with another is not determined
     unless both their intervals are narrow."""
+    units = point.tolist()
     params = {
-        axis.key: estimate(axis, float(u), picks[:, k], sampling.trials, sampling.participants)
-        for k, (axis, u) in enumerate(zip(axes, point.tolist(), strict=True))
+        axis.key: estimate(axis, u, picks[:, k], sampling.trials, sampling.participants)
+        for k, (axis, u) in enumerate(zip(axes, units, strict=True))
     }
+    spans = {axis.key: _span(units[k], picks[:, k]) for k, axis in enumerate(axes)}
     found = correlations(axes, picks)
-    index = {axis.key: k for k, axis in enumerate(axes)}
     for pair in found:
         if not pair.trade_off or any(params[key].ci is None for key in pair.keys):
             continue
-        spans = [_span(float(point[index[key]]), picks[:, index[key]]) for key in pair.keys]
-        if all(hi - lo <= PINNED for lo, hi in spans):
+        if all(spans[key][1] - spans[key][0] <= PINNED for key in pair.keys):
             continue
         for key, other in (pair.keys, pair.keys[::-1]):
             why = f"it trades off with {other} (r = {pair.r:+.2f}): not determined jointly"
-            before = params[key].undetermined
-            said = why if before is None else f"{before}; {why}"
-            params[key] = dataclasses.replace(params[key], undetermined=said)
-    _beside_a_bound(params, axes, point, picks)
+            params[key] = _also_undetermined(params[key], why)
+    _beside_a_bound(params, spans)
     return Certainty(params, found, sampling.method, sampling.participants)
 
 
-def _beside_a_bound(
-    params: dict[str, Estimate], axes: Sequence[Axis], point: np.ndarray, picks: np.ndarray
-) -> None:
-    """Each key fitted beside one whose interval reaches a bound: not determined."""
-    units = point.tolist()
-    spans = {a.key: _span(units[k], picks[:, k]) for k, a in enumerate(axes)}
-    bounded = [k for k, (lo, hi) in spans.items() if lo <= AT_BOUND or hi >= 1 - AT_BOUND]
+def _beside_a_bound(params: dict[str, Estimate], spans: dict[str, tuple[float, float]]) -> None:
+    """Each key fitted beside one whose interval (``spans``, unit coordinates) reaches a
+    bound: not determined."""
+    bounded = [key for key, span in spans.items() if _reaches_a_bound(span)]
     for key, found in params.items():
         others = [k for k in bounded if k != key]
         if found.ci is None or not others or key in bounded:
@@ -235,6 +241,4 @@ def _beside_a_bound(
             f"it was fitted beside {', '.join(others)}, whose interval reaches a bound of "
             "the search: its own holds only with that key there (widen --bounds)"
         )
-        before = found.undetermined
-        said = why if before is None else f"{before}; {why}"
-        params[key] = dataclasses.replace(found, undetermined=said)
+        params[key] = _also_undetermined(found, why)

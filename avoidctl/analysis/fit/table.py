@@ -209,7 +209,7 @@ def _scored(
     totals = np.zeros(count)
     at_once = max(1, CHUNK_BYTES // (8 * LOSS_ARRAYS * count))
     for s, grid in grids.items():  # the runs of each settings, a chunk of their logs a sweep
-        grid = grid if subset is None else _rows(grid, subset)
+        grid = grid if subset is None else grid.part(subset)
         mine = [j for j, (sj, _) in enumerate(runs) if sj == s]
         for chunk in _chunked(mine, [len(of_run[j]) for j in mine], at_once):
             by_run = _predicted(grid, [runs[j][1] for j in chunk], sweeping, workers)
@@ -220,18 +220,6 @@ def _scored(
             if into is not None:
                 into[:, trials] = scored
     return totals
-
-
-def _rows(grid: Grid, rows: np.ndarray) -> Grid:
-    """The grid's combinations ``rows`` alone, to sweep them again (their figures only:
-    ``params`` stays the whole grid's, which would label rows of them wrong)."""
-    return dataclasses.replace(
-        grid,
-        count=len(rows),
-        columns={name: column[rows] for name, column in grid.columns.items()},
-        group=grid.group[rows],
-        curve=grid.curve[rows],
-    )
 
 
 def _chunked(runs: list[int], sizes: list[int], most: int) -> Iterator[list[int]]:
@@ -334,9 +322,7 @@ def first_crossing(p: Params, log: TrialLog, sensed: Sensed) -> float:
     which a fit refuses): at that frame k, s rose from s_{k-1} <= e_th to s_k > e_th,
     and the crossing is placed that far along the straight line between the two frames'
     times (``TrialLog.crossing_times``)."""
-    n = dislike(p, sensed.distance_cm)
-    if p.approach_gain:
-        n = n * (1.0 + p.approach_gain * sensed.approach_cm_s / p.approach_ref_cm_s)
+    n = dislike(p, sensed.distance_cm, sensed.approach_cm_s)
     s = decayed_sum(n, p.decay, 0.0)
     over = np.flatnonzero(s > p.tolerance)
     if not len(over):
@@ -373,10 +359,10 @@ class LossTable:
 
     def best(self, totals: np.ndarray, rng: np.random.Generator | None = None) -> np.ndarray:
         """For each column of ``totals`` (a loss per row), a point among the rows sharing
-                its least value. That minimum can be a region (where the robot never avoids, say, or
-        a key the trials do not reach): with
-                ``rng`` (the bootstrap), a point of it drawn by volume, so that a flat minimum shows
-                as wide as it is; without, its centre by volume, the estimate."""
+        its least value. That minimum can be a region (where the robot never avoids, say,
+        or a key the trials do not reach): with ``rng`` (the bootstrap), a point of it drawn
+        by volume, so that a flat minimum shows as wide as it is; without, its centre by
+        volume, the estimate."""
         least = totals.min(axis=0)
         tied = totals <= least + 1e-9 * (1.0 + np.abs(least))
         weight = np.where(tied, self.volumes[:, None], 0.0)

@@ -184,14 +184,17 @@ class Grid:
         rows = self.groups.nbytes + self.curves.nbytes
         return 8 * (len(self.columns) + 2) + -(-rows // max(self.count, 1))
 
-    def part(self, combos: slice) -> Grid:
-        """The combinations of ``combos`` (views of the columns, not copies): a worker's
-        slice; ``params`` stays the whole grid's, for the rows' values."""
-        if combos == slice(0, self.count):
+    def part(self, combos: slice | np.ndarray) -> Grid:
+        """The combinations of ``combos``: a worker's slice (views of the columns, not
+        copies), or some combinations by index (a fit sweeping its best points again);
+        ``params`` stays the whole grid's, which labels the rows of a slice, not of an
+        index."""
+        if isinstance(combos, slice) and combos == slice(0, self.count):
             return self
+        count = len(range(self.count)[combos]) if isinstance(combos, slice) else len(combos)
         return dataclasses.replace(
             self,
-            count=len(range(self.count)[combos]),
+            count=count,
             columns={name: column[combos] for name, column in self.columns.items()},
             group=self.group[combos],
             curve=self.curve[combos],
