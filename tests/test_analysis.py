@@ -18,8 +18,9 @@ from hypothesis import strategies as st
 
 from avoidctl.analysis.replay.stepping import replay, trace
 from avoidctl.analysis.sweep.budget import CHUNK_BYTES, RESERVE_BYTES, held_bytes
+from avoidctl.analysis.sweep.figures import avoidance_frames
 from avoidctl.analysis.sweep.grid import SweepParam, build_grid, parse_param
-from avoidctl.analysis.sweep.simulate import avoidance_frames, run_sweep
+from avoidctl.analysis.sweep.simulate import run_sweep
 from avoidctl.config.pipeline import Pipeline, load
 from avoidctl.records.distance_log import DistanceLog, read_distance_log
 from avoidctl.step.animate import Avoidance
@@ -448,3 +449,82 @@ def test_sweep_of_the_approach_gain_on_the_command_line_equals_replay(tmp_path: 
         )
         assert {k: row[k] for k in STATS} == {k: replayed[k] for k in STATS}
     assert rows[2]["avoid_count"] >= rows[0]["avoid_count"]
+
+
+@pytest.mark.parametrize("specs", [SWEEP_PARAMS, EXTENDED_PARAMS], ids=["plain", "approach"])
+def test_the_refire_walk_in_short_stretches_equals_the_frame_by_frame_step(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, specs: list[str]
+) -> None:
+    """The walk (s a series at a time, only the fires visited) cut into stretches of a
+    few frames, so that s, avoidances and their crossings carry over every edge, gives the
+    rows, the first avoidances with their crossings and the progress of the step that
+    visits every frame."""
+    from avoidctl.analysis.sweep import simulate, walk
+
+    logs = [read_distance_log(walk_log(tmp_path / f"walk{i}.csv", 1500, seed=i)) for i in range(2)]
+    grid = build_grid(
+        load(str(DEFAULT_PROFILE)),
+        [parse_param(spec) for spec in specs],
+        RelationshipName.friend,
+        Dominance.high,
+    )
+
+    def swept() -> tuple[list[dict[str, Any]], list[tuple[np.ndarray, np.ndarray]], list[int]]:
+        told: list[int] = []
+        rows = list(run_sweep(grid, logs, progress=told.append))
+        return rows, list(simulate.first_avoidances(grid, logs)), told
+
+    walked: list[int] = []
+    real = walk.refire_walk
+
+    def counted(*args: Any) -> bool:
+        walked.append(real(*args))
+        return walked[-1]
+
+    monkeypatch.setattr(simulate, "refire_walk", counted)
+    monkeypatch.setattr(walk, "LEAST_SPAN", 1)
+    monkeypatch.setattr(walk, "WALK_BYTES", 30_000)  # stretches of 2 to 23 frames
+    rows, firsts, told = swept()
+    assert walked and all(walked)
+    monkeypatch.setattr(simulate, "refire_walk", lambda *args: False)
+    step_rows, step_firsts, step_told = swept()
+    assert rows == step_rows
+    assert any(r["avoid_count"] > 3 for r in rows) and any(r["endurance_share"] for r in rows)
+    for (first, fraction), (step_first, step_fraction) in zip(firsts, step_firsts, strict=True):
+        assert np.array_equal(first, step_first) and np.array_equal(fraction, step_fraction)
+        assert first.any()
+    assert sum(told) == sum(step_told) == 2 * 1500 * grid.count
+
+
+@pytest.mark.parametrize("crossing", [False, True], ids=["sweep", "fit"])
+def test_the_walk_and_the_step_agree_where_s_equals_a_tolerance_or_floor(crossing: bool) -> None:
+    """With no decay s is n itself, so s equals the tolerances and idle floors exactly on
+    some frames: neither fires nor endures there, in the walk as in the step."""
+    from avoidctl.analysis.sweep import simulate, walk
+    from avoidctl.analysis.sweep.figures import Figures, Lookup
+
+    n = np.array([1.0, 0.5, 2.0, 1.0, 1.0, 3.0, 0.5, 0.25, 1.0, 2.0, 0.0, 1.5, 1.0, 0.5])
+    count = 3
+    cols = {
+        "decay": np.zeros(count),
+        "tolerance": np.array([1.0, 0.5, 2.0]),
+        "idle_floor": np.array([0.5, 0.25, 1.0]),
+        "max_dislike": np.full(count, 3.0),
+        "speed_min": np.full(count, 10.0),
+        "speed_max": np.full(count, 100.0),
+        "speed_gain": np.ones(count),
+        "speed_cap": np.full(count, 100.0),
+        "total_s": np.full(count, 0.15),
+    }
+    idx = np.arange(count)
+    lookup = Lookup(np.arange(len(n)), n[:, None], n, np.zeros(count, dtype=np.int64), n * 0)
+    stepped, walked = Figures(count, crossing), Figures(count, crossing)
+    simulate._step(stepped, cols, idx, lookup, 0, None)
+    assert walk.refire_walk(walked, cols, idx, lookup, 0, None, room=1e6)
+    assert stepped.first.tolist() == walked.first.tolist() == [3, 1, 6]
+    if crossing:
+        assert np.array_equal(stepped.fraction, walked.fraction)  # type: ignore[arg-type]
+    else:
+        assert stepped.avoid_count.tolist() == walked.avoid_count.tolist()
+        assert stepped.endurance.tolist() == walked.endurance.tolist()
+        assert np.array_equal(stepped.intensity_sum, walked.intensity_sum)

@@ -520,6 +520,11 @@ def test_a_full_disk_is_one_clear_line(tmp_path: Path, frames: int) -> None:
     assert "Traceback" not in result.stderr
 
 
+def _as_from_a_terminal() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
     """SIGINT while a long replay computes and writes: exit 130, no traceback from either
     process, the writer process does not outlive it, and no half-written frame log is
@@ -527,11 +532,15 @@ def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
     log = long_log(tmp_path / "long.csv", 30 * BLOCK_FRAMES)
     out = tmp_path / "interrupted.csv"
     out.write_text("frames of an earlier replay\n")
+    # as from a terminal: Ctrl-C neither ignored nor blocked, whatever this test process
+    # inherited or left behind (a child inherits both, and would never see the signal)
+    here = (signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, []))
     proc = subprocess.Popen(
         [sys.executable, "-m", "avoidctl", "replay", str(log), "--out", str(out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_as_from_a_terminal,
     )
     partial = partial_path(out)
     deadline = time.monotonic() + 60
@@ -541,7 +550,7 @@ def test_ctrl_c_in_a_long_replay_stops_both_processes(tmp_path: Path) -> None:
         time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (err, "this process's SIGINT handler and mask", here)
     assert "Traceback" not in err
     time.sleep(0.2)
     left = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout

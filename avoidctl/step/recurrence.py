@@ -41,3 +41,28 @@ def decayed_sum(n: np.ndarray, decay: float, initial: float) -> np.ndarray:
             s = float(out[stop - 1])
         at = stop
     return out
+
+
+def decayed_sums(n: np.ndarray, decay: np.ndarray, initial: np.ndarray) -> np.ndarray:
+    """``decayed_sum`` of each column of ``n`` (frames x series) with its own ``decay``
+    and ``initial``, bit for bit: a row where every series has n = +0 is one of a run
+    computed as the product, the others a frame at a time for all the series at once."""
+    values = np.asarray(n, dtype=float)
+    out = np.empty(values.shape)
+    idle = np.zeros(len(values) + 2, dtype=np.int8)
+    idle[1:-1] = ((values == 0.0) & ~np.signbit(values)).all(axis=1)
+    edges = np.flatnonzero(np.diff(idle)).reshape(-1, 2)
+    runs = edges[edges[:, 1] - edges[:, 0] >= MIN_RUN].tolist()
+    s, at = np.array(initial, dtype=float), 0
+    scaled = np.empty(len(s))
+    for start, stop in [*runs, [len(values), len(values)]]:
+        for t in range(at, start):  # some dislike: x + c*s, for every series
+            np.multiply(decay, s, out=scaled)
+            s = np.add(values[t], scaled, out=out[t])
+        if stop > start:  # 0.0 + c*s: the product, and + 0.0 as the loop adds it
+            factors = np.empty((stop - start, len(s)))
+            factors[0], factors[1:] = decay * s, decay
+            out[start:stop] = np.multiply.accumulate(factors, axis=0) + 0.0
+            s = out[stop - 1]
+        at = stop
+    return out

@@ -29,6 +29,7 @@ import numpy as np
 from avoidctl.analysis.fit.space import Axis, overrides
 from avoidctl.analysis.fit.trials import Trial, TrialLog
 from avoidctl.analysis.sweep.budget import DEFAULT_BUDGET_MB
+from avoidctl.analysis.sweep.figures import crossing_fraction
 from avoidctl.analysis.sweep.grid import (
     SENSING_FIELDS,
     Grid,
@@ -36,7 +37,7 @@ from avoidctl.analysis.sweep.grid import (
     build_grid,
     sensing_key,
 )
-from avoidctl.analysis.sweep.simulate import crossing_fraction, first_avoidances
+from avoidctl.analysis.sweep.simulate import first_avoidances
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError

@@ -5,8 +5,10 @@ A log is read block by block, once. The distances of a block and their approach 
 depend only on the clamp, missing-reading and median settings and the speed cap, so
 they are computed once per group of combinations sharing those, with the model's own
 step; n comes from the model's own function for each distinct curve, times each
-combination's approach factor; then s (discharged where an avoidance fires) and the
-phases advance for a chunk of the group's combinations at once, with the same
+combination's approach factor. Without a discharge, the walk (``walk``) computes s once
+for each series of combinations sharing it and visits only the frames where an avoidance
+fires; with one, s (discharged where an avoidance fires) and the phases advance a frame
+at a time for a chunk of the group's combinations at once. Both use the same
 floating-point operations, in the same order, as the scalar step. Chunks are sized so
 that the work stays within a memory budget, however many combinations and however long
 the logs.
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -33,46 +35,23 @@ from avoidctl.analysis.sweep.budget import (
     budgeted,
     held_bytes,
 )
+from avoidctl.analysis.sweep.figures import Figures, Lookup, avoidance_frames, crossing_fraction
 from avoidctl.analysis.sweep.grid import Grid, combinations
+from avoidctl.analysis.sweep.walk import refire_walk
 from avoidctl.analysis.sweep.workers import Workers
 from avoidctl.config.input_files import check_input
 from avoidctl.records.distance_log import Block, DistanceLog
 from avoidctl.step.model import State, advance, momentary_dislike
-from avoidctl.step.rate import FPS
 
 # groups of sensing settings stepped together over a log (each holds its Params and
 # State, some 2 KB, within RESERVE_BYTES): a sweep whose every combination senses
 # differently reads its log once for each GROUP_BATCH of them
 GROUP_BATCH = 1024
-# about how long a chunk takes (for whether a pool is worth starting): each frame's
-# steps over the chunk, and each combination's share of them; and a log row's bytes
-FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 25e-6, 1e-8, 12
+# about how long a slice takes (whether a pool is worth starting): reading and sensing a
+# log's frames, for each slice; each combination-frame of the walk; and a log row's bytes
+PART_FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 6e-6, 4e-9, 12
 
 Progress = Callable[[int], None]
-
-
-def crossing_fraction(before: Any, at: Any, threshold: Any) -> Any:
-    """How far into the frame where s passes ``threshold`` it does so, in [0, 1): s rises
-    from ``before`` (s of the frame before, at most the threshold) to ``at`` (above it),
-    taken as a straight line; for floats or arrays alike."""
-    return (threshold - before) / (at - before)
-
-
-def avoidance_frames(
-    speed_min: np.ndarray,
-    speed_max: np.ndarray,
-    speed_gain: np.ndarray,
-    speed_cap: np.ndarray,
-    total_s: np.ndarray,
-    intensity: np.ndarray,
-) -> np.ndarray:
-    """animate.Avoidance.frames for arrays: the same operations in the same order
-    (round half to even, like Python's round)."""
-    raw = (speed_min + (speed_max - speed_min) * np.minimum(intensity, 1.0)) * speed_gain
-    speed = np.maximum(1.0, np.minimum(np.rint(raw), speed_cap))
-    seconds = total_s / (speed / speed_max)
-    frames: np.ndarray = np.maximum(1.0, np.ceil(seconds * FPS - 1e-9))
-    return frames
 
 
 def estimated_frames(path: Path) -> int:
@@ -84,40 +63,6 @@ def estimated_frames(path: Path) -> int:
         while chunk := handle.read(1 << 20):
             lines += chunk.count(b"\n")
     return max(lines - 1, 1)
-
-
-@dataclass
-class _Figures:
-    """What each combination has done so far over one log."""
-
-    count: int
-    crossing: bool = False  # also each one's crossing_fraction at its first avoidance
-    s: np.ndarray = field(init=False)
-    until: np.ndarray = field(init=False)
-    first: np.ndarray = field(init=False)
-    avoid_count: np.ndarray = field(init=False)
-    intensity_sum: np.ndarray = field(init=False)
-    endurance: np.ndarray = field(init=False)
-    fraction: np.ndarray | None = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.s = np.zeros(self.count)
-        self.until = np.zeros(self.count)
-        self.first = np.zeros(self.count, dtype=np.int64)
-        self.avoid_count = np.zeros(self.count, dtype=np.int64)
-        self.intensity_sum = np.zeros(self.count)
-        self.endurance = np.zeros(self.count, dtype=np.int64)
-        self.fraction = np.zeros(self.count) if self.crossing else None
-
-    def stats(self, i: int, frames: int) -> dict[str, Any]:
-        """The replay figures (Summary.stats, without times) of combination ``i``."""
-        count = int(self.avoid_count[i])
-        return {
-            "first_avoid_frame": int(self.first[i]) if self.first[i] else None,
-            "avoid_count": count,
-            "mean_intensity": float(self.intensity_sum[i]) / count if count else None,
-            "endurance_share": int(self.endurance[i]) / max(frames, 1),
-        }
 
 
 def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator[slice]:
@@ -142,10 +87,10 @@ def _chunks(curves: np.ndarray, distances: int, budget_bytes: float) -> Iterator
 
 def _simulate(
     grid: Grid, log: Blocks, budget: float, progress: Progress | None, crossing: bool = False
-) -> tuple[_Figures, int]:
+) -> tuple[Figures, int]:
     """Every combination over one log, its chunks' work within ``budget`` bytes;
     (figures, frames)."""
-    figures = _Figures(grid.count, crossing)
+    figures = Figures(grid.count, crossing)
     order = np.lexsort((grid.curve, grid.group))
     starts = np.flatnonzero(np.diff(grid.group[order], prepend=-1))
     bounds = [*starts.tolist(), grid.count]
@@ -160,7 +105,7 @@ def _simulate_groups(
     grid: Grid,
     log: Blocks,
     members: list[np.ndarray],
-    figures: _Figures,
+    figures: Figures,
     budget: float,
     progress: Progress | None,
 ) -> int:
@@ -182,31 +127,21 @@ def _simulate_groups(
                     p = grid.curve_of(c)
                     table[:, column] = [momentary_dislike(d, p) for d in unique.tolist()]
                 n_of = table[:, 0] if len(curves) == 1 else None
-                lookup = _Lookup(rows, table, n_of, local, frames.approach_cm_s)
-                _step(figures, cols, idx, lookup, done, progress)
+                lookup = Lookup(rows, table, n_of, local, frames.approach_cm_s)
+                room = budget - table.nbytes - CHUNK_BYTES * len(idx)
+                refire = "discharge" not in cols or bool((cols["discharge"][idx] == 1.0).all())
+                if not (refire and refire_walk(figures, cols, idx, lookup, done, progress, room)):
+                    _step(figures, cols, idx, lookup, done, progress)  # a discharge: every frame
                 del table, n_of, lookup  # before the next chunk's: one table at a time
         done += len(block.readings)
     return done
 
 
-@dataclass(frozen=True)
-class _Lookup:
-    """n of a block's frames for a chunk: ``rows`` (each frame's distinct distance) into
-    ``table`` (n per distinct distance and curve; ``n_of`` its one column when the chunk
-    has one curve), ``local`` each combination's curve; ``speeds`` the frames' v."""
-
-    rows: np.ndarray
-    table: np.ndarray
-    n_of: np.ndarray | None
-    local: np.ndarray
-    speeds: np.ndarray
-
-
 def _step(
-    figures: _Figures,
+    figures: Figures,
     cols: dict[str, np.ndarray],
     idx: np.ndarray,
-    lookup: _Lookup,
+    lookup: Lookup,
     done: int,
     progress: Progress | None,
 ) -> None:
@@ -295,7 +230,7 @@ class _Shared:
     crossing: bool = False
 
 
-def _sweep_part(shared: _Shared, item: tuple[int, slice], report: Progress) -> tuple[_Figures, int]:
+def _sweep_part(shared: _Shared, item: tuple[int, slice], report: Progress) -> tuple[Figures, int]:
     """The combinations of one slice of the grid over one log (a worker's task)."""
     log, part = item
     grid, budget = shared.grid.part(part), shared.budget
@@ -319,7 +254,7 @@ def run_sweep(
 
 
 def _rows(
-    grid: Grid, log: DistanceLog, parts: list[tuple[_Figures, int]]
+    grid: Grid, log: DistanceLog, parts: list[tuple[Figures, int]]
 ) -> Iterator[dict[str, Any]]:
     """One log's rows, its slices' figures let go as they are done: one log's at a time,
     each gone before the next log's are made."""
@@ -358,7 +293,7 @@ def _stepped(
     progress: Progress | None,
     workers: Workers | None,
     crossing: bool = False,
-) -> Iterator[list[tuple[_Figures, int]]]:
+) -> Iterator[list[tuple[Figures, int]]]:
     """Each log's figures: its slices' (figures, frames stepped), in order."""
     each = grid.bytes_per_combination
     workers = budgeted(workers or Workers(), grid.count, budget_mb, each)
@@ -371,7 +306,7 @@ def _stepped(
     )
     items = [(j, part) for j in range(len(logs)) for part in parts]
     frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
-    seconds = frames * (len(parts) * FRAME_S + grid.count * COMBINATION_FRAME_S)
+    seconds = frames * (len(parts) * PART_FRAME_S + grid.count * COMBINATION_FRAME_S)
     results = workers.map(
         _sweep_part, _Shared(grid, shipped, max(work, 0.0), crossing), items, progress, seconds
     )

@@ -38,7 +38,7 @@ R_co = TypeVar("R_co", covariant=True)
 Report = Callable[[int], None]
 
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
-WORTH_STARTING_S = 1.0  # work below this runs here unless --workers is given: a pool costs more
+POOL_START_S = 1.0  # about what a pool takes to start and be given its data (measured: 0.9 s)
 AHEAD = 2  # items in flight per worker: the next is ready when one ends, and few wait done
 
 
@@ -61,9 +61,9 @@ def available_cores() -> int:
 class Workers:
     """Where tasks run: here, one at a time (``count`` 1), or ``count`` at once elsewhere
     (the subclasses' ``_spread``). ``chosen``: the count is the user's, so work is spread
-    however little (else work of under WORTH_STARTING_S runs here: starting a pool would
-    cost more). ``same_files``: the workers read the files this process reads (else a
-    log's readings are shipped to them)."""
+    however little (else only when that saves more than POOL_START_S). ``same_files``:
+    the workers read the files this process reads (else a log's readings are shipped to
+    them)."""
 
     count = 1
     chosen = True
@@ -80,7 +80,8 @@ class Workers:
         """``task(shared, item, report)`` for each item, the results in the items' order;
         ``seconds``: about how long the items take on one core."""
         told = report or _ignore
-        if self.count == 1 or len(items) < 2 or (not self.chosen and seconds < WORTH_STARTING_S):
+        saved = seconds * (1 - 1 / min(self.count, max(len(items), 1)))
+        if self.count == 1 or len(items) < 2 or (not self.chosen and saved < POOL_START_S):
             return (task(shared, item, told) for item in items)
         return self._spread(task, shared, items, told)
 

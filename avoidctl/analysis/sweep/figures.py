@@ -1,0 +1,83 @@
+"""What a sweep keeps of each combination over a log (``Figures``), what its step reads
+of a block (``Lookup``), and the model's own formulas for arrays of combinations: how long
+an avoidance plays, and how far into its frame s crossed the threshold."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from avoidctl.step.rate import FPS
+
+
+def crossing_fraction(before: Any, at: Any, threshold: Any) -> Any:
+    """How far into the frame where s passes ``threshold`` it does so, in [0, 1): s rises
+    from ``before`` (s of the frame before, at most the threshold) to ``at`` (above it),
+    taken as a straight line; for floats or arrays alike."""
+    return (threshold - before) / (at - before)
+
+
+def avoidance_frames(
+    speed_min: np.ndarray,
+    speed_max: np.ndarray,
+    speed_gain: np.ndarray,
+    speed_cap: np.ndarray,
+    total_s: np.ndarray,
+    intensity: np.ndarray,
+) -> np.ndarray:
+    """animate.Avoidance.frames for arrays: the same operations in the same order
+    (round half to even, like Python's round)."""
+    raw = (speed_min + (speed_max - speed_min) * np.minimum(intensity, 1.0)) * speed_gain
+    speed = np.maximum(1.0, np.minimum(np.rint(raw), speed_cap))
+    seconds = total_s / (speed / speed_max)
+    frames: np.ndarray = np.maximum(1.0, np.ceil(seconds * FPS - 1e-9))
+    return frames
+
+
+@dataclass
+class Figures:
+    """What each combination has done so far over one log."""
+
+    count: int
+    crossing: bool = False  # also each one's crossing_fraction at its first avoidance
+    s: np.ndarray = field(init=False)
+    until: np.ndarray = field(init=False)
+    first: np.ndarray = field(init=False)
+    avoid_count: np.ndarray = field(init=False)
+    intensity_sum: np.ndarray = field(init=False)
+    endurance: np.ndarray = field(init=False)
+    fraction: np.ndarray | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.s = np.zeros(self.count)
+        self.until = np.zeros(self.count)
+        self.first = np.zeros(self.count, dtype=np.int64)
+        self.avoid_count = np.zeros(self.count, dtype=np.int64)
+        self.intensity_sum = np.zeros(self.count)
+        self.endurance = np.zeros(self.count, dtype=np.int64)
+        self.fraction = np.zeros(self.count) if self.crossing else None
+
+    def stats(self, i: int, frames: int) -> dict[str, Any]:
+        """The replay figures (Summary.stats, without times) of combination ``i``."""
+        count = int(self.avoid_count[i])
+        return {
+            "first_avoid_frame": int(self.first[i]) if self.first[i] else None,
+            "avoid_count": count,
+            "mean_intensity": float(self.intensity_sum[i]) / count if count else None,
+            "endurance_share": int(self.endurance[i]) / max(frames, 1),
+        }
+
+
+@dataclass(frozen=True)
+class Lookup:
+    """n of a block's frames for a chunk: ``rows`` (each frame's distinct distance) into
+    ``table`` (n per distinct distance and curve; ``n_of`` its one column when the chunk
+    has one curve), ``local`` each combination's curve; ``speeds`` the frames' v."""
+
+    rows: np.ndarray
+    table: np.ndarray
+    n_of: np.ndarray | None
+    local: np.ndarray
+    speeds: np.ndarray
