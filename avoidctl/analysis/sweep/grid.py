@@ -23,7 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.sweep.merge import Built, Delta, delta, merged_combinations
+from avoidctl.analysis.sweep.merge import (
+    Built,
+    Delta,
+    Rows,
+    built_rows,
+    delta,
+    merged_combinations,
+)
 from avoidctl.config.overrides import full_key
 from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
@@ -130,6 +137,12 @@ _COLUMNS = (
     "speed_cap",
     "total_s",
 )
+BUILT_AT_ONCE = 256  # combinations built as profiles, their numbers taken together
+# where each column's numbers come from: a Params field, or ``av.`` the Avoidance's
+_COLUMN_FIELDS = {
+    **{name: name for name in _COLUMNS[:4]},
+    **{name: f"av.{name}" for name in _COLUMNS[4:]},
+}
 # Kept only when a combination needs them, else what the step does without them: n with
 # no approach factor (gain 0; its v_ref then is any), s kept when an avoidance fires.
 OPTIONAL_COLUMNS = {"approach_gain": 0.0, "approach_ref_cm_s": 1.0, "discharge": 1.0}
@@ -266,33 +279,23 @@ def build_grid(
         [delta(start, _built(build([f"{param.key}={text}"]))) for text in param.texts]
         for param in params
     ]
-    built = _combinations_built(setup, params, start, deltas, build)
     columns = {name: np.empty(count) for name in _COLUMNS}
     senses = np.empty((count, len(SENSING_FIELDS)))  # each combination's sensing settings
     shapes = np.empty((count, 3))  # each combination's a, b and personal space
     basis: Params | None = None
-    for i, (p, av) in enumerate(built):
-        for name, value in (
-            ("decay", p.decay),
-            ("tolerance", p.tolerance),
-            ("max_dislike", p.max_dislike),
-            ("idle_floor", p.idle_floor),
-            ("speed_min", av.speed_min),
-            ("speed_max", av.speed_max),
-            ("speed_gain", av.speed_gain),
-            ("speed_cap", av.speed_cap),
-            ("total_s", av.curve.end_s + av.return_s),
-        ):
-            columns[name][i] = value
-        _set_optional(columns, i, p)
+    at = 0
+    for rows in _combination_rows(setup, params, start, deltas, build):
+        end = at + rows.count
+        for name, field in _COLUMN_FIELDS.items():
+            columns[name][at:end] = rows.value(field)
+        _set_optional(columns, at, end, rows)
         if basis is None:  # for distances and speeds: n and s are the sweep's own
-            basis = dataclasses.replace(p, approach_gain=0.0, discharge=1.0)
-        senses[i] = sensing_key(p)
-        shapes[i] = p.a, p.b, p.personal_space_cm
-        if progress is not None and (i + 1) % 1000 == 0:
-            progress(1000)
-    if progress is not None:
-        progress(count % 1000)
+            basis = dataclasses.replace(rows.first[0], approach_gain=0.0, discharge=1.0)
+        senses[at:end] = np.column_stack([rows.value(name) for name, _ in SENSING_FIELDS])
+        shapes[at:end] = np.column_stack([rows.value(n) for n in ("a", "b", "personal_space_cm")])
+        at = end
+        if progress is not None:
+            progress(rows.count)
     assert basis is not None  # a grid has a combination at least
     curve, curve_rows = _distinct(shapes)
     del shapes
@@ -336,17 +339,17 @@ def _built(pipe: Pipeline) -> Built:
     return pipe.params, pipe.animator.avoidance
 
 
-def _combinations_built(
+def _combination_rows(
     setup: Setup,
     params: Sequence[SweepParam],
     start: Built,
     deltas: list[list[Delta]],
     build: Callable[[list[str]], Pipeline],
-) -> Iterator[Built]:
-    """Each combination's (Params, Avoidance), one at a time: merged from what its values
-    change from ``start`` where that is exact (``sweep.merge``), with the combinations
-    invalid together found by one check; else each built the ordinary way (and dropped
-    once its numbers are taken)."""
+) -> Iterator[Rows]:
+    """Every combination's numbers, some at a time: merged from what its values change
+    from ``start`` where that is exact (``sweep.merge``), with the combinations invalid
+    together found by one check; else each built the ordinary way (and dropped once its
+    numbers are taken)."""
     keys = [p.key for p in params]
 
     def ordinary(combo: Sequence[str]) -> Built:
@@ -361,7 +364,7 @@ def _combinations_built(
         lambda rel, name: float(getattr(rels.get(rel), name)),
     )
     if merged is None:
-        return map(ordinary, combinations(params))
+        return built_rows(map(ordinary, combinations(params)), BUILT_AT_ONCE)
     each, first_bad = merged
     if first_bad is not None:  # said as building it says it
         ordinary(next(itertools.islice(combinations(params), first_bad, None)))
@@ -377,18 +380,18 @@ def _closeness(text: str) -> RelationshipChoice:
         ) from None
 
 
-def _set_optional(columns: dict[str, np.ndarray], i: int, p: Params) -> None:
-    """Combination ``i``'s approach and discharge settings, in columns made the first time
-    a combination needs them (filled with OPTIONAL_COLUMNS's values for those before)."""
+def _set_optional(columns: dict[str, np.ndarray], at: int, end: int, rows: Rows) -> None:
+    """The approach and discharge settings of combinations at..end, in columns made when a
+    combination first needs them (filled with OPTIONAL_COLUMNS's values for those before)."""
     count = len(columns["decay"])
-    needed = {"approach_gain": p.approach_gain != 0.0, "discharge": p.discharge != 1.0}
+    values = {name: rows.value(name) for name in OPTIONAL_COLUMNS}
+    needed = {
+        "approach_gain": bool((values["approach_gain"] != 0.0).any()),
+        "discharge": bool((values["discharge"] != 1.0).any()),
+    }
     needed["approach_ref_cm_s"] = needed["approach_gain"]
-    for name, value in (
-        ("approach_gain", p.approach_gain),
-        ("approach_ref_cm_s", p.approach_ref_cm_s),
-        ("discharge", p.discharge),
-    ):
+    for name, value in values.items():
         if name not in columns and needed[name]:
             columns[name] = np.full(count, OPTIONAL_COLUMNS[name])
         if name in columns:
-            columns[name][i] = value
+            columns[name][at:end] = value

@@ -18,8 +18,10 @@ validated as a profile.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -80,8 +82,8 @@ def merged_combinations(
     start: Built,
     values: Sequence[Sequence[float]],
     base_values: Callable[[RelationshipName, str], float],
-) -> tuple[Iterator[Built], int | None] | None:
-    """Every combination's (Params, Avoidance), in ``combinations`` order, from each
+) -> tuple[Iterator[Rows], int | None] | None:
+    """Every combination's numbers (``Rows``), in ``combinations`` order, from each
     value's ``delta`` from ``start`` (the sweep's base), and the index of the first
     combination that breaks e_max > e_th (None: none does); None when the keys cannot be
     merged (then each combination is built the ordinary way)."""
@@ -106,17 +108,74 @@ def _declared(target: Target) -> tuple[str, ...]:
     return PROFILE_KEYS[field] if rel is None else LOCAL_KEYS[field]
 
 
-def _merged(start: Built, deltas: list[list[Delta]]) -> Iterator[Built]:
+@dataclass(frozen=True)
+class Rows:
+    """Some consecutive combinations' numbers, a field at a time: ``value(name)`` of a
+    Params field, or of an Avoidance one as ``av.NAME``; ``first`` is the first one's
+    (Params, Avoidance)."""
+
+    count: int
+    value: Callable[[str], np.ndarray]
+    first: Built
+
+
+def field_of(built: Built, name: str) -> Any:
+    """A Params field of ``built``, or ``av.NAME`` of its Avoidance (``av.total_s``: how
+    long its motion and return take)."""
+    p, av = built
+    if name == "av.total_s":
+        return av.curve.end_s + av.return_s
+    return getattr(av, name[3:]) if name.startswith("av.") else getattr(p, name)
+
+
+def built_rows(each: Iterator[Built], size: int) -> Iterator[Rows]:
+    """Rows of ``size`` combinations built one by one (each dropped once its numbers are
+    taken: a Params holds some 2 KB)."""
+    while chunk := list(itertools.islice(each, size)):
+        yield Rows(
+            len(chunk),
+            lambda name, chunk=chunk: np.array([field_of(b, name) for b in chunk]),  # type: ignore[misc]
+            chunk[0],
+        )
+
+
+def _merged(start: Built, deltas: list[list[Delta]]) -> Iterator[Rows]:
+    """The combinations STEP at a time, each field an array: the base's, or for a key
+    that changes it, its values' laid out along the grid (as ``np.ndindex`` orders it)."""
+    shape = tuple(len(each) for each in deltas)
+    by_key: list[dict[str, np.ndarray]] = []
+    for each in deltas:  # each key's values of each field one of them changes
+        names = {
+            n for params, avoidance in each for n in [*params, *(f"av.{a}" for a in avoidance)]
+        }
+        names |= {"av.total_s"} if any(avoidance for _, avoidance in each) else set()
+        values = [_one(start, [[d]], [0]) for d in each]
+        by_key.append({n: np.array([field_of(v, n) for v in values]) for n in names})
+    total = math.prod(shape)
+    for first in range(0, total, STEP):
+        at = np.unravel_index(np.arange(first, min(first + STEP, total)), shape)
+        count = len(at[0])
+
+        def value(name: str, at: tuple[np.ndarray, ...] = at, count: int = count) -> np.ndarray:
+            for k, fields in enumerate(by_key):
+                if name in fields:
+                    laid: np.ndarray = fields[name][at[k]]
+                    return laid
+            return np.full(count, field_of(start, name))
+
+        yield Rows(count, value, _one(start, deltas, [int(k[0]) for k in at]))
+
+
+def _one(start: Built, deltas: list[list[Delta]], combo: Sequence[int]) -> Built:
+    """One combination's (Params, Avoidance), its values' changes laid over ``start``."""
     base_params, base_avoidance = start
-    for combo in np.ndindex(*(len(each) for each in deltas)):
-        params: dict[str, Any] = {}
-        avoidance: dict[str, Any] = {}
-        for k, i in enumerate(combo):
-            params.update(deltas[k][i][0])
-            avoidance.update(deltas[k][i][1])
-        av = dataclasses.replace(base_avoidance, **avoidance) if avoidance else base_avoidance
-        p = dataclasses.replace(base_params, **params, avoidance_frames=av.frames)
-        yield p, av
+    params: dict[str, Any] = {}
+    avoidance: dict[str, Any] = {}
+    for k, i in enumerate(combo):
+        params.update(deltas[k][i][0])
+        avoidance.update(deltas[k][i][1])
+    av = dataclasses.replace(base_avoidance, **avoidance) if avoidance else base_avoidance
+    return dataclasses.replace(base_params, **params, avoidance_frames=av.frames), av
 
 
 def _first_invalid(

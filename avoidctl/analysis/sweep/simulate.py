@@ -297,16 +297,18 @@ def _stepped(
     """Each log's figures: its slices' (figures, frames stepped), in order."""
     each = grid.bytes_per_combination
     workers = budgeted(workers or Workers(), grid.count, budget_mb, each)
+    frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
+    slices = min(-(-workers.count // len(logs)) if logs else 1, grid.count)
+    seconds = frames * (slices * PART_FRAME_S + grid.count * COMBINATION_FRAME_S)
+    if not workers.spreads(seconds, slices * len(logs)):  # here, each log whole
+        workers, slices = Workers(), 1
     held = held_bytes(grid.count, each, workers.count) + RESERVE_BYTES
     work = (budget_mb * 2**20 - held) / workers.count
-    slices = -(-workers.count // len(logs)) if logs else 1
-    parts = _slices(grid.count, min(slices, grid.count))
+    parts = _slices(grid.count, slices)
     shipped: Sequence[Blocks] = (
         logs if workers.same_files else [ShippedLog(log.path, list(log.blocks())) for log in logs]
     )
     items = [(j, part) for j in range(len(logs)) for part in parts]
-    frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
-    seconds = frames * (len(parts) * PART_FRAME_S + grid.count * COMBINATION_FRAME_S)
     results = workers.map(
         _sweep_part, _Shared(grid, shipped, max(work, 0.0), crossing), items, progress, seconds
     )

@@ -80,10 +80,15 @@ class Workers:
         """``task(shared, item, report)`` for each item, the results in the items' order;
         ``seconds``: about how long the items take on one core."""
         told = report or _ignore
-        saved = seconds * (1 - 1 / min(self.count, max(len(items), 1)))
-        if self.count == 1 or len(items) < 2 or (not self.chosen and saved < POOL_START_S):
+        if not self.spreads(seconds, len(items)):
             return (task(shared, item, told) for item in items)
         return self._spread(task, shared, items, told)
+
+    def spreads(self, seconds: float, items: int) -> bool:
+        """Whether ``items`` items taking about ``seconds`` on one core are spread."""
+        if self.count == 1 or items < 2:
+            return False
+        return self.chosen or seconds * (1 - 1 / min(self.count, items)) >= POOL_START_S
 
     def _spread(
         self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
