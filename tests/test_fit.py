@@ -534,3 +534,16 @@ def test_a_group_bootstrap_over_participants_counts_people_not_trials(tmp_path: 
     text = run_cli("fit", "people.csv", *fit, cwd=tmp_path)
     assert "; 45 trial(s), 4 participant(s))" in text.stdout
     assert "intervals: bootstrap over participants (each with all their trials)" in text.stdout
+
+
+@pytest.mark.parametrize("size", [1, 2, 9, 400])
+def test_the_correlations_ranks_are_scipys_with_ties_averaged(size: int) -> None:
+    """The rank correlation's ranks, made without importing scipy.stats, are its
+    rankdata's: on distinct values and on values tied in runs of every length."""
+    from scipy.stats import rankdata  # type: ignore[import-untyped]
+
+    from avoidctl.analysis.fit.certainty import tied_ranks
+
+    rng = np.random.default_rng(size)
+    for values in (rng.random(size), rng.integers(0, 4, size).astype(float), np.zeros(size)):
+        assert np.array_equal(tied_ranks(values), rankdata(values))

@@ -182,15 +182,26 @@ class Correlation:
 
 def correlations(axes: Sequence[Axis], picks: np.ndarray) -> list[Correlation]:
     """Every pair of keys' rank correlation over the picks (samples x keys)."""
-    from scipy.stats import rankdata  # type: ignore[import-untyped]
-
-    ranks = rankdata(picks, axis=0)
+    ranks = np.column_stack([tied_ranks(column) for column in picks.T])
     out = []
     for i, j in itertools.combinations(range(len(axes)), 2):
         a, b = ranks[:, i], ranks[:, j]
         r = None if a.std() == 0 or b.std() == 0 else float(np.corrcoef(a, b)[0, 1])
         out.append(Correlation((axes[i].key, axes[j].key), r))
     return out
+
+
+def tied_ranks(values: np.ndarray) -> np.ndarray:
+    """Each value's rank from 1, tied values sharing their ranks' mean: scipy.stats's
+    rankdata (its "average" method), without importing scipy.stats (1.2 s, as long as a
+    small fit takes)."""
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    starts = np.flatnonzero(np.r_[True, ordered[1:] != ordered[:-1]])
+    ends = np.r_[starts[1:], len(values)]  # each run of ties: ranks starts+1 .. ends
+    ranks = np.empty(len(values))
+    ranks[order] = np.repeat((starts + 1 + ends) / 2, ends - starts)
+    return ranks
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,13 @@ from typing import Any
 import numpy as np
 
 from avoidctl.analysis.fit.certainty import Certainty, Estimate, certainty, own_sampling
-from avoidctl.analysis.fit.search import EVALUATIONS_PER_KEY, Fit, refine, replay_seconds
+from avoidctl.analysis.fit.search import (
+    EVALUATIONS_PER_KEY,
+    WORKER_IMPORT_S,
+    Fit,
+    refine,
+    replay_seconds,
+)
 from avoidctl.analysis.fit.table import (
     FitTask,
     LossTable,
@@ -116,7 +122,9 @@ def fit_participants(
     ]
     shared = _Pooled(task, fit.point, tau2, sigma2, fit.step, budget)
     # each replays only their own trials: all of them, about the group's one replay each step
-    points = workers.map(_refined, shared, starts, tick, budget * replay_seconds(task))
+    points = workers.map(
+        _refined, shared, starts, tick, budget * replay_seconds(task), WORKER_IMPORT_S
+    )
     out = []
     for (name, idx), point in zip(groups.items(), points, strict=True):
         predicted, observed = replayer.predicted(point, idx), task.observed[idx]

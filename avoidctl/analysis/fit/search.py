@@ -62,7 +62,11 @@ STARTS = 4  # local searches, from the best distinct cells of the coarse grid
 SCOUTING_PER_KEY = 15  # each start's first look (replays per fitted key): which is best
 EVALUATIONS_PER_KEY = 60  # a local search's budget of replays to its minimum, per fitted key
 MAX_PER_AXIS = 64
-PROFILE_BUILD_S, FRAME_STEP_S = 2e-3, 1e-6  # a run's profile built, a frame stepped: about
+# one replay of the trials at a point, measured (40 trials of 300 frames: 12 ms): a profile
+# built for each settings, each run's s and first crossing, each frame of them
+PROFILE_BUILD_S, RUN_S, FRAME_STEP_S = 2.5e-3, 1e-4, 7e-7
+# a pool's worker imports scipy.optimize before its first local search (about a second)
+WORKER_IMPORT_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -148,6 +152,7 @@ def fit_group(
             starts,
             tick,
             len(starts) * scouting * replay_seconds(task),
+            WORKER_IMPORT_S,
         )
     )
     point, loss = min(scouted, key=lambda r: r[1])
@@ -203,7 +208,9 @@ def _refined(shared: _Refining, start: np.ndarray, report: Report) -> tuple[np.n
 def replay_seconds(task: FitTask) -> float:
     """About how long one replay of the trials takes (whether a pool is worth starting)."""
     runs = task.runs()
-    return len(runs) * PROFILE_BUILD_S + sum(len(log.readings) for _, log in runs) * FRAME_STEP_S
+    settings = len({s for s, _ in runs})
+    frames = sum(len(log.readings) for _, log in runs)
+    return settings * PROFILE_BUILD_S + len(runs) * RUN_S + frames * FRAME_STEP_S
 
 
 def distinct_best(points: np.ndarray, totals: np.ndarray, step: float) -> list[int]:

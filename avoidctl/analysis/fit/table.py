@@ -23,6 +23,7 @@ import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -276,6 +277,7 @@ class Replayer:
         self.index = task.run_index()
         self.rel = RelationshipChoice(name=task.relationship)
         self.sensed: dict[tuple[int, tuple[float | int, ...]], Sensed] = {}
+        self.dislike: dict[int, tuple[Any, np.ndarray]] = {}  # each run's last n, and its shape
 
     def predicted(self, point: np.ndarray, trials: np.ndarray | None = None) -> np.ndarray:
         """Each trial's (or those ``trials`` index) predicted time; an InputError when the
@@ -295,7 +297,11 @@ class Replayer:
             if key not in self.sensed:
                 _, frames = advance(p, State(), log.readings)
                 self.sensed[key] = Sensed(frames.distance_cm, frames.approach_cm_s)
-            times[j] = first_crossing(p, log, self.sensed[key])
+            shape = (key, p.a, p.b, p.personal_space_cm, p.approach_gain, p.approach_ref_cm_s)
+            if self.dislike.get(j, (None,))[0] != shape:  # n changes only with these
+                sensed = self.sensed[key]
+                self.dislike[j] = shape, dislike(p, sensed.distance_cm, sensed.approach_cm_s)
+            times[j] = first_crossing(p, log, self.dislike[j][1])
         return np.array([times[j] for j in chosen.tolist()])
 
     def loss(self, point: np.ndarray, trials: np.ndarray | None = None) -> float:
@@ -316,14 +322,13 @@ class Sensed:
     approach_cm_s: np.ndarray
 
 
-def first_crossing(p: Params, log: TrialLog, sensed: Sensed) -> float:
+def first_crossing(p: Params, log: TrialLog, n: np.ndarray) -> float:
     """When the model's s first passes its threshold over ``log`` (NaN: it never does),
-    computed as the step computes it up to its first avoidance (n from the distances
+    computed as the step computes it up to its first avoidance (``n`` from the distances
     and approach speeds, s = n + c s from s_0 = 0; no long-term strain or expression,
     which a fit refuses): at that frame k, s rose from s_{k-1} <= e_th to s_k > e_th,
     and the crossing is placed that far along the straight line between the two frames'
     times (``TrialLog.crossing_times``)."""
-    n = dislike(p, sensed.distance_cm, sensed.approach_cm_s)
     s = decayed_sum(n, p.decay, 0.0)
     over = np.flatnonzero(s > p.tolerance)
     if not len(over):

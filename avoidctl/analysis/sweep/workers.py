@@ -76,19 +76,23 @@ class Workers:
         items: Sequence[I],
         report: Report | None,
         seconds: float,
+        warm_up_s: float = 0.0,
     ) -> Iterator[R]:
         """``task(shared, item, report)`` for each item, the results in the items' order;
-        ``seconds``: about how long the items take on one core."""
+        ``seconds``: about how long the items take on one core (``warm_up_s`` more for a
+        worker's first: what it imports)."""
         told = report or _ignore
-        if not self.spreads(seconds, len(items)):
+        if not self.spreads(seconds, len(items), warm_up_s):
             return (task(shared, item, told) for item in items)
         return self._spread(task, shared, items, told)
 
-    def spreads(self, seconds: float, items: int) -> bool:
-        """Whether ``items`` items taking about ``seconds`` on one core are spread."""
+    def spreads(self, seconds: float, items: int, warm_up_s: float = 0.0) -> bool:
+        """Whether ``items`` items taking about ``seconds`` on one core are spread: when
+        the count was chosen, or when that saves more than a pool's start and warm-up."""
         if self.count == 1 or items < 2:
             return False
-        return self.chosen or seconds * (1 - 1 / min(self.count, items)) >= POOL_START_S
+        saved = seconds * (1 - 1 / min(self.count, items))
+        return self.chosen or saved >= POOL_START_S + warm_up_s
 
     def _spread(
         self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
