@@ -197,13 +197,15 @@ def fit(
     from avoidctl.errors import require_extra
 
     require_extra("fit", "avoidctl fit")  # before any file is read
+    from avoidctl.analysis.sweep.workers import open_workers, start_early
+
+    start_early(workers, scheduler)
     from avoidctl.analysis.fit.pooling import fit_participants, participants_of
     from avoidctl.analysis.fit.search import as_json as fit_json
     from avoidctl.analysis.fit.search import fit_group
     from avoidctl.analysis.fit.space import axes_of, parse_bounds, parse_checks
     from avoidctl.analysis.fit.table import FitTask
     from avoidctl.analysis.fit.trials import select
-    from avoidctl.analysis.sweep.workers import open_workers
 
     if (trials is None) == (study is None):
         raise usage_error("give a trials table, or --study NAME (one of the two)")

@@ -97,6 +97,9 @@ def sweep(
     combinations x logs are split among --workers processes, or a Dask cluster's workers
     (--scheduler); the memory budget is for them all.
     """
+    from avoidctl.analysis.sweep.workers import open_workers, start_early
+
+    start_early(workers, scheduler)
     from avoidctl.analysis.sweep.budget import budgeted
     from avoidctl.analysis.sweep.grid import (
         CLOSENESS_KEY,
@@ -105,7 +108,6 @@ def sweep(
         parse_param,
     )
     from avoidctl.analysis.sweep.simulate import estimated_frames, run_sweep
-    from avoidctl.analysis.sweep.workers import open_workers
     from avoidctl.records.distance_log import read_distance_log
 
     params = [parse_param(spec) for spec in param]

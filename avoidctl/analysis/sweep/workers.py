@@ -275,6 +275,13 @@ def _on_worker(task: Task[S, I, R], shared: S, item: I, topic: str) -> R:
     return task(shared, item, lambda n: worker.log_event(topic, n))
 
 
+def start_early(count: int | None, scheduler: str | None) -> None:
+    """``--workers N`` (N > 1) given: start the pool's fork server before this process
+    imports the analysis, so that the two import at once (each about a second)."""
+    if count is not None and count > 1 and scheduler is None:
+        _start_server()
+
+
 @contextmanager
 def open_workers(count: int | None, scheduler: str | None) -> Iterator[Workers]:
     """``--workers`` and ``--scheduler`` (else DASK_SCHEDULER_ADDRESS, unless --workers is
