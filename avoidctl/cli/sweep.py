@@ -209,13 +209,14 @@ def _csv_rows(rows: Iterator[dict[str, Any]], names: list[str], handle: TextIO) 
     """The rows under ``names`` (floats as repr, None as empty); how many."""
     import csv
 
-    writer = csv.DictWriter(handle, fieldnames=names, lineterminator="\n")
-    writer.writeheader()
+    writer = csv.writer(handle, lineterminator="\n")
+    writer.writerow(names)
     count = 0
     for row in rows:
-        cells = {
-            k: "" if v is None else repr(v) if isinstance(v, float) else v for k, v in row.items()
-        }
-        writer.writerow(cells)
+        writer.writerow([_cell(row[name]) for name in names])
         count += 1
     return count
+
+
+def _cell(value: Any) -> Any:
+    return "" if value is None else repr(value) if isinstance(value, float) else value

@@ -4,6 +4,7 @@ an avoidance plays, and how far into its frame s crossed the threshold."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,15 +60,22 @@ class Figures:
         self.endurance = np.zeros(self.count, dtype=np.int64)
         self.fraction = np.zeros(self.count) if self.crossing else None
 
-    def stats(self, i: int, frames: int) -> dict[str, Any]:
-        """The replay figures (Summary.stats, without times) of combination ``i``."""
-        count = int(self.avoid_count[i])
-        return {
-            "first_avoid_frame": int(self.first[i]) if self.first[i] else None,
-            "avoid_count": count,
-            "mean_intensity": float(self.intensity_sum[i]) / count if count else None,
-            "endurance_share": int(self.endurance[i]) / max(frames, 1),
-        }
+    def stats(self, frames: int) -> Iterator[dict[str, Any]]:
+        """Each combination's replay figures (Summary.stats, without times), in order:
+        the arrays read as Python numbers once, not an element at a time."""
+        for first, count, total, enduring in zip(
+            self.first.tolist(),
+            self.avoid_count.tolist(),
+            self.intensity_sum.tolist(),
+            self.endurance.tolist(),
+            strict=True,
+        ):
+            yield {
+                "first_avoid_frame": first or None,
+                "avoid_count": count,
+                "mean_intensity": total / count if count else None,
+                "endurance_share": enduring / max(frames, 1),
+            }
 
 
 @dataclass(frozen=True)

@@ -260,14 +260,12 @@ def _rows(
     each gone before the next log's are made."""
     keys = [p.key for p in grid.params]
     combos = combinations(grid.params)
+    where = str(log.path)
     while parts:
         figures, stepped = parts.pop(0)
-        for i, combo in enumerate(itertools.islice(combos, figures.count)):
-            yield {
-                **dict(zip(keys, combo, strict=True)),
-                "log": str(log.path),
-                **figures.stats(i, stepped),
-            }
+        mine = itertools.islice(combos, figures.count)  # this slice's combinations
+        for combo, stats in zip(mine, figures.stats(stepped), strict=True):
+            yield {**dict(zip(keys, combo, strict=True)), "log": where, **stats}
 
 
 def first_avoidances(
