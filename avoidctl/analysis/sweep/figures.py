@@ -60,6 +60,14 @@ class Figures:
         self.endurance = np.zeros(self.count, dtype=np.int64)
         self.fraction = np.zeros(self.count) if self.crossing else None
 
+    def fill(self, part: slice | np.ndarray, figures: Figures) -> None:
+        """Set the combinations ``part`` to a piece's ``figures``."""
+        self.s[part], self.until[part], self.first[part] = figures.s, figures.until, figures.first
+        self.avoid_count[part] = figures.avoid_count
+        self.intensity_sum[part], self.endurance[part] = figures.intensity_sum, figures.endurance
+        if self.fraction is not None and figures.fraction is not None:
+            self.fraction[part] = figures.fraction
+
     def stats(self, frames: int) -> Iterator[dict[str, Any]]:
         """Each combination's replay figures (Summary.stats, without times), in order:
         the arrays read as Python numbers once, not an element at a time."""

@@ -47,8 +47,8 @@ from avoidctl.step.model import State, advance, momentary_dislike
 # State, some 2 KB, within RESERVE_BYTES): a sweep whose every combination senses
 # differently reads its log once for each GROUP_BATCH of them
 GROUP_BATCH = 1024
-# about how long a slice takes (whether a pool is worth starting): reading and sensing a
-# log's frames, for each slice; each combination-frame of the walk; and a log row's bytes
+# about how long a piece takes (whether a pool is worth starting): reading and sensing a
+# log's frames, for each piece; each combination-frame of the walk; and a log row's bytes
 PART_FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 6e-6, 4e-9, 12
 
 Progress = Callable[[int], None]
@@ -230,8 +230,10 @@ class _Shared:
     crossing: bool = False
 
 
-def _sweep_part(shared: _Shared, item: tuple[int, slice], report: Progress) -> tuple[Figures, int]:
-    """The combinations of one slice of the grid over one log (a worker's task)."""
+def _sweep_part(
+    shared: _Shared, item: tuple[int, slice | np.ndarray], report: Progress
+) -> tuple[Figures, int]:
+    """The combinations of one piece of the grid over one log (a worker's task)."""
     log, part = item
     grid, budget = shared.grid.part(part), shared.budget
     return _simulate(grid, shared.logs[log], budget, report, shared.crossing)
@@ -246,25 +248,15 @@ def run_sweep(
 ) -> Iterator[dict[str, Any]]:
     """One row per combination and log, log by log: the parameter values, then the
     figures. ``progress(n)`` is told of every n frames stepped for a combination. With
-    ``workers``, each log's combinations are cut into as many slices as make one for
-    each worker, and the slices x logs are stepped at once; the budget is shared among
-    the workers (``held_bytes``, then the chunks' work divided among them)."""
-    for log, parts in zip(logs, _stepped(grid, logs, budget_mb, progress, workers), strict=True):
-        yield from _rows(grid, log, parts)
-
-
-def _rows(
-    grid: Grid, log: DistanceLog, parts: list[tuple[Figures, int]]
-) -> Iterator[dict[str, Any]]:
-    """One log's rows, its slices' figures let go as they are done: one log's at a time,
-    each gone before the next log's are made."""
-    keys = [p.key for p in grid.params]
-    combos = combinations(grid.params)
-    where = str(log.path)
-    while parts:
-        figures, stepped = parts.pop(0)
-        mine = itertools.islice(combos, figures.count)  # this slice's combinations
-        for combo, stats in zip(mine, figures.stats(stepped), strict=True):
+    ``workers``, each log's combinations are cut into as many pieces as make one for
+    each worker (``_pieces``), and the pieces x logs are stepped at once; the budget is
+    shared among the workers (``held_bytes``, then the chunks' work divided among them)."""
+    for log, (figures, stepped) in zip(
+        logs, _stepped(grid, logs, budget_mb, progress, workers), strict=True
+    ):
+        where = str(log.path)
+        keys = [p.key for p in grid.params]
+        for combo, stats in zip(combinations(grid.params), figures.stats(stepped), strict=True):
             yield {**dict(zip(keys, combo, strict=True)), "log": where, **stats}
 
 
@@ -278,10 +270,9 @@ def first_avoidances(
     """For each log, as ``run_sweep`` steps it: each combination's first avoidance frame
     (0: none) and its ``crossing_fraction`` there; arrays, not rows (a fit reads
     thousands of logs, and building a row per combination took it most of its time)."""
-    for parts in _stepped(grid, logs, budget_mb, progress, workers, crossing=True):
-        figures = [f for f, _ in parts]
-        fractions = [f.fraction for f in figures if f.fraction is not None]
-        yield np.concatenate([f.first for f in figures]), np.concatenate(fractions)
+    for figures, _ in _stepped(grid, logs, budget_mb, progress, workers, crossing=True):
+        assert figures.fraction is not None
+        yield figures.first, figures.fraction
 
 
 def _stepped(
@@ -291,8 +282,8 @@ def _stepped(
     progress: Progress | None,
     workers: Workers | None,
     crossing: bool = False,
-) -> Iterator[list[tuple[Figures, int]]]:
-    """Each log's figures: its slices' (figures, frames stepped), in order."""
+) -> Iterator[tuple[Figures, int]]:
+    """Each log's figures and the frames stepped, from its pieces' (each worker's)."""
     each = grid.bytes_per_combination
     workers = budgeted(workers or Workers(), grid.count, budget_mb, each)
     frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
@@ -302,7 +293,7 @@ def _stepped(
         workers, slices = Workers(), 1
     held = held_bytes(grid.count, each, workers.count) + RESERVE_BYTES
     work = (budget_mb * 2**20 - held) / workers.count
-    parts = _slices(grid.count, slices)
+    parts = _pieces(grid, slices)
     shipped: Sequence[Blocks] = (
         logs if workers.same_files else [ShippedLog(log.path, list(log.blocks())) for log in logs]
     )
@@ -311,10 +302,25 @@ def _stepped(
         _sweep_part, _Shared(grid, shipped, max(work, 0.0), crossing), items, progress, seconds
     )
     for _ in logs:
-        yield [next(results) for _ in parts]
+        done = [next(results) for _ in parts]
+        if len(done) == 1:
+            yield done[0]
+            continue
+        whole = Figures(grid.count, crossing)
+        for part, (figures, _) in zip(parts, done, strict=True):
+            whole.fill(part, figures)
+        yield whole, done[0][1]
 
 
-def _slices(count: int, pieces: int) -> list[slice]:
-    """``pieces`` consecutive slices of ``count`` combinations, as even as can be."""
-    bounds = [count * k // pieces for k in range(pieces + 1)]
-    return [slice(a, b) for a, b in itertools.pairwise(bounds)]
+def _pieces(grid: Grid, pieces: int) -> list[slice | np.ndarray]:
+    """The combinations cut into ``pieces`` as even as can be, each (in the grid's order)
+    from a run of combinations sorted by what their s depends on (sensing, curve, decay,
+    approach factor): the walk computes s once a series, and a worker given every decay
+    would compute every series for its share of the combinations."""
+    if pieces == 1:
+        return [slice(0, grid.count)]
+    cols = grid.columns
+    keys = [cols[k] for k in ("approach_ref_cm_s", "approach_gain") if k in cols]
+    order = np.lexsort((*keys, cols["decay"], grid.curve, grid.group))
+    bounds = [grid.count * k // pieces for k in range(pieces + 1)]
+    return [np.sort(order[a:b]) for a, b in itertools.pairwise(bounds)]
