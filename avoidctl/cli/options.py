@@ -177,8 +177,9 @@ WorkersOpt = Annotated[
         "--workers",
         metavar="N",
         min=1,
-        help="Processes on this machine (default: the cores available; work of under a "
-        "second stays in one). The output is the same however many.",
+        help="Processes on this machine (default: the cores available, when spreading "
+        "saves more than starting them takes, about a second). The output is the same "
+        "however many.",
     ),
 ]
 SchedulerOpt = Annotated[
