@@ -22,12 +22,8 @@ def decayed_sum(n: np.ndarray, decay: float, initial: float) -> np.ndarray:
     ``list(accumulate(n, lambda s, x: x + decay * s, initial=initial))[1:]``."""
     values = np.asarray(n, dtype=float)
     out = np.empty(len(values))
-    idle = np.zeros(len(values) + 2, dtype=np.int8)
-    idle[1:-1] = (values == 0.0) & ~np.signbit(values)  # +0.0 only: 0.0 + y is y
-    edges = np.flatnonzero(np.diff(idle)).reshape(-1, 2)
-    runs = edges[edges[:, 1] - edges[:, 0] >= MIN_RUN].tolist()
     s, at = initial, 0
-    for start, stop in [*runs, [len(values), len(values)]]:
+    for start, stop in _idle_runs((values == 0.0) & ~np.signbit(values)):
         if start > at:  # frames with some dislike (and short pauses): the loop itself
             part = list(
                 accumulate(values[at:start].tolist(), lambda s, x: x + decay * s, initial=s)
@@ -49,13 +45,9 @@ def decayed_sums(n: np.ndarray, decay: np.ndarray, initial: np.ndarray) -> np.nd
     computed as the product, the others a frame at a time for all the series at once."""
     values = np.asarray(n, dtype=float)
     out = np.empty(values.shape)
-    idle = np.zeros(len(values) + 2, dtype=np.int8)
-    idle[1:-1] = ((values == 0.0) & ~np.signbit(values)).all(axis=1)
-    edges = np.flatnonzero(np.diff(idle)).reshape(-1, 2)
-    runs = edges[edges[:, 1] - edges[:, 0] >= MIN_RUN].tolist()
     s, at = np.array(initial, dtype=float), 0
     scaled = np.empty(len(s))
-    for start, stop in [*runs, [len(values), len(values)]]:
+    for start, stop in _idle_runs(((values == 0.0) & ~np.signbit(values)).all(axis=1)):
         for t in range(at, start):  # some dislike: x + c*s, for every series
             np.multiply(decay, s, out=scaled)
             s = np.add(values[t], scaled, out=out[t])
@@ -66,3 +58,12 @@ def decayed_sums(n: np.ndarray, decay: np.ndarray, initial: np.ndarray) -> np.nd
             s = out[stop - 1]
         at = stop
     return out
+
+
+def _idle_runs(idle: np.ndarray) -> list[list[int]]:
+    """[start, stop) of each run of at least MIN_RUN frames of ``idle`` (n = +0.0 only:
+    0.0 + y is y), then [end, end]: the stretches computed as a product, in order."""
+    edges = np.zeros(len(idle) + 2, dtype=np.int8)
+    edges[1:-1] = idle
+    runs = np.flatnonzero(np.diff(edges)).reshape(-1, 2)
+    return [*runs[runs[:, 1] - runs[:, 0] >= MIN_RUN].tolist(), [len(idle), len(idle)]]

@@ -251,11 +251,11 @@ def run_sweep(
     ``workers``, each log's combinations are cut into as many pieces as make one for
     each worker (``_pieces``), and the pieces x logs are stepped at once; the budget is
     shared among the workers (``held_bytes``, then the chunks' work divided among them)."""
+    keys = [p.key for p in grid.params]
     for log, (figures, stepped) in zip(
         logs, _stepped(grid, logs, budget_mb, progress, workers), strict=True
     ):
         where = str(log.path)
-        keys = [p.key for p in grid.params]
         for combo, stats in zip(combinations(grid.params), figures.stats(stepped), strict=True):
             yield {**dict(zip(keys, combo, strict=True)), "log": where, **stats}
 

@@ -110,9 +110,7 @@ class Pool(Workers):
 
     def __init__(self, count: int, chosen: bool) -> None:
         self.count = count
-        self.chosen = chosen
-        if chosen:  # the pool will be used: its server imports while this process builds
-            _start_server()
+        self.chosen = chosen  # the commands start its server early (``start_early``)
 
     def within(self, most: int) -> Workers:
         if self.chosen or most >= self.count:
