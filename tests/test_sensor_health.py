@@ -107,7 +107,9 @@ def test_a_profile_of_three_sensors_on_a_one_sensor_arduino(
     text = (EXAMPLES.parent / "personalities" / "default.yaml").read_text()
     profile.write_text(text.replace("name: default", "name: three") + "sensors:\n  count: 3\n")
     log = tmp_path / "run.csv"
-    with VirtualArduino(hand_at(30.0)) as sensor:
+    # a hand held from the first line: hand_at's opening frames of no one would be the
+    # line quoted whenever the command starts within their half second
+    with VirtualArduino([30.0]) as sensor:
         got, _out, err = finish(_start(sensor, arm, log, "--profile", str(profile)))
     assert got == 2, err
     assert "sends 1 value a line ('30.0')" in err and "the profile declares 3" in err
