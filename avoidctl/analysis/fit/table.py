@@ -45,7 +45,7 @@ from avoidctl.errors import InputError
 from avoidctl.step.model import Params, State, advance
 from avoidctl.step.names import RelationshipChoice, RelationshipName
 from avoidctl.step.readings import dislike
-from avoidctl.step.recurrence import decayed_sum
+from avoidctl.step.recurrence import decayed_sums
 
 Progress = Callable[[str, float | None], Callable[[float], None]]
 """``progress(description, total)`` starts a stage and returns what to tell of work done."""
@@ -116,6 +116,7 @@ def rmse_s(predicted: np.ndarray, observed: np.ndarray) -> float | None:
 
 TABLE_BYTES = 32 * 2**20  # the per-trial losses kept of the fit's two grids, in all
 CHUNK_BYTES = 8 * 2**20  # a chunk of trials' predictions and loss temporaries at a grid's points
+CROSSING_CELLS = 1 << 18  # frames x logs of s computed at once by a replay of the trials
 LOSS_ARRAYS = 6  # arrays of a point x trial each that scoring a chunk holds at once
 
 
@@ -213,8 +214,10 @@ def _scored(
     for s, grid in grids.items():  # the runs of each settings, a chunk of their logs a sweep
         grid = grid if subset is None else grid.part(subset)
         mine = [j for j, (sj, _) in enumerate(runs) if sj == s]
+        sources = [runs[j][1].source for j in mine]  # one sweep: one pool's start, not a chunk's
+        swept = first_avoidances(grid, sources, DEFAULT_BUDGET_MB, sweeping, workers)
         for chunk in _chunked(mine, [len(of_run[j]) for j in mine], at_once):
-            by_run = _predicted(grid, [runs[j][1] for j in chunk], sweeping, workers)
+            by_run = _predicted(grid.count, [runs[j][1] for j in chunk], swept)
             trials = np.concatenate([of_run[j] for j in chunk])
             column = np.repeat(np.arange(len(chunk)), [len(of_run[j]) for j in chunk])
             scored = losses(by_run[:, column], observed[trials], penalty)
@@ -239,14 +242,14 @@ def _chunked(runs: list[int], sizes: list[int], most: int) -> Iterator[list[int]
 
 
 def _predicted(
-    grid: Grid, logs: Sequence[TrialLog], progress: Callable[[float], None], workers: Workers
+    count: int, logs: Sequence[TrialLog], swept: Iterator[tuple[np.ndarray, np.ndarray]]
 ) -> np.ndarray:
-    """Each combination's predicted time over each log (a column each; NaN: no
-    avoidance): the crossing in its first avoidance's frame, on the log's clock."""
-    sources = [log.source for log in logs]
-    swept = first_avoidances(grid, sources, DEFAULT_BUDGET_MB, progress, workers)
-    by_log = np.full((grid.count, len(logs)), np.nan)
-    for j, (log, (first, fraction)) in enumerate(zip(logs, swept, strict=True)):
+    """Each of ``count`` combinations' predicted time over each log (a column each; NaN:
+    no avoidance), from the logs' next results of ``swept`` (``first_avoidances``): the
+    crossing in its first avoidance's frame, on the log's clock."""
+    by_log = np.full((count, len(logs)), np.nan)
+    each = itertools.islice(swept, len(logs))
+    for j, (log, (first, fraction)) in enumerate(zip(logs, each, strict=True)):
         fired = first > 0
         by_log[fired, j] = log.crossing_times(first[fired], fraction[fired])
     return by_log
@@ -269,7 +272,7 @@ class Replayer:
     the point's overrides, and the model over each log's readings. What the model senses
     (the distances and approach speeds, from the calibration, clamp, missing-reading and
     median settings) is stepped once per run and such settings, by the model's own step;
-    n and s, and so the first crossing, at every point (``first_crossing``)."""
+    n and s, and so the first crossing, at every point (``first_crossings``)."""
 
     def __init__(self, task: FitTask) -> None:
         self.task = task
@@ -284,24 +287,35 @@ class Replayer:
         profile refuses the point."""
         chosen = self.index if trials is None else self.index[trials]
         fitted = overrides(self.task.axes, point)
-        built: dict[Settings, Params] = {}
-        times = {}
+        built: dict[Settings, tuple[Params, tuple[Any, ...], tuple[float, ...]]] = {}
+        each: dict[Settings, list[int]] = {}  # the runs of each settings: one Params
         for j in np.unique(chosen).tolist():
             (sets, calibration), log = self.runs[j]
             if (sets, calibration) not in built:
                 setup = with_overrides(self.task.setup, [*sets, *fitted])
-                pipe = Pipeline.build(setup, self.rel, None, calibration)
-                built[sets, calibration] = pipe.params
-            p = built[sets, calibration]
-            key = (j, sensing_key(p))
+                p = Pipeline.build(setup, self.rel, None, calibration).params
+                curve: tuple[float, ...] = (
+                    p.a,
+                    p.b,
+                    p.personal_space_cm,
+                    p.approach_gain,
+                    p.approach_ref_cm_s,
+                )
+                built[sets, calibration] = p, sensing_key(p), curve
+            p, sensing, curve = built[sets, calibration]
+            key = (j, sensing)
             if key not in self.sensed:
                 _, frames = advance(p, State(), log.readings)
                 self.sensed[key] = Sensed(frames.distance_cm, frames.approach_cm_s)
-            shape = (key, p.a, p.b, p.personal_space_cm, p.approach_gain, p.approach_ref_cm_s)
+            shape = (key, *curve)
             if self.dislike.get(j, (None,))[0] != shape:  # n changes only with these
                 sensed = self.sensed[key]
                 self.dislike[j] = shape, dislike(p, sensed.distance_cm, sensed.approach_cm_s)
-            times[j] = first_crossing(p, log, self.dislike[j][1])
+            each.setdefault((sets, calibration), []).append(j)
+        times: dict[int, float] = {}
+        for settings, runs in each.items():
+            logs, ns = [self.runs[j][1] for j in runs], [self.dislike[j][1] for j in runs]
+            times.update(zip(runs, first_crossings(built[settings][0], logs, ns), strict=True))
         return np.array([times[j] for j in chosen.tolist()])
 
     def loss(self, point: np.ndarray, trials: np.ndarray | None = None) -> float:
@@ -322,20 +336,43 @@ class Sensed:
     approach_cm_s: np.ndarray
 
 
-def first_crossing(p: Params, log: TrialLog, n: np.ndarray) -> float:
-    """When the model's s first passes its threshold over ``log`` (NaN: it never does),
-    computed as the step computes it up to its first avoidance (``n`` from the distances
-    and approach speeds, s = n + c s from s_0 = 0; no long-term strain or expression,
-    which a fit refuses): at that frame k, s rose from s_{k-1} <= e_th to s_k > e_th,
-    and the crossing is placed that far along the straight line between the two frames'
-    times (``TrialLog.crossing_times``)."""
-    s = decayed_sum(n, p.decay, 0.0)
-    over = np.flatnonzero(s > p.tolerance)
-    if not len(over):
-        return math.nan
-    i = int(over[0])
-    fraction = crossing_fraction(float(s[i - 1]) if i else 0.0, float(s[i]), p.tolerance)
-    return float(log.crossing_times(np.array([i + 1]), np.array([fraction]))[0])
+def first_crossings(p: Params, logs: Sequence[TrialLog], ns: Sequence[np.ndarray]) -> list[float]:
+    """When the model's s first passes its threshold over each log (NaN: it never does),
+    computed as the step computes it up to its first avoidance (``ns``: each log's n, from
+    the distances and approach speeds; s = n + c s from s_0 = 0; no long-term strain or
+    expression, which a fit refuses): at that frame k, s rose from s_{k-1} <= e_th to
+    s_k > e_th, and the crossing is placed that far along the straight line between the
+    two frames' times (``TrialLog.crossing_times``). The logs' s are computed together,
+    as the columns of one array (``decayed_sums``, bit for bit each log's own), some logs
+    of alike length at a time (CROSSING_CELLS): a log of a few seconds took a fit's
+    replay some 200 us on its own, mostly Python's."""
+    times = [math.nan] * len(ns)
+    by_length = sorted(range(len(ns)), key=lambda k: len(ns[k]))
+    at = 0
+    while at < len(by_length):
+        end = at + 1
+        while end < len(by_length) and len(ns[by_length[end]]) * (end + 1 - at) <= CROSSING_CELLS:
+            end += 1
+        batch = by_length[at:end]
+        at = end
+        lengths = np.array([len(ns[k]) for k in batch])
+        if not lengths[-1]:
+            continue  # no frame: no crossing
+        n = np.zeros((int(lengths[-1]), len(batch)))  # +0 after a log's end: s only decays
+        for column, k in enumerate(batch):
+            n[: lengths[column], column] = ns[k]
+        s = decayed_sums(n, np.full(len(batch), p.decay), np.zeros(len(batch)))
+        over = (s > p.tolerance) & (np.arange(len(n))[:, None] < lengths)
+        crossed = np.flatnonzero(over.any(axis=0))
+        frame = over[:, crossed].argmax(axis=0)
+        before = np.where(frame > 0, s[np.maximum(frame - 1, 0), crossed], 0.0)
+        fraction = crossing_fraction(before, s[frame, crossed], p.tolerance)
+        for column, i, part in zip(
+            crossed.tolist(), frame.tolist(), fraction.tolist(), strict=True
+        ):
+            log = logs[batch[column]]
+            times[batch[column]] = float(log.crossing_times(np.array([i + 1]), np.array([part]))[0])
+    return times
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,8 @@ class Figures:
     endurance: np.ndarray = field(init=False)
     fraction: np.ndarray | None = field(init=False)
 
+    BYTES_PER_COMBINATION = 8 * 7  # its arrays, with the crossing fraction
+
     def __post_init__(self) -> None:
         self.s = np.zeros(self.count)
         self.until = np.zeros(self.count)

@@ -147,7 +147,7 @@ _COLUMN_FIELDS = {
 # no approach factor (gain 0; its v_ref then is any), s kept when an avoidance fires.
 OPTIONAL_COLUMNS = {"approach_gain": 0.0, "approach_ref_cm_s": 1.0, "discharge": 1.0}
 # What building takes a combination besides its numbers: its rows of a, b and personal
-# space and of its sensing settings, and the finding of the distinct rows (``_distinct``)
+# space and of its sensing settings, and the finding of the distinct rows (``distinct_rows``)
 BUILD_BYTES = 8 * (3 + len(SENSING_FIELDS)) + 56
 
 
@@ -297,19 +297,22 @@ def build_grid(
         if progress is not None:
             progress(rows.count)
     assert basis is not None  # a grid has a combination at least
-    curve, curve_rows = _distinct(shapes)
+    curve, first = distinct_rows(shapes)
+    curve_rows = shapes[first]
     del shapes
-    group, group_rows = _distinct(senses)
+    group, first = distinct_rows(senses)
+    group_rows = senses[first]
     del senses
     return Grid(list(params), count, columns, group, curve, basis, group_rows, curve_rows)
 
 
-def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(each row's index among the distinct rows, the distinct rows), numbered in the
-    order they first appear. Rows are alike when their bits are (the settings are finite
-    numbers, or infinite: never NaN): sorted by them once, then walked STEP rows at a time, so that
-    besides the answer this takes some 32 bytes a row (np.unique took 100, and a dict of
-    tuples 200)."""
+def distinct_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(each row's index among the distinct rows, the index of each distinct row's first
+    appearance), numbered in the order they first appear. Rows are alike when their bits
+    are (the settings are finite numbers, or infinite: never NaN): sorted by them once,
+    then walked STEP rows at a time, so that besides the answer this takes some 32 bytes
+    a row (np.unique took 100, and a dict of tuples 200; np.unique of rows, axis=0, also
+    took 8 ms for a fit's 4,096 points)."""
     count = len(rows)
     bits = rows.view(np.uint64)
     order = np.lexsort(bits.T[::-1])  # stable: the first of equal rows is the first seen
@@ -332,7 +335,7 @@ def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for i in range(0, count, STEP):
         curve[i : i + STEP] = rank[curve[i : i + STEP]]
     first.sort()
-    return curve, rows[first]
+    return curve, first
 
 
 def _built(pipe: Pipeline) -> Built:

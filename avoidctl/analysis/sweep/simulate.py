@@ -50,6 +50,11 @@ GROUP_BATCH = 1024
 # about how long a piece takes (whether a pool is worth starting): reading and sensing a
 # log's frames, for each piece; each combination-frame of the walk; and a log row's bytes
 PART_FRAME_S, COMBINATION_FRAME_S, BYTES_PER_ROW = 6e-6, 4e-9, 12
+PART_S = 4e-3  # and a piece of a log however short (a fit's 4,096 points over 15 frames)
+# A worker's task is several short logs (a fit's trials), its figures at most TASK_BYTES
+# (few are in flight: AHEAD a worker), and at least TASKS_A_WORKER tasks each: a task
+# costs the pool about 2 ms, as much as a 15-frame log's sweep
+TASK_BYTES, TASKS_A_WORKER = 1 << 20, 4
 
 Progress = Callable[[int], None]
 
@@ -231,12 +236,12 @@ class _Shared:
 
 
 def _sweep_part(
-    shared: _Shared, item: tuple[int, slice | np.ndarray], report: Progress
-) -> tuple[Figures, int]:
-    """The combinations of one piece of the grid over one log (a worker's task)."""
-    log, part = item
+    shared: _Shared, item: tuple[range, slice | np.ndarray], report: Progress
+) -> list[tuple[Figures, int]]:
+    """The combinations of one piece of the grid over some logs (a worker's task)."""
+    logs, part = item
     grid, budget = shared.grid.part(part), shared.budget
-    return _simulate(grid, shared.logs[log], budget, report, shared.crossing)
+    return [_simulate(grid, shared.logs[j], budget, report, shared.crossing) for j in logs]
 
 
 def run_sweep(
@@ -289,6 +294,7 @@ def _stepped(
     frames = sum(log.path.stat().st_size / BYTES_PER_ROW for log in logs)
     slices = min(-(-workers.count // len(logs)) if logs else 1, grid.count)
     seconds = frames * (slices * PART_FRAME_S + grid.count * COMBINATION_FRAME_S)
+    seconds += slices * len(logs) * PART_S
     if not workers.spreads(seconds, slices * len(logs)):  # here, each log whole
         workers, slices = Workers(), 1
     held = held_bytes(grid.count, each, workers.count) + RESERVE_BYTES
@@ -297,9 +303,15 @@ def _stepped(
     shipped: Sequence[Blocks] = (
         logs if workers.same_files else [ShippedLog(log.path, list(log.blocks())) for log in logs]
     )
-    items = [(j, part) for j in range(len(logs)) for part in parts]
-    results = workers.map(
-        _sweep_part, _Shared(grid, shipped, max(work, 0.0), crossing), items, progress, seconds
+    a_task = 1 if len(parts) > 1 else _logs_a_task(grid.count, len(logs), workers.count)
+    items = [
+        (range(j, min(j + a_task, len(logs))), part)
+        for j in range(0, len(logs), a_task)
+        for part in parts
+    ]
+    shared = _Shared(grid, shipped, max(work, 0.0), crossing)
+    results = itertools.chain.from_iterable(
+        workers.map(_sweep_part, shared, items, progress, seconds)
     )
     for _ in logs:
         done = [next(results) for _ in parts]
@@ -310,6 +322,15 @@ def _stepped(
         for part, (figures, _) in zip(parts, done, strict=True):
             whole.fill(part, figures)
         yield whole, done[0][1]
+
+
+def _logs_a_task(count: int, logs: int, workers: int) -> int:
+    """How many logs a task sweeps (``count`` combinations each): one here; on workers,
+    as many as TASK_BYTES of figures hold, leaving each worker TASKS_A_WORKER tasks."""
+    if workers == 1:
+        return 1
+    held = TASK_BYTES // (count * Figures.BYTES_PER_COMBINATION)
+    return max(1, min(held, logs // (workers * TASKS_A_WORKER)))
 
 
 def _pieces(grid: Grid, pieces: int) -> list[slice | np.ndarray]:

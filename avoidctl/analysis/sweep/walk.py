@@ -24,6 +24,7 @@ from collections.abc import Callable
 import numpy as np
 
 from avoidctl.analysis.sweep.figures import Figures, Lookup, avoidance_frames, crossing_fraction
+from avoidctl.analysis.sweep.grid import distinct_rows
 from avoidctl.step.recurrence import decayed_sums
 
 WALK_BYTES = 64 << 20  # the most a stretch's tables take of a chunk's room
@@ -61,9 +62,7 @@ def refire_walk(
     keys = [lookup.local.astype(float), cols["decay"][idx]]
     if speeds:
         keys += [cols["approach_gain"][idx], cols["approach_ref_cm_s"][idx]]
-    _, head, series = np.unique(
-        np.column_stack(keys), axis=0, return_index=True, return_inverse=True
-    )
+    series, head = distinct_rows(np.column_stack(keys))
     frames = len(lookup.rows)
     most = span(frames, len(head), room)
     if most < min(LEAST_SPAN, frames):
