@@ -188,6 +188,44 @@ def test_a_check_better_than_the_grid_starts_a_search_and_a_bad_one_is_named(
         assert "Traceback" not in refused.stderr
 
 
+@pytest.mark.parametrize("cells", [None, 1, 45])
+def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
+    tmp_path: Path, cells: int | None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The trials' s are computed together, a batch of logs of alike length at a time:
+    whatever the batches (CROSSING_CELLS 1: a log each; 45: some of 2-40 frames; the
+    default: all at once), each trial's predicted time is the crossing worked out by hand
+    from its own replay, and never one that stays below the threshold or is empty."""
+    from avoidctl.analysis.fit import table
+    from avoidctl.analysis.fit.space import axes_of, overrides
+    from avoidctl.analysis.fit.trials import read_trials
+    from avoidctl.config.pipeline import load
+    from avoidctl.step.names import RelationshipName
+
+    if cells is not None:
+        monkeypatch.setattr(table, "CROSSING_CELLS", cells)
+    rng = random.Random(5)
+    logs = [[20.0], [300.0] * 3, [60.0, 15.0, 15.0]]  # in frame 1; never; in frame 2
+    for lo, hi in [(70.0, 400.0), (55.0, 80.0), (5.0, 300.0)] * 10:  # never, late, soon
+        logs.append([round(rng.uniform(lo, hi), 1) for _ in range(rng.randint(2, 40))])
+    rows = []
+    for i, distances in enumerate(logs):
+        (tmp_path / f"{i}.csv").write_text("distance_cm\n" + "\n".join(map(repr, distances)))
+        rows.append(f"{i}.csv,{len(distances) / 10:.1f}")
+    (tmp_path / "trials.csv").write_text("log,observed_avoid_s\n" + "\n".join(rows) + "\n")
+    setup = load("default", [])
+    rel = RelationshipName("friend")
+    axes = axes_of(setup, ["tolerance", "decay"], {}, rel)
+    task = table.FitTask(setup, rel, axes, read_trials(tmp_path / "trials.csv"), 3.0)
+    point = np.array([0.1, 0.7])
+    got = table.Replayer(task).predicted(point).tolist()
+    by_hand = [first_avoidance_s(d, overrides(axes, point)) for d in logs]
+    assert by_hand[0] is not None and by_hand[1] is None and by_hand[2] is not None
+    assert sum(t is None for t in by_hand) > 3 and sum(t is not None for t in by_hand) > 10
+    for mine, hand in zip(got, by_hand, strict=True):
+        assert math.isnan(mine) if hand is None else mine == pytest.approx(hand, abs=1e-12)
+
+
 def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
     tmp_path: Path,
 ) -> None:
