@@ -86,9 +86,10 @@ def test_sweep_writes_the_same_bytes_on_any_number_of_workers_and_a_cluster(
 def test_fit_gives_the_same_result_on_any_number_of_workers_and_a_cluster(
     tmp_path: Path, cluster: Any
 ) -> None:
+    # 21 trials: on 2 workers a task sweeps 2 logs (21 // (2 x TASKS_A_WORKER)), the last 1
     trials = [
-        *make_trials(tmp_path, 5, overrides_of(TRUE), seed=3, participant="P1"),
-        *make_trials(tmp_path, 5, overrides_of(TRUE), seed=4, participant="P2"),
+        *make_trials(tmp_path, 11, overrides_of(TRUE), seed=3, participant="P1"),
+        *make_trials(tmp_path, 10, overrides_of(TRUE), seed=4, participant="P2"),
     ]
     write_table(tmp_path / "trials.csv", trials)
     args = ["fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--grid", "36"]
