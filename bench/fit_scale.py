@@ -4,10 +4,12 @@ staying; observed = the model's first avoidance under known constants plus 0.15 
 noise), tolerance and decay fitted on the default grid (4,096 points, then 4,225 on the
 fine grid). Each fit runs as its own process under a fresh parent, whose children's peak
 resident memory (getrusage) is the fit's alone, with --workers 1 (a pool's workers would
-be processes of their own); the machine's load is printed beside each row, as a busy
-machine slows every figure.
+be processes of their own: with ``--workers 1,2`` each size is also fitted on 2, in turn,
+and that row's peak is the parent's only; tests/test_workers.py checks the answers are
+the same); the machine's load is printed beside each row, as a busy machine slows every
+figure.
 
-    python bench/fit_scale.py [--trials 1000,5000,20000] [--grid 4096] [--json]
+    python bench/fit_scale.py [--trials 1000,5000,20000] [--grid 4096] [--workers 1] [--json]
 """
 
 from __future__ import annotations
@@ -52,11 +54,11 @@ def write_trials(folder: Path, count: int, seed: int = 1) -> None:
     (folder / "trials.csv").write_text("log,observed_avoid_s\n" + "\n".join(rows) + "\n")
 
 
-def measured(folder: Path, grid: int) -> dict[str, Any]:
+def measured(folder: Path, grid: int, workers: int) -> dict[str, Any]:
     """Wall time, peak RSS and the result of one fit of ``folder``'s trials."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), "AVOIDCTL_CONFIG_DIR": str(folder)}
-    fit = ["fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay", "--workers", "1"]
-    fit += ["--grid", str(grid)]
+    fit = ["fit", "trials.csv", "-r", "friend", "--params", "tolerance,decay"]
+    fit += ["--workers", str(workers), "--grid", str(grid)]
     load = os.getloadavg()[0]
     start = time.perf_counter()
     done = subprocess.run(
@@ -83,21 +85,27 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", default="1000,5000,20000")
     parser.add_argument("--grid", type=int, default=4096, help="the fit's --grid")
+    parser.add_argument("--workers", default="1", help="the fit's --workers, each in turn")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     counts = [int(c) for c in args.trials.split(",")]
-    results = {}
+    ways = [int(w) for w in args.workers.split(",")]
+    results: dict[str, dict[str, Any]] = {}
+    if not args.json:
+        print(f"machine: {machine()}; the truth: {', '.join(TRUE)}; --grid {args.grid}")
+        print(
+            f"{'trials':>7}  {'workers':>7}  {'time':>8}  {'peak RSS':>9}  "
+            f"{'load (1 min)':>14}  exit"
+        )
     for count in counts:
         with tempfile.TemporaryDirectory() as tmp:
             write_trials(Path(tmp), count)
-            results[count] = measured(Path(tmp), args.grid)
-        if not args.json:
-            r = results[count]
-            if count == counts[0]:
-                print(f"machine: {machine()}; the truth: {', '.join(TRUE)}; --grid {args.grid}")
-                print(f"{'trials':>7}  {'time':>8}  {'peak RSS':>9}  {'load (1 min)':>14}  exit")
+            for workers in ways:
+                results[f"{count} on {workers}"] = measured(Path(tmp), args.grid, workers)
+        for workers in ways if not args.json else []:
+            r = results[f"{count} on {workers}"]
             print(
-                f"{count:>7,}  {r['seconds']:>6.1f} s  {r['peak_mb']:>6,} MB  "
+                f"{count:>7,}  {workers:>7}  {r['seconds']:>6.1f} s  {r['peak_mb']:>6,} MB  "
                 f"{r['load_before']:>5} -> {r['load_after']:<5}  {r['status']}"
                 + (f"  {r['error'][0]}" if r["error"] else "")
                 + ("" if r["peak_mb"] < LIMIT_MB else f"  over {LIMIT_MB} MB")
