@@ -224,6 +224,8 @@ def _scored(
             totals += scored.sum(axis=1)
             if into is not None:
                 into[:, trials] = scored
+        leftover = next(swept, None)  # every log's taken: this ends the sweep, and its pool
+        assert leftover is None
     return totals
 
 
