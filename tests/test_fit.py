@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from avoidctl.analysis.fit.replayer import Replayer
 from avoidctl.analysis.fit.space import Axis
-from avoidctl.analysis.fit.table import FitTask, Replayer
+from avoidctl.analysis.fit.table import FitTask
 from avoidctl.analysis.fit.trials import Trial, read_trial_log, read_trials
 from avoidctl.config.pipeline import Pipeline, Setup, load
 from avoidctl.errors import InputError, Problem

@@ -196,14 +196,14 @@ def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
     whatever the batches (CROSSING_CELLS 1: a log each; 45: some of 2-40 frames; the
     default: all at once), each trial's predicted time is the crossing worked out by hand
     from its own replay, and never one that stays below the threshold or is empty."""
-    from avoidctl.analysis.fit import table
+    from avoidctl.analysis.fit import replayer, table
     from avoidctl.analysis.fit.space import axes_of, overrides
     from avoidctl.analysis.fit.trials import read_trials
     from avoidctl.config.pipeline import load
     from avoidctl.step.names import RelationshipName
 
     if cells is not None:
-        monkeypatch.setattr(table, "CROSSING_CELLS", cells)
+        monkeypatch.setattr(replayer, "CROSSING_CELLS", cells)
     rng = random.Random(5)
     logs = [[20.0], [300.0] * 3, [60.0, 15.0, 15.0]]  # in frame 1; never; in frame 2
     for lo, hi in [(70.0, 400.0), (55.0, 80.0), (5.0, 300.0)] * 10:  # never, late, soon
@@ -218,7 +218,7 @@ def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
     axes = axes_of(setup, ["tolerance", "decay"], {}, rel)
     task = table.FitTask(setup, rel, axes, read_trials(tmp_path / "trials.csv"), 3.0)
     point = np.array([0.1, 0.7])
-    got = table.Replayer(task).predicted(point).tolist()
+    got = replayer.Replayer(task).predicted(point).tolist()
     by_hand = [first_avoidance_s(d, overrides(axes, point)) for d in logs]
     assert by_hand[0] is not None and by_hand[1] is None and by_hand[2] is not None
     assert sum(t is None for t in by_hand) > 3 and sum(t is not None for t in by_hand) > 10
@@ -233,8 +233,9 @@ def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
     less than one float64 array of trials x points would (the per-trial losses of its
     best points only, and one chunk of trials' predictions at a time), and its sums are
     those of the trials scored one by one at the grid's best point."""
+    from avoidctl.analysis.fit.replayer import Replayer
     from avoidctl.analysis.fit.space import axes_of
-    from avoidctl.analysis.fit.table import TABLE_BYTES, FitTask, Replayer, grid_table
+    from avoidctl.analysis.fit.table import TABLE_BYTES, FitTask, grid_table
     from avoidctl.analysis.fit.trials import read_trials
     from avoidctl.analysis.sweep.workers import Workers
     from avoidctl.config.pipeline import load

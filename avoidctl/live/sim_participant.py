@@ -72,7 +72,8 @@ class SimParticipant:
         the log's frame during which it marks."""
         import numpy as np
 
-        from avoidctl.analysis.fit.table import FitTask, Replayer
+        from avoidctl.analysis.fit.replayer import Replayer
+        from avoidctl.analysis.fit.table import FitTask
         from avoidctl.analysis.fit.trials import Trial, read_trial_log
 
         options = ReplayOptions(overrides=self.overrides(relationship))

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from avoidctl.analysis.fit.certainty import Certainty, Estimate, certainty, own_sampling
+from avoidctl.analysis.fit.replayer import Replayer
 from avoidctl.analysis.fit.search import (
     EVALUATIONS_PER_KEY,
     WORKER_IMPORT_S,
@@ -35,7 +36,6 @@ from avoidctl.analysis.fit.table import (
     FitTask,
     LossTable,
     Progress,
-    Replayer,
     losses,
     misses,
     rmse_s,

@@ -45,12 +45,12 @@ from avoidctl.analysis.fit.certainty import (
     certainty,
     group_sampling,
 )
+from avoidctl.analysis.fit.replayer import Replayer
 from avoidctl.analysis.fit.table import (
     FitTask,
     GridLoss,
     LossTable,
     Progress,
-    Replayer,
     grid_table,
     losses,
     misses,

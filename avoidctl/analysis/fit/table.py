@@ -1,5 +1,6 @@
 """The model's first avoidance for the trials: at every point of a grid (the sweep,
-vectorized) or at one point (the model's step over each log), and the loss it scores.
+vectorized) or at one point (the model's step over each log, ``fit.replayer``), and the
+loss it scores.
 
 Both find the very frame ``replay --set ... --json`` reports as ``first_avoid_frame``,
 and place the crossing inside it: with s_{k-1} <= e_th < s_k at that frame k, the
@@ -20,32 +21,24 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from avoidctl.analysis.fit.space import Axis, overrides
+from avoidctl.analysis.fit.space import Axis
 from avoidctl.analysis.fit.trials import Trial, TrialLog
 from avoidctl.analysis.sweep.budget import DEFAULT_BUDGET_MB
-from avoidctl.analysis.sweep.figures import crossing_fraction
 from avoidctl.analysis.sweep.grid import (
     SENSING_FIELDS,
     Grid,
     SweepParam,
     build_grid,
-    sensing_key,
 )
 from avoidctl.analysis.sweep.simulate import first_avoidances
 from avoidctl.analysis.sweep.workers import Workers
-from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
-from avoidctl.errors import InputError
-from avoidctl.step.model import Params, State, advance
+from avoidctl.config.pipeline import Setup, with_overrides
 from avoidctl.step.names import RelationshipChoice, RelationshipName
-from avoidctl.step.readings import dislike
-from avoidctl.step.recurrence import decayed_sums
 
 Progress = Callable[[str, float | None], Callable[[float], None]]
 """``progress(description, total)`` starts a stage and returns what to tell of work done."""
@@ -116,7 +109,6 @@ def rmse_s(predicted: np.ndarray, observed: np.ndarray) -> float | None:
 
 TABLE_BYTES = 32 * 2**20  # the per-trial losses kept of the fit's two grids, in all
 CHUNK_BYTES = 8 * 2**20  # a chunk of trials' predictions and loss temporaries at a grid's points
-CROSSING_CELLS = 1 << 18  # frames x logs of s computed at once by a replay of the trials
 LOSS_ARRAYS = 6  # arrays of a point x trial each that scoring a chunk holds at once
 
 
@@ -267,114 +259,6 @@ def _calibrated(grid: Grid, calibration: tuple[float, float]) -> Grid:
     groups = grid.groups.copy()
     groups[:, [SENSING_COLUMN["scale"], SENSING_COLUMN["offset_cm"]]] = calibration
     return dataclasses.replace(grid, groups=groups)
-
-
-class Replayer:
-    """The trials replayed at one point: the profile built with each run's settings and
-    the point's overrides, and the model over each log's readings. What the model senses
-    (the distances and approach speeds, from the calibration, clamp, missing-reading and
-    median settings) is stepped once per run and such settings, by the model's own step;
-    n and s, and so the first crossing, at every point (``first_crossings``)."""
-
-    def __init__(self, task: FitTask) -> None:
-        self.task = task
-        self.runs = task.runs()
-        self.index = task.run_index()
-        self.rel = RelationshipChoice(name=task.relationship)
-        self.sensed: dict[tuple[int, tuple[float | int, ...]], Sensed] = {}
-        self.dislike: dict[int, tuple[Any, np.ndarray]] = {}  # each run's last n, and its shape
-
-    def predicted(self, point: np.ndarray, trials: np.ndarray | None = None) -> np.ndarray:
-        """Each trial's (or those ``trials`` index) predicted time; an InputError when the
-        profile refuses the point."""
-        chosen = self.index if trials is None else self.index[trials]
-        fitted = overrides(self.task.axes, point)
-        built: dict[Settings, tuple[Params, tuple[Any, ...], tuple[float, ...]]] = {}
-        each: dict[Settings, list[int]] = {}  # the runs of each settings: one Params
-        for j in np.unique(chosen).tolist():
-            (sets, calibration), log = self.runs[j]
-            if (sets, calibration) not in built:
-                setup = with_overrides(self.task.setup, [*sets, *fitted])
-                p = Pipeline.build(setup, self.rel, None, calibration).params
-                curve: tuple[float, ...] = (
-                    p.a,
-                    p.b,
-                    p.personal_space_cm,
-                    p.approach_gain,
-                    p.approach_ref_cm_s,
-                )
-                built[sets, calibration] = p, sensing_key(p), curve
-            p, sensing, curve = built[sets, calibration]
-            key = (j, sensing)
-            if key not in self.sensed:
-                _, frames = advance(p, State(), log.readings)
-                self.sensed[key] = Sensed(frames.distance_cm, frames.approach_cm_s)
-            shape = (key, *curve)
-            if self.dislike.get(j, (None,))[0] != shape:  # n changes only with these
-                sensed = self.sensed[key]
-                self.dislike[j] = shape, dislike(p, sensed.distance_cm, sensed.approach_cm_s)
-            each.setdefault((sets, calibration), []).append(j)
-        times: dict[int, float] = {}
-        for settings, runs in each.items():
-            logs, ns = [self.runs[j][1] for j in runs], [self.dislike[j][1] for j in runs]
-            times.update(zip(runs, first_crossings(built[settings][0], logs, ns), strict=True))
-        return np.array([times[j] for j in chosen.tolist()])
-
-    def loss(self, point: np.ndarray, trials: np.ndarray | None = None) -> float:
-        """The summed loss of the trials (all, or ``trials``) at ``point``."""
-        try:
-            predicted = self.predicted(point, trials)
-        except InputError:
-            return float(INVALID)
-        observed = self.task.observed if trials is None else self.task.observed[trials]
-        return float(losses(predicted, observed, self.task.miss_penalty_s).sum())
-
-
-@dataclass(frozen=True)
-class Sensed:
-    """A log as the model sensed it: each frame's distance and approach speed (cm/s)."""
-
-    distance_cm: np.ndarray
-    approach_cm_s: np.ndarray
-
-
-def first_crossings(p: Params, logs: Sequence[TrialLog], ns: Sequence[np.ndarray]) -> list[float]:
-    """When the model's s first passes its threshold over each log (NaN: it never does),
-    computed as the step computes it up to its first avoidance (``ns``: each log's n, from
-    the distances and approach speeds; s = n + c s from s_0 = 0; no long-term strain or
-    expression, which a fit refuses): at that frame k, s rose from s_{k-1} <= e_th to
-    s_k > e_th, and the crossing is placed that far along the straight line between the
-    two frames' times (``TrialLog.crossing_times``). The logs' s are computed together,
-    as the columns of one array (``decayed_sums``, bit for bit each log's own), some logs
-    of alike length at a time (CROSSING_CELLS): a log of a few seconds took a fit's
-    replay some 200 us on its own, mostly Python's."""
-    times = [math.nan] * len(ns)
-    by_length = sorted(range(len(ns)), key=lambda k: len(ns[k]))
-    at = 0
-    while at < len(by_length):
-        end = at + 1
-        while end < len(by_length) and len(ns[by_length[end]]) * (end + 1 - at) <= CROSSING_CELLS:
-            end += 1
-        batch = by_length[at:end]
-        at = end
-        lengths = np.array([len(ns[k]) for k in batch])
-        if not lengths[-1]:
-            continue  # no frame: no crossing
-        n = np.zeros((int(lengths[-1]), len(batch)))  # +0 after a log's end: s only decays
-        for column, k in enumerate(batch):
-            n[: lengths[column], column] = ns[k]
-        s = decayed_sums(n, np.full(len(batch), p.decay), np.zeros(len(batch)))
-        over = (s > p.tolerance) & (np.arange(len(n))[:, None] < lengths)
-        crossed = np.flatnonzero(over.any(axis=0))
-        frame = over[:, crossed].argmax(axis=0)
-        before = np.where(frame > 0, s[np.maximum(frame - 1, 0), crossed], 0.0)
-        fraction = crossing_fraction(before, s[frame, crossed], p.tolerance)
-        for column, i, part in zip(
-            crossed.tolist(), frame.tolist(), fraction.tolist(), strict=True
-        ):
-            log = logs[batch[column]]
-            times[batch[column]] = float(log.crossing_times(np.array([i + 1]), np.array([part]))[0])
-    return times
 
 
 @dataclass(frozen=True)
