@@ -11,12 +11,16 @@ import math
 import random
 import tracemalloc
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
 from test_fit import approach, overrides_of
 
 from conftest import pipeline, run_cli
+
+if TYPE_CHECKING:
+    from avoidctl.analysis.fit.table import FitTask
 
 REACTION_NOISE_S = 0.08
 
@@ -188,6 +192,26 @@ def test_a_check_better_than_the_grid_starts_a_search_and_a_bad_one_is_named(
         assert "Traceback" not in refused.stderr
 
 
+def friend_task(folder: Path, trials: list[tuple[list[float], str]]) -> FitTask:
+    """A fit of the default profile's friend tolerance and decay to ``trials`` (each a
+    log's distances and its observed time), each log and the table written to ``folder``."""
+    from avoidctl.analysis.fit.space import axes_of
+    from avoidctl.analysis.fit.table import FitTask
+    from avoidctl.analysis.fit.trials import read_trials
+    from avoidctl.config.pipeline import load
+    from avoidctl.step.names import RelationshipName
+
+    rows = []
+    for i, (distances, observed) in enumerate(trials):
+        (folder / f"{i}.csv").write_text("distance_cm\n" + "\n".join(map(repr, distances)))
+        rows.append(f"{i}.csv,{observed}")
+    (folder / "trials.csv").write_text("log,observed_avoid_s\n" + "\n".join(rows) + "\n")
+    setup = load("default", [])
+    rel = RelationshipName("friend")
+    axes = axes_of(setup, ["tolerance", "decay"], {}, rel)
+    return FitTask(setup, rel, axes, read_trials(folder / "trials.csv"), 3.0)
+
+
 @pytest.mark.parametrize("cells", [None, 1, 45])
 def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
     tmp_path: Path, cells: int | None, monkeypatch: pytest.MonkeyPatch
@@ -196,11 +220,8 @@ def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
     whatever the batches (CROSSING_CELLS 1: a log each; 45: some of 2-40 frames; the
     default: all at once), each trial's predicted time is the crossing worked out by hand
     from its own replay, and never one that stays below the threshold or is empty."""
-    from avoidctl.analysis.fit import replayer, table
-    from avoidctl.analysis.fit.space import axes_of, overrides
-    from avoidctl.analysis.fit.trials import read_trials
-    from avoidctl.config.pipeline import load
-    from avoidctl.step.names import RelationshipName
+    from avoidctl.analysis.fit import replayer
+    from avoidctl.analysis.fit.space import overrides
 
     if cells is not None:
         monkeypatch.setattr(replayer, "CROSSING_CELLS", cells)
@@ -208,18 +229,10 @@ def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
     logs = [[20.0], [300.0] * 3, [60.0, 15.0, 15.0]]  # in frame 1; never; in frame 2
     for lo, hi in [(70.0, 400.0), (55.0, 80.0), (5.0, 300.0)] * 10:  # never, late, soon
         logs.append([round(rng.uniform(lo, hi), 1) for _ in range(rng.randint(2, 40))])
-    rows = []
-    for i, distances in enumerate(logs):
-        (tmp_path / f"{i}.csv").write_text("distance_cm\n" + "\n".join(map(repr, distances)))
-        rows.append(f"{i}.csv,{len(distances) / 10:.1f}")
-    (tmp_path / "trials.csv").write_text("log,observed_avoid_s\n" + "\n".join(rows) + "\n")
-    setup = load("default", [])
-    rel = RelationshipName("friend")
-    axes = axes_of(setup, ["tolerance", "decay"], {}, rel)
-    task = table.FitTask(setup, rel, axes, read_trials(tmp_path / "trials.csv"), 3.0)
+    task = friend_task(tmp_path, [(d, f"{len(d) / 10:.1f}") for d in logs])
     point = np.array([0.1, 0.7])
     got = replayer.Replayer(task).predicted(point).tolist()
-    by_hand = [first_avoidance_s(d, overrides(axes, point)) for d in logs]
+    by_hand = [first_avoidance_s(d, overrides(task.axes, point)) for d in logs]
     assert by_hand[0] is not None and by_hand[1] is None and by_hand[2] is not None
     assert sum(t is None for t in by_hand) > 3 and sum(t is not None for t in by_hand) > 10
     for mine, hand in zip(got, by_hand, strict=True):
@@ -234,26 +247,17 @@ def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
     best points only, and one chunk of trials' predictions at a time), and its sums are
     those of the trials scored one by one at the grid's best point."""
     from avoidctl.analysis.fit.replayer import Replayer
-    from avoidctl.analysis.fit.space import axes_of
-    from avoidctl.analysis.fit.table import TABLE_BYTES, FitTask, grid_table
-    from avoidctl.analysis.fit.trials import read_trials
+    from avoidctl.analysis.fit.table import TABLE_BYTES, grid_table
     from avoidctl.analysis.sweep.workers import Workers
-    from avoidctl.config.pipeline import load
-    from avoidctl.step.names import RelationshipName
 
     rng = random.Random(3)
     count, side = 500, 100
-    rows = []
-    for i in range(count):
+    trials = []
+    for _ in range(count):
         near = rng.uniform(5, 30)
         distances = [120.0, 80.0, 50.0, *[round(near, 1)] * rng.randint(5, 9), 120.0]
-        (tmp_path / f"{i}.csv").write_text("distance_cm\n" + "\n".join(map(repr, distances)))
-        rows.append(f"{i}.csv,{rng.uniform(0.3, 0.9):.3f}")
-    (tmp_path / "trials.csv").write_text("log,observed_avoid_s\n" + "\n".join(rows) + "\n")
-    setup = load("default", [])
-    rel = RelationshipName("friend")
-    axes = axes_of(setup, ["tolerance", "decay"], {}, rel)
-    task = FitTask(setup, rel, axes, read_trials(tmp_path / "trials.csv"), 3.0)
+        trials.append((distances, f"{rng.uniform(0.3, 0.9):.3f}"))
+    task = friend_task(tmp_path, trials)
     units = [np.linspace(0, 1, side)] * 2
     tracemalloc.start()
     swept = grid_table(task, units, 1 / (side - 1), lambda *_: lambda _: None, Workers())

@@ -48,27 +48,20 @@ class Replayer:
         profile refuses the point."""
         chosen = self.index if trials is None else self.index[trials]
         fitted = overrides(self.task.axes, point)
-        built: dict[Settings, tuple[Params, tuple[Any, ...], tuple[float, ...]]] = {}
+        built: dict[Settings, tuple[Params, tuple[float | int, ...]]] = {}  # and its sensing
         each: dict[Settings, list[int]] = {}  # the runs of each settings: one Params
         for j in np.unique(chosen).tolist():
             (sets, calibration), log = self.runs[j]
             if (sets, calibration) not in built:
                 setup = with_overrides(self.task.setup, [*sets, *fitted])
                 p = Pipeline.build(setup, self.rel, None, calibration).params
-                curve: tuple[float, ...] = (
-                    p.a,
-                    p.b,
-                    p.personal_space_cm,
-                    p.approach_gain,
-                    p.approach_ref_cm_s,
-                )
-                built[sets, calibration] = p, sensing_key(p), curve
-            p, sensing, curve = built[sets, calibration]
+                built[sets, calibration] = p, sensing_key(p)
+            p, sensing = built[sets, calibration]
             key = (j, sensing)
             if key not in self.sensed:
                 _, frames = advance(p, State(), log.readings)
                 self.sensed[key] = Sensed(frames.distance_cm, frames.approach_cm_s)
-            shape = (key, *curve)
+            shape = (key, p.a, p.b, p.personal_space_cm, p.approach_gain, p.approach_ref_cm_s)
             if self.dislike.get(j, (None,))[0] != shape:  # n changes only with these
                 sensed = self.sensed[key]
                 self.dislike[j] = shape, dislike(p, sensed.distance_cm, sensed.approach_cm_s)
