@@ -17,6 +17,9 @@ its pid; the test then asks the server whether it has ended (``Forked``, a
 
 from __future__ import annotations
 
+import atexit
+import contextlib
+import gc
 import json
 import os
 import signal
@@ -26,7 +29,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NoReturn
 
 _server: subprocess.Popen[str] | None = None
 _one_at_a_time = threading.Lock()  # a test's threads share the one server
@@ -172,6 +175,8 @@ def _serve() -> None:
     import avoidctl.cli
     import avoidctl.config.pipeline  # noqa: F401
 
+    gc.collect()
+    gc.freeze()  # what is imported is never walked again by a child's collections
     answers = sys.stdout
     for line in sys.stdin:
         answers.write(json.dumps(_answer(json.loads(line))) + "\n")
@@ -232,9 +237,27 @@ def _child(request: dict[str, Any], ready: int) -> None:
 
         traceback.print_exc()
         code = 1
-    # out through the interpreter's own exit, as a fresh process ends: atexit handlers
-    # (multiprocessing's join of its helpers) and threads run to their end
-    raise SystemExit(code)
+    _exit(code)
+
+
+def _exit(code: int) -> NoReturn:
+    """End the forked command as the interpreter's own exit ends a fresh one, step for
+    step, less the teardown of every module that comes last: the threads still running
+    are waited for, the atexit handlers run (multiprocessing's join of its helpers), what
+    is unreachable is collected (a file's last write), and standard output is flushed
+    (exit status 120 if it cannot be, as Python's). That teardown touches every object
+    the child shares with the server, so each of their pages is copied: a fifth of a
+    second a command, most of what a short one costs."""
+    threading._shutdown()  # type: ignore[attr-defined]  # what Py_Finalize calls first
+    atexit._run_exitfuncs()
+    gc.collect()
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        code = 120
+    with contextlib.suppress(OSError, ValueError):
+        sys.stderr.flush()
+    os._exit(code)
 
 
 def _wait(pid: int, timeout: float) -> int | str:
