@@ -240,18 +240,22 @@ def test_a_replay_of_the_trials_together_is_each_trial_replayed_alone(
 
 
 def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
-    tmp_path: Path,
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """500 trials of about a second each, a grid of 100 x 100 points: scoring it holds
-    less than one float64 array of trials x points would (the per-trial losses of its
-    best points only, and one chunk of trials' predictions at a time), and its sums are
-    those of the trials scored one by one at the grid's best point."""
+    """150 trials of about a second each, a grid of 60 x 60 points, and the fit's memory
+    bounds a thirty-second of their defaults (1 MB for the losses kept, 1 MB a chunk of
+    trials' predictions): scoring it holds less than one float64 array of trials x points
+    would (the per-trial losses of its best points only, and one chunk of trials'
+    predictions at a time), and its sums are those of the trials scored one by one at
+    the grid's best point."""
+    from avoidctl.analysis.fit import table as fit_table
     from avoidctl.analysis.fit.replayer import Replayer
-    from avoidctl.analysis.fit.table import TABLE_BYTES, grid_table
     from avoidctl.analysis.sweep.workers import Workers
 
+    monkeypatch.setattr(fit_table, "TABLE_BYTES", 2**20)
+    monkeypatch.setattr(fit_table, "CHUNK_BYTES", 2**20)
     rng = random.Random(3)
-    count, side = 500, 100
+    count, side = 150, 60
     trials = []
     for _ in range(count):
         near = rng.uniform(5, 30)
@@ -260,13 +264,13 @@ def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
     task = friend_task(tmp_path, trials)
     units = [np.linspace(0, 1, side)] * 2
     tracemalloc.start()
-    swept = grid_table(task, units, 1 / (side - 1), lambda *_: lambda _: None, Workers())
+    swept = fit_table.grid_table(task, units, 1 / (side - 1), lambda *_: lambda _: None, Workers())
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     points = side * side
-    assert peak < points * count * 8, f"{peak / 2**20:.0f} MB"
-    assert swept.table.losses.nbytes <= TABLE_BYTES / 2 < points * count * 4  # the best only
+    assert peak < points * count * 8, f"{peak / 2**20:.1f} MB"
+    assert swept.table.losses.nbytes <= 2**20 / 2 < points * count * 4  # the best only
     kept = swept.table.points.tolist()
     best = swept.points[swept.lowest]
-    assert len(kept) == TABLE_BYTES // (2 * 4 * count) < points and best.tolist() in kept
+    assert len(kept) == 2**20 // (2 * 4 * count) < points and best.tolist() in kept
     assert swept.totals[swept.lowest] == pytest.approx(Replayer(task).loss(best), rel=1e-9)
