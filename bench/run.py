@@ -19,6 +19,8 @@ anything; avoidctl may print more figures), so a ratio compares like with like:
 - on every core (``--workers``): the sweep of 100 x 100 over an hour, and a fit of 40
   trials, on 2 workers against 1, and on a LocalCluster of two worker processes
   (``--scheduler``, when dask.distributed is installed), the same bytes out each way;
+  beside them, in the same turns, what the machine gives two processes ("machine": a
+  plain loop in one process against its halves in two at once, 2.0 on two free cores);
   ``--workers-only`` runs only these.
 
 Ratios are avoidctl / baseline (below 1: avoidctl is quicker), medians of repetitions
@@ -340,7 +342,7 @@ def on_workers(folder: Path, quick: bool) -> list[dict[str, Any]]:
             if len(set(outputs.values())) != 1:
                 raise SystemExit(f"{name}: the output differs between {', '.join(ways)}")
             load = os.getloadavg()
-            medians = side_by_side(commands, 3)
+            medians = side_by_side({**commands, **CPU_LOOPS}, 3)
             row: dict[str, Any] = {
                 "goal": name,
                 "size": size,
@@ -348,6 +350,7 @@ def on_workers(folder: Path, quick: bool) -> list[dict[str, Any]]:
                 "load_after": os.getloadavg(),
                 **{f"{way}_s": seconds for way, seconds in medians.items()},
                 "speedup_2": medians["1 worker"] / medians["2 workers"],
+                "machine_2": medians["loop, 1 process"] / medians["loop, 2 processes"],
                 "target": SPEEDUP_TARGET if name == "sweep_workers" else None,
             }
             if "cluster" in medians:
@@ -356,9 +359,28 @@ def on_workers(folder: Path, quick: bool) -> list[dict[str, Any]]:
     return rows
 
 
+def _cpu_loops(work: int) -> dict[str, Callable[[], object]]:
+    """A plain Python loop of ``work`` steps in one process, and cut in two halves run at
+    once by two: what this machine gives two processes, in the same turns as the
+    commands (a shared machine's second core can be another's)."""
+    loop = "import sys\ndef f(n):\n    x = 0\n    for i in range(n): x += i * i\n"
+    loop += "f(int(sys.argv[1]))"
+
+    def at_once(parts: int) -> None:
+        share = [sys.executable, "-c", loop, str(work // parts)]
+        for proc in [subprocess.Popen(share) for _ in range(parts)]:
+            proc.wait()
+
+    return {"loop, 1 process": lambda: at_once(1), "loop, 2 processes": lambda: at_once(2)}
+
+
+CPU_LOOPS = _cpu_loops(16_000_000)  # about 2 s on one core here
+
+
 def print_workers(rows: list[dict[str, Any]]) -> None:
     print(f"{'on workers':20s} {'1 worker':>9s} {'2 workers':>9s} {'speed-up':>8s} {'target':>7s} "
-          f"{'cluster':>9s} {'speed-up':>8s}  load (1 min) before -> after  size")  # fmt: skip
+          f"{'cluster':>9s} {'speed-up':>8s} {'machine':>7s}  load (1 min) before -> after  "
+          "size")  # fmt: skip
     for row in rows:
         target = f">={row['target']:g}" if row["target"] else ""
         cluster = (
@@ -368,7 +390,7 @@ def print_workers(rows: list[dict[str, Any]]) -> None:
         )
         print(
             f"{row['goal']:20s} {row['1 worker_s']:8.3f}s {row['2 workers_s']:8.3f}s "
-            f"{row['speedup_2']:8.2f} {target:>7s} {cluster}  "
+            f"{row['speedup_2']:8.2f} {target:>7s} {cluster} {row['machine_2']:7.2f}  "
             f"{row['load'][0]:.1f} -> {row['load_after'][0]:.1f}  {row['size']}"
         )
 

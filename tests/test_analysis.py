@@ -391,6 +391,37 @@ def test_sweep_in_small_blocks_and_chunks_gives_the_same_rows(
     assert sum(chunks) == 2 * 1500 * grid.count  # and every frame of each was counted
 
 
+@pytest.mark.parametrize("pieces", [2, 3])
+def test_the_workers_pieces_are_even_whole_series_from_across_the_grid(pieces: int) -> None:
+    """A grid cut for ``pieces`` workers: every combination in one piece, in the grid's
+    order; each series (the combinations of one decay, which share their s) in one piece
+    while there are enough of them; as many in each piece, within a series; and each
+    piece's decays from low to high alike, as the walk's work grows with s. One series
+    alone is cut through, as evenly as its blocks."""
+    from avoidctl.analysis.sweep.simulate import DEALT, _pieces
+
+    setup = load(str(DEFAULT_PROFILE))
+    tolerances = SweepParam("friend.tolerance", [f"{0.5 + 0.01 * i:.2f}" for i in range(100)])
+    decays = SweepParam("decay", [f"{0.5 + 0.005 * i:.3f}" for i in range(40)])
+    grid = build_grid(setup, [tolerances, decays], RelationshipName.friend, Dominance.high)
+    cut = _pieces(grid, pieces)
+    assert len(cut) == pieces
+    assert sorted(np.concatenate(cut).tolist()) == list(range(grid.count))
+    assert all((np.diff(part) > 0).all() for part in cut)
+    decay = grid.columns["decay"]
+    owner = {d: {k for k, part in enumerate(cut) if (decay[part] == d).any()} for d in decay}
+    assert all(len(holders) == 1 for holders in owner.values())
+    sizes = [len(part) for part in cut]
+    assert max(sizes) - min(sizes) <= 100
+    means = [float(decay[part].mean()) for part in cut]
+    assert max(means) - min(means) < 0.1 * (decay.max() - decay.min()), means
+    alone = build_grid(setup, [tolerances], RelationshipName.friend, Dominance.high)
+    cut = _pieces(alone, pieces)
+    assert sorted(np.concatenate(cut).tolist()) == list(range(100))
+    sizes = [len(part) for part in cut]
+    assert max(sizes) - min(sizes) <= -(-100 // (pieces * DEALT))  # a block of the cut
+
+
 EXTENDED_PARAMS = [
     "friend.approach_gain=0:1:0.5",
     "friend.approach_ref_cm_s=50,150",

@@ -29,6 +29,10 @@ if TYPE_CHECKING:
     from avoidctl.analysis.fit.trials import Trial
     from avoidctl.config.pipeline import Setup
 
+# what a pool's fork server imports: the grid's sweep and the searches (pooling has both),
+# and what a local search imports when it starts
+FIT_TASKS = ("avoidctl.analysis.fit.pooling", "scipy.optimize")
+
 
 class Unmarked(StrEnum):
     leave_out = "leave-out"
@@ -199,7 +203,7 @@ def fit(
     require_extra("fit", "avoidctl fit")  # before any file is read
     from avoidctl.analysis.sweep.workers import open_workers, start_early
 
-    start_early(workers, scheduler)
+    start_early(workers, scheduler, FIT_TASKS)
     from avoidctl.analysis.fit.pooling import fit_participants, participants_of
     from avoidctl.analysis.fit.search import as_json as fit_json
     from avoidctl.analysis.fit.search import fit_group
@@ -235,7 +239,7 @@ def fit(
     checks = parse_checks(check or [], axes)
     task = FitTask(setup, rel, axes, kept, miss_penalty, reaction)
     with (
-        open_workers(workers, scheduler) as pool,
+        open_workers(workers, scheduler, FIT_TASKS) as pool,
         _progress(shown=not as_json and sys.stderr.isatty()) as progress,
     ):
         result = fit_group(task, grid, bootstrap, seed, progress, pool, checks)

@@ -25,6 +25,8 @@ from avoidctl.cli.options import (
 )
 from avoidctl.step.names import RelationshipChoice
 
+SWEEP_TASKS = ("avoidctl.analysis.sweep.simulate",)  # what a pool's fork server imports
+
 
 class Metric(StrEnum):
     """The figures of a sweep's row (those of replay --json), one of which a heatmap shows."""
@@ -99,7 +101,7 @@ def sweep(
     """
     from avoidctl.analysis.sweep.workers import open_workers, start_early
 
-    start_early(workers, scheduler)
+    start_early(workers, scheduler, SWEEP_TASKS)
     from avoidctl.analysis.sweep.budget import budgeted
     from avoidctl.analysis.sweep.grid import (
         CLOSENESS_KEY,
@@ -136,7 +138,7 @@ def sweep(
         if len(params) != 2:
             raise usage_error("--plot draws a heatmap of two parameters: give exactly two --param")
     count = count_combinations(params)
-    with open_workers(workers, scheduler) as pool:
+    with open_workers(workers, scheduler, SWEEP_TASKS) as pool:
         budgeted(pool, count, memory_budget)  # before the grid is built
         setup = load_setup(profile, set_)
         distance_logs = [read_distance_log(path) for path in logs]

@@ -66,6 +66,8 @@ MAX_PER_AXIS = 64
 # built for each settings, each run's s and first crossing, each frame of them
 PROFILE_BUILD_S, RUN_S, FRAME_STEP_S = 2.5e-3, 1e-4, 7e-7
 # a pool's worker imports scipy.optimize before its first local search (about a second)
+# where no fork server has imported it: the estimate errs long, so the default pool is
+# only chosen less often
 WORKER_IMPORT_S = 1.0
 
 

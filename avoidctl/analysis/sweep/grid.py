@@ -19,10 +19,11 @@ import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from avoidctl.analysis.sweep.distinct import distinct_rows
 from avoidctl.analysis.sweep.merge import (
     Built,
     Delta,
@@ -31,16 +32,16 @@ from avoidctl.analysis.sweep.merge import (
     delta,
     merged_combinations,
 )
-from avoidctl.config.overrides import full_key
-from avoidctl.config.pipeline import Pipeline, Setup, with_overrides
 from avoidctl.errors import InputError, Problem
 from avoidctl.step.model import Params
 from avoidctl.step.names import Dominance, RelationshipChoice, RelationshipName
 
+if TYPE_CHECKING:  # a worker sweeping a grid needs none of the profile's validation
+    from avoidctl.config.pipeline import Pipeline, Setup
+
 CLOSENESS_KEY = "closeness"
 
 MAX_COMBINATIONS = 1_000_000
-STEP = 1 << 14  # rows of the whole grid worked on at a time (numpy's temporaries bounded)
 
 
 @dataclass(frozen=True)
@@ -221,6 +222,8 @@ def _one_spelling_each(params: Sequence[SweepParam]) -> None:
     """A key swept under two spellings (``friend.tolerance`` and
     ``relationships.friend.tolerance``) would be set twice, the second silently winning:
     the rows labelled with the first would all be alike."""
+    from avoidctl.config.overrides import full_key
+
     seen: dict[str, str] = {}
     for param in params:
         key = full_key(param.key)
@@ -243,6 +246,8 @@ def build_grid(
 ) -> Grid:
     """Check every combination and keep its numbers; ``progress(n)`` is told of every
     n combinations checked. A ``closeness`` key, when swept, is the relationship."""
+    from avoidctl.config.pipeline import Pipeline, with_overrides
+
     _one_spelling_each(params)
     count = count_combinations(params)
 
@@ -304,38 +309,6 @@ def build_grid(
     group_rows = senses[first]
     del senses
     return Grid(list(params), count, columns, group, curve, basis, group_rows, curve_rows)
-
-
-def distinct_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(each row's index among the distinct rows, the index of each distinct row's first
-    appearance), numbered in the order they first appear. Rows are alike when their bits
-    are (the settings are finite numbers, or infinite: never NaN): sorted by them once,
-    then walked STEP rows at a time, so that besides the answer this takes some 32 bytes
-    a row (np.unique took 100, and a dict of tuples 200; np.unique of rows, axis=0, also
-    took 8 ms for a fit's 4,096 points)."""
-    count = len(rows)
-    bits = rows.view(np.uint64)
-    order = np.lexsort(bits.T[::-1])  # stable: the first of equal rows is the first seen
-    curve = np.empty(count, dtype=np.intp)
-    firsts, made, last = [], 0, None
-    for at in (order[i : i + STEP] for i in range(0, count, STEP)):
-        sorted_rows = bits[at]
-        new = np.empty(len(at), dtype=bool)
-        new[0] = last is None or bool((sorted_rows[0] != last).any())
-        new[1:] = (sorted_rows[1:] != sorted_rows[:-1]).any(axis=1)
-        ids = np.cumsum(new) + (made - 1)
-        curve[at] = ids
-        firsts.append(at[new])
-        made, last = int(ids[-1]) + 1, sorted_rows[-1]
-    del order
-    first = np.concatenate(firsts) if firsts else np.empty(0, dtype=np.intp)
-    del firsts
-    rank = np.empty(len(first), dtype=np.intp)  # sorted order -> order of first appearance
-    rank[np.argsort(first)] = np.arange(len(first))
-    for i in range(0, count, STEP):
-        curve[i : i + STEP] = rank[curve[i : i + STEP]]
-    first.sort()
-    return curve, first
 
 
 def _built(pipe: Pipeline) -> Built:

@@ -55,6 +55,7 @@ PART_S = 4e-3  # and a piece of a log however short (a fit's 4,096 points over 1
 # (few are in flight: AHEAD a worker), and at least TASKS_A_WORKER tasks each: a task
 # costs the pool about 2 ms, as much as a 15-frame log's sweep
 TASK_BYTES, TASKS_A_WORKER = 1 << 20, 4
+DEALT = 4  # series (or blocks) of the grid dealt to each piece of it, at least (``_pieces``)
 
 Progress = Callable[[int], None]
 
@@ -334,14 +335,29 @@ def _logs_a_task(count: int, logs: int, workers: int) -> int:
 
 
 def _pieces(grid: Grid, pieces: int) -> list[slice | np.ndarray]:
-    """The combinations cut into ``pieces`` as even as can be, each (in the grid's order)
-    from a run of combinations sorted by what their s depends on (sensing, curve, decay,
-    approach factor): the walk computes s once a series, and a worker given every decay
-    would compute every series for its share of the combinations."""
+    """The combinations cut into ``pieces`` of about as many each (each piece in the
+    grid's order), from the combinations sorted by what their s depends on (sensing,
+    curve, decay, approach factor): the walk computes s once a series of them.
+
+    The series are dealt whole, there and back (0, 1, 1, 0, 0, 1, ...), so that each
+    piece has as much of every part of the grid: the walk's work grows with s (a higher
+    decay fires more often), and a piece of the low decays beside one of the high was
+    half the other's work (0.7 and 1.4 s of a 100 x 100 sweep over an hour). With fewer
+    than DEALT series a piece, the sorted order is cut into DEALT blocks a piece, dealt
+    so (a series cut through is computed in each piece that has some of it)."""
     if pieces == 1:
         return [slice(0, grid.count)]
     cols = grid.columns
     keys = [cols[k] for k in ("approach_ref_cm_s", "approach_gain") if k in cols]
     order = np.lexsort((*keys, cols["decay"], grid.curve, grid.group))
-    bounds = [grid.count * k // pieces for k in range(pieces + 1)]
-    return [np.sort(order[a:b]) for a, b in itertools.pairwise(bounds)]
+    new = np.zeros(grid.count, dtype=bool)
+    for key in (grid.group, grid.curve, cols["decay"], *keys):
+        ranked = key[order]
+        new[1:] |= ranked[1:] != ranked[:-1]
+    dealt = np.cumsum(new)  # each combination's series, in that order
+    if dealt[-1] + 1 < pieces * DEALT:
+        blocks = min(pieces * DEALT, grid.count)
+        dealt = np.arange(grid.count) * blocks // grid.count
+    turn, k = np.divmod(dealt, pieces)
+    piece = np.where(turn % 2 == 0, k, pieces - 1 - k)
+    return [np.sort(order[piece == j]) for j in range(pieces)]

@@ -23,8 +23,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from avoidctl.analysis.sweep.distinct import distinct_rows
 from avoidctl.analysis.sweep.figures import Figures, Lookup, avoidance_frames, crossing_fraction
-from avoidctl.analysis.sweep.grid import distinct_rows
 from avoidctl.step.recurrence import decayed_sums
 
 WALK_BYTES = 64 << 20  # the most a stretch's tables take of a chunk's room

@@ -106,16 +106,18 @@ class Workers:
 
 class Pool(Workers):
     """This machine's cores: a concurrent.futures process pool, one for each map, its
-    processes forked from a fork server that has the analysis imported already."""
+    processes forked from a fork server that has imported the modules of the tasks
+    (``tasks``) already."""
 
-    def __init__(self, count: int, chosen: bool) -> None:
+    def __init__(self, count: int, chosen: bool, tasks: Sequence[str]) -> None:
         self.count = count
         self.chosen = chosen  # the commands start its server early (``start_early``)
+        self.tasks = tasks
 
     def within(self, most: int) -> Workers:
         if self.chosen or most >= self.count:
             return self
-        return Pool(most, chosen=False) if most > 1 else Workers()
+        return Pool(most, False, self.tasks) if most > 1 else Workers()
 
     def _spread(
         self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
@@ -124,7 +126,7 @@ class Pool(Workers):
         from concurrent.futures import ProcessPoolExecutor
         from concurrent.futures.process import BrokenProcessPool
 
-        context = _context()
+        context = _context(self.tasks)
         queue = context.SimpleQueue()  # put whole before a task returns: never after its result
         drain = threading.Thread(target=_drain, args=(queue, told), daemon=True)
         drain.start()
@@ -144,24 +146,22 @@ class Pool(Workers):
             queue.close()
 
 
-def _context() -> Any:
+def _context(tasks: Sequence[str]) -> Any:
     import multiprocessing
 
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     context = multiprocessing.get_context(method)
     if method == "forkserver":
-        # what the tasks import, imported once in the server: each worker then starts at once
-        context.set_forkserver_preload(
-            ["avoidctl.analysis.sweep.simulate", "avoidctl.analysis.fit.table"]
-        )
+        # the tasks' modules, imported once in the server: each worker then starts at once
+        context.set_forkserver_preload(list(tasks))
     return context
 
 
-def _start_server() -> None:
-    """Start the fork server now, not at the first task: it imports the analysis (a
-    second or so) on another core while this process reads the profile and builds the
-    grid."""
-    context = _context()
+def _start_server(tasks: Sequence[str]) -> None:
+    """Start the fork server now, not at the first task: it imports the tasks' modules
+    (a sweep's 0.3 s, a fit's 0.7 s) on another core while this process reads the
+    profile and builds the grid."""
+    context = _context(tasks)
     if context.get_start_method() == "forkserver":
         from multiprocessing import forkserver
 
@@ -273,18 +273,22 @@ def _on_worker(task: Task[S, I, R], shared: S, item: I, topic: str) -> R:
     return task(shared, item, lambda n: worker.log_event(topic, n))
 
 
-def start_early(count: int | None, scheduler: str | None) -> None:
+def start_early(count: int | None, scheduler: str | None, tasks: Sequence[str]) -> None:
     """``--workers N`` (N > 1) given: start the pool's fork server before this process
-    imports the analysis, so that the two import at once (each about a second)."""
+    imports the analysis, so that the two import at once; ``tasks``: the modules of the
+    tasks the pool will run."""
     if count is not None and count > 1 and scheduler is None:
-        _start_server()
+        _start_server(tasks)
 
 
 @contextmanager
-def open_workers(count: int | None, scheduler: str | None) -> Iterator[Workers]:
+def open_workers(
+    count: int | None, scheduler: str | None, tasks: Sequence[str]
+) -> Iterator[Workers]:
     """``--workers`` and ``--scheduler`` (else DASK_SCHEDULER_ADDRESS, unless --workers is
     given): a cluster through its scheduler, or ``count`` processes here (default: the
-    cores available), or this process for one."""
+    cores available; ``tasks``: the modules of the tasks they run, which their fork
+    server imports once), or this process for one."""
     if scheduler is not None and count is not None:
         raise InputError(
             "--workers and --scheduler: the cluster's workers are its own; give one of them"
@@ -294,7 +298,7 @@ def open_workers(count: int | None, scheduler: str | None) -> Iterator[Workers]:
     if scheduler is None:
         chosen = count is not None
         count = count or available_cores()
-        yield Pool(count, chosen) if count > 1 else Workers()
+        yield Pool(count, chosen, tasks) if count > 1 else Workers()
         return
     require_extra("cluster", "--scheduler")
     with _client(scheduler) as client:
