@@ -93,7 +93,7 @@ def _save_gif(fig: Any, out: Path, commands: list[Command]) -> None:
     canvas = fig.canvas
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
-    images = []
+    images: list[Image.Image] = []
     for i, command in enumerate(commands):
         canvas.restore_region(background)
         points = joint_positions(command.target)
@@ -104,7 +104,15 @@ def _save_gif(fig: Any, out: Path, commands: list[Command]) -> None:
         angles.draw_artist(cursor)
         width, height = canvas.get_width_height()
         frame = Image.frombuffer("RGBA", (width, height), bytes(canvas.buffer_rgba()))
-        images.append(frame.convert("RGB").quantize(colors=64))
+        # every frame in the first frame's 64 colours: only the arm and the cursor move, in
+        # colours the first has (a palette found for each frame was most of the time, and
+        # shifted a keyframe's orange to yellow in some frames)
+        rgb = frame.convert("RGB")
+        images.append(
+            rgb.quantize(palette=images[0], dither=Image.Dither.NONE)
+            if images
+            else rgb.quantize(colors=64)
+        )
     images[0].save(
         out, save_all=True, append_images=images[1:], duration=round(1000 * FRAME_S), loop=0
     )
