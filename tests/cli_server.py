@@ -36,10 +36,17 @@ _one_at_a_time = threading.Lock()  # a test's threads share the one server
 
 
 def run(
-    argv: list[str], cwd: Path | None, env: dict[str, str], stdin: str | None, timeout: float
+    argv: list[str],
+    cwd: Path | None,
+    env: dict[str, str],
+    stdin: str | None,
+    timeout: float,
+    name: str | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """One command in a forked process; as ``subprocess.run(..., capture_output=True,
-    text=True)`` gives it (TimeoutExpired after ``timeout``)."""
+    text=True)`` gives it (TimeoutExpired after ``timeout``). ``name``: the program's name
+    it sees (``sys.argv[0]``), as an installed console script's is (``avoidctl``, which
+    shell completion goes by); else this interpreter's."""
     with tempfile.TemporaryDirectory(prefix="avoidctl-cli-") as folder:
         streams = {name: Path(folder) / name for name in ("stdin", "stdout", "stderr")}
         streams["stdin"].write_text(stdin or "", encoding="utf-8")
@@ -48,7 +55,8 @@ def run(
             "cwd": str(cwd) if cwd is not None else os.getcwd(),
             "env": env,
             "timeout": timeout,
-            **{name: str(path) for name, path in streams.items()},
+            "name": name or sys.executable,
+            **{stream: str(path) for stream, path in streams.items()},
         }
         answer = _ask(request)
         out = streams["stdout"].read_text(encoding="utf-8", errors="replace")
@@ -224,7 +232,7 @@ def _child(request: dict[str, Any], ready: int) -> None:
         os.chdir(request["cwd"])
         os.environ.clear()
         os.environ.update(request["env"])
-        sys.argv = [sys.executable, *request["argv"]]
+        sys.argv = [request.get("name", sys.executable), *request["argv"]]
         sys.stdin = open(0, encoding="utf-8", closefd=False)  # noqa: SIM115
         from avoidctl.cli import main
 

@@ -1,6 +1,8 @@
-"""Shell completion through typer's own mechanism, asked of the installed `avoidctl` the way
-the bash script of `--show-completion` asks it: names come from where the commands look
-them up (so a profile in ./personalities is offered), values from the choices."""
+"""Shell completion through typer's own mechanism, asked of avoidctl's entry point the way
+the bash script of `--show-completion` asks the installed `avoidctl` (the environment it
+sets, the program named avoidctl; forked from tests/cli_server.py, and the script itself
+run in bash by one test): names come from where the commands look them up (so a profile
+in ./personalities is offered), values from the choices."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import cli_server
 import pytest
 
 from conftest import DEFAULT_PROFILE, run_cli
@@ -29,9 +32,12 @@ def complete(line: str, cwd: Path | None = None) -> list[str]:
         "COMP_WORDS": line,
         "COMP_CWORD": str(len(line.split(" ")) - 1),
     }
-    result = subprocess.run(
-        [str(AVOIDCTL)], env=env, cwd=cwd, capture_output=True, text=True, timeout=60
-    )
+    if os.environ.get("AVOIDCTL_TEST_FRESH") == "1":  # the installed script, as run_cli does
+        result = subprocess.run(
+            [str(AVOIDCTL)], env=env, cwd=cwd, capture_output=True, text=True, timeout=60
+        )
+    else:
+        result = cli_server.run([], cwd, env, None, timeout=60, name="avoidctl")
     assert result.returncode == 0, result.stderr
     return result.stdout.split()
 
