@@ -21,13 +21,16 @@ class StrictModel(BaseModel):
     @field_validator("*", mode="before")
     @classmethod
     def _no_bool_for_a_number(cls, value: Any, info: ValidationInfo) -> Any:
-        if info.field_name is None or not _holds_bool(value):
+        if value.__class__ in _NEVER_BOOL or not _holds_bool(value) or info.field_name is None:
             return value
         if not _admits_bool(cls.model_fields[info.field_name].annotation):
             raise ValueError(
                 "expected a number, not a boolean (YAML reads yes, no, on, off as booleans)"
             )
         return value
+
+
+_NEVER_BOOL = {float, int, str, dict}  # most of a file's values: none is or holds a boolean
 
 
 def _holds_bool(value: Any) -> bool:
