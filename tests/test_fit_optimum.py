@@ -243,11 +243,11 @@ def test_a_grid_over_many_trials_holds_no_array_of_trials_by_points(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """150 trials of about a second each, a grid of 60 x 60 points, and the fit's memory
-    bounds a thirty-second of their defaults (1 MB for the losses kept, 1 MB a chunk of
-    trials' predictions): scoring it holds less than one float64 array of trials x points
-    would (the per-trial losses of its best points only, and one chunk of trials'
-    predictions at a time), and its sums are those of the trials scored one by one at
-    the grid's best point."""
+    bounds at 1 MB each (the losses kept, 32 MB by default; a chunk of trials'
+    predictions, 8 MB), so that they bind as the defaults do over thousands of trials:
+    scoring it holds less than one float64 array of trials x points would (the per-trial
+    losses of its best points only, and one chunk of trials' predictions at a time), and
+    its sums are those of the trials scored one by one at the grid's best point."""
     from avoidctl.analysis.fit import table as fit_table
     from avoidctl.analysis.fit.replayer import Replayer
     from avoidctl.analysis.sweep.workers import Workers

@@ -159,8 +159,8 @@ def _context(tasks: Sequence[str]) -> Any:
 
 def _start_server(tasks: Sequence[str]) -> None:
     """Start the fork server now, not at the first task: it imports the tasks' modules
-    (a sweep's 0.3 s, a fit's 0.7 s) on another core while this process reads the
-    profile and builds the grid."""
+    (a sweep's in 0.3 s, a fit's with scipy.optimize in over a second) on another core
+    while this process reads the profile and the logs and builds the grid."""
     context = _context(tasks)
     if context.get_start_method() == "forkserver":
         from multiprocessing import forkserver
