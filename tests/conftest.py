@@ -29,6 +29,7 @@ from avoidctl.step.stages import StepState
 REPO = Path(__file__).resolve().parent.parent
 EXAMPLES = REPO / "examples"
 DEFAULT_PROFILE = REPO / "personalities" / "default.yaml"
+AVOIDCTL = Path(sys.executable).with_name("avoidctl")  # the console script pip installed
 
 # no timing assertions in the suite: Hypothesis's per-example deadline is one, and a busy
 # machine (the suite runs on four workers) fails it for no fault of the code
@@ -60,20 +61,28 @@ def pytest_runtest_call(item: pytest.Item) -> Iterator[None]:
 
 
 def run_cli(
-    *args: str, cwd: Path | None = None, stdin: str | None = None
+    *args: str,
+    cwd: Path | None = None,
+    stdin: str | None = None,
+    environ: dict[str, str] | None = None,
+    script: bool = False,
 ) -> subprocess.CompletedProcess[str]:
     """Run ``python -m avoidctl ARGS`` as a user would, capturing its output: a process
     of its own, forked from one that has avoidctl imported (tests/cli_server.py), or a
-    fresh interpreter with AVOIDCTL_TEST_FRESH=1. A command that says it needs an
+    fresh interpreter with AVOIDCTL_TEST_FRESH=1. ``environ``: variables it has besides
+    this one's; ``script``: run as the installed console script ``avoidctl`` is, under
+    that program name (which shell completion goes by). A command that says it needs an
     optional extra this machine lacks skips the test, naming the extra (a test that
     hides a package from its own command to see that line still runs)."""
-    env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1"}
+    env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1", **(environ or {})}
     env.setdefault("AVOIDCTL_CONFIG_DIR", str(cwd or REPO / ".no-config"))
     if os.environ.get("AVOIDCTL_TEST_FRESH") != "1":
-        done = cli_server.run(list(args), cwd, env, stdin, timeout=60)
+        name = "avoidctl" if script else None
+        done = cli_server.run(list(args), cwd, env, stdin, timeout=60, name=name)
     else:
+        command = [str(AVOIDCTL)] if script else [sys.executable, "-m", "avoidctl"]
         done = subprocess.run(
-            [sys.executable, "-m", "avoidctl", *args],
+            [*command, *args],
             cwd=cwd,
             env=env,
             input=stdin,

@@ -13,12 +13,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import cli_server
 import pytest
 
-from conftest import DEFAULT_PROFILE, run_cli
+from conftest import AVOIDCTL, DEFAULT_PROFILE, run_cli
 
-AVOIDCTL = Path(sys.executable).with_name("avoidctl")
 BASH = shutil.which("bash")
 needs_bash = pytest.mark.skipif(BASH is None, reason="needs bash")
 
@@ -27,17 +25,11 @@ def complete(line: str, cwd: Path | None = None) -> list[str]:
     """What `avoidctl` offers for the last word of ``line`` (a new word after a trailing
     space): the environment bash's completion function sets, as typer defines it."""
     env = {
-        **os.environ,
         "_AVOIDCTL_COMPLETE": "complete_bash",
         "COMP_WORDS": line,
         "COMP_CWORD": str(len(line.split(" ")) - 1),
     }
-    if os.environ.get("AVOIDCTL_TEST_FRESH") == "1":  # the installed script, as run_cli does
-        result = subprocess.run(
-            [str(AVOIDCTL)], env=env, cwd=cwd, capture_output=True, text=True, timeout=60
-        )
-    else:
-        result = cli_server.run([], cwd, env, None, timeout=60, name="avoidctl")
+    result = run_cli(cwd=cwd, environ=env, script=True)
     assert result.returncode == 0, result.stderr
     return result.stdout.split()
 
