@@ -16,6 +16,8 @@ anything; avoidctl may print more figures), so a ratio compares like with like:
 - sweep 100 x 100 over an hour: one numpy loop over the frames with every combination as
   a vector, writing the same CSV, whole process against whole process, and in process;
 - tiny replay (a 90-frame log): against a minimal typer command that reads the file;
+- start-up: ``avoidctl --help`` against ``python -c "import typer, rich"`` (measured first:
+  right after the big replays, the kernel writing their output back slows every start);
 - on every core (``--workers``): the sweep of 100 x 100 over an hour, and a fit of 40
   trials, on 2 workers against 1, and on a LocalCluster of two worker processes
   (``--scheduler``, when dask.distributed is installed), the same bytes out each way;
@@ -65,6 +67,7 @@ TARGETS = {
     "replay_out_10m": 1.5,
     "sweep_100x100": 1.5,
     "tiny_replay": 1.3,
+    "help_startup": 1.3,
 }
 
 
@@ -197,7 +200,13 @@ def goal(
 def whole_process(folder: Path, quick: bool, before: Path | None) -> list[dict[str, Any]]:
     """Whole process against whole process: what a user waits for."""
     config = json.dumps(settings())
-    rows = []
+    commands = {
+        "avoidctl": avoidctl("--help"),
+        "baseline": lambda: run([sys.executable, "-c", "import typer, rich"]),
+    }
+    if before is not None:
+        commands["before"] = avoidctl("--help", before=before)
+    rows = [goal("help_startup", commands, 5 if quick else 15, "--help")]
     frames = 100_000 if quick else 1_000_000
     log = str(write_log(folder / "replay.csv", frames))
     ours = avoidctl("replay", log, "-r", "friend", "--json")
