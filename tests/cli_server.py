@@ -179,10 +179,14 @@ def hide_packages() -> None:
 def _serve() -> None:
     """Import what every command needs, then fork one child per request."""
     hide_packages()
-    import avoidctl.analysis.replay.settings
-    import avoidctl.cli
-    import avoidctl.config.pipeline  # noqa: F401
+    import importlib
 
+    import avoidctl.analysis.replay.settings
+    import avoidctl.config.pipeline  # noqa: F401
+    from avoidctl.cli.app import ENTRIES
+
+    for entry in ENTRIES:  # each command line builds its own command from its module
+        importlib.import_module(entry.module)
     gc.collect()
     gc.freeze()  # what is imported is never walked again by a child's collections
     answers = sys.stdout

@@ -13,7 +13,7 @@ import pytest
 from typer.core import TyperGroup
 from typer.main import get_command
 
-from avoidctl.cli.app import app
+from avoidctl.cli.app import ENTRIES, app, listing
 from conftest import EXAMPLES, run_cli
 
 EXAMPLE = EXAMPLES / "friend_hand_stays.csv"
@@ -53,6 +53,40 @@ def help_terms(command: tuple[str, ...]) -> list[str]:
         elif listing and not line.startswith("   "):
             terms.append(re.split(r"\s{2,}", line.strip())[0])
     return terms
+
+
+def test_the_roots_own_help_is_the_whole_apps() -> None:
+    """`avoidctl --help` is made from the commands' names and one-line helps, not from
+    the commands: it reads as the whole app's help does, word for word."""
+    quick = listing()
+    shown = [
+        root.get_help(root.make_context("avoidctl", [], resilient_parsing=True))
+        for root in (quick, ROOT)
+    ]
+    assert shown[0] == shown[1]
+    assert list(quick.commands) == list(ROOT.commands) == [entry.name for entry in ENTRIES]
+
+
+def modules_after(*argv: str) -> set[str]:
+    """The avoidctl.cli modules a fresh interpreter has imported once ``avoidctl ARGV``
+    has run (its own process: the test server has every command imported)."""
+    code = (
+        f"import sys\nsys.argv = ['avoidctl', *{list(argv)!r}]\nfrom avoidctl.cli import main\n"
+        "try:\n    main()\nexcept SystemExit:\n    pass\n"
+        "print(*sorted(m for m in sys.modules if m.startswith('avoidctl.cli.')))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    return set(done.stdout.splitlines()[-1].split())
+
+
+def test_a_command_line_imports_only_the_command_it_runs() -> None:
+    """typer makes every parameter of every command it is given before it parses: a
+    command line is given the command it names alone, and the root's help none."""
+    commands = {entry.module for entry in ENTRIES}
+    assert not modules_after("--help") & commands
+    assert modules_after("replay", "--help") & commands == {"avoidctl.cli.replay"}
+    assert modules_after("profiles", "list") & commands == {"avoidctl.cli.profiles"}
+    assert modules_after("rpelay") >= commands  # the whole app, to say what it might be
 
 
 @pytest.mark.parametrize("command", [[], ["replay"], ["profiles", "list"], ["calibrate", "sensor"]])

@@ -1,37 +1,100 @@
 """The avoidctl app assembled: the root command, its groups and top-level commands, in the
-order `avoidctl --help` lists them, and main(), which turns a user's mistake into exit 2."""
+order `avoidctl --help` lists them, and main(), which turns a user's mistake into exit 2.
+
+A command line builds only what it runs: typer makes every parameter of every command it
+is given before it parses anything (some 200 of them, three inspections of each of the
+34 functions), so `avoidctl replay LOG` is given the replay command alone, and the root's
+own help the commands' names and one-line helps alone. The whole app (``app``) is for
+what needs every command: shell completion, a command that is not one of them (to say
+which it might be), the site's command reference and the tests.
+"""
 
 import errno
+import importlib
+import os
 import sys
-from typing import Annotated
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Annotated, Any
 
 import typer
+from typer.core import TyperCommand, TyperGroup
 
-from avoidctl.cli.calibrate import calibrate_app
-from avoidctl.cli.doctor import doctor
-from avoidctl.cli.export import export
-from avoidctl.cli.fit import fit
 from avoidctl.cli.help_format import PlainHelpGroup
-from avoidctl.cli.motions import motions_app
 from avoidctl.cli.options import with_optional_values
-from avoidctl.cli.people import people_app
-from avoidctl.cli.profiles import profiles_app
-from avoidctl.cli.replay import replay
-from avoidctl.cli.run import run
-from avoidctl.cli.sim import sim_app
-from avoidctl.cli.study import study_app
-from avoidctl.cli.sweep import sweep
 
-app = typer.Typer(
-    help=(
-        "Run a myCobot 280 that endures, then avoids, a hand coming too close "
-        "(accumulated dislike s_t = a*exp(b*d_t) + c*s_{t-1}, 10 fps)."
+
+@dataclass(frozen=True)
+class Entry:
+    """A command (``group``: a group of them) of the root, where its function or typer lives."""
+
+    name: str
+    module: str
+    attribute: str
+    short_help: str
+    group: bool = False
+
+    def add_to(self, app: typer.Typer) -> None:
+        made = getattr(importlib.import_module(self.module), self.attribute)
+        if self.group:
+            app.add_typer(made, name=self.name, short_help=self.short_help)
+        else:
+            app.command(short_help=self.short_help)(made)
+
+
+# `avoidctl --help` lists the commands, then the groups, each in this order.
+ENTRIES = (
+    Entry(
+        "replay", "avoidctl.cli.replay", "replay", "Replay a recorded distance log, no hardware."
     ),
-    cls=PlainHelpGroup,
-    no_args_is_help=True,
-    rich_markup_mode=None,
-    context_settings={"help_option_names": ["-h", "--help"]},
+    Entry("run", "avoidctl.cli.run", "run", "Run the robot live at 10 fps."),
+    Entry("sweep", "avoidctl.cli.sweep", "sweep", "Replay logs over a grid of profile values."),
+    Entry("export", "avoidctl.cli.export", "export", "Export a frame log as MCAP (ROS 2) or CSV."),
+    Entry("fit", "avoidctl.cli.fit", "fit", "Fit profile values to people's trials."),
+    Entry(
+        "doctor",
+        "avoidctl.cli.doctor",
+        "doctor",
+        "Check sensor, arm, calibration and profile before a run.",
+    ),
+    Entry(
+        "profiles",
+        "avoidctl.cli.profiles",
+        "profiles_app",
+        "List, show, check and create profiles.",
+        group=True,
+    ),
+    Entry(
+        "motions",
+        "avoidctl.cli.motions",
+        "motions_app",
+        "List, show, check and preview motion files.",
+        group=True,
+    ),
+    Entry(
+        "sim",
+        "avoidctl.cli.sim",
+        "sim_app",
+        "Virtual devices that speak the real protocols.",
+        group=True,
+    ),
+    Entry(
+        "calibrate",
+        "avoidctl.cli.calibrate",
+        "calibrate_app",
+        "Calibrate the sensor and pose, fit curves.",
+        group=True,
+    ),
+    Entry("study", "avoidctl.cli.study", "study_app", "Run a user study end to end.", group=True),
+    Entry(
+        "people",
+        "avoidctl.cli.people",
+        "people_app",
+        "The long-term strain kept per person.",
+        group=True,
+    ),
 )
+NAMES = {entry.name: entry for entry in ENTRIES}
 
 
 def _version(show: bool) -> None:
@@ -42,7 +105,6 @@ def _version(show: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     version: Annotated[
         bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
@@ -51,21 +113,51 @@ def _root(
     """Run a myCobot 280 that endures, then avoids, a hand coming too close."""
 
 
-# `avoidctl --help` lists the commands, then the groups, each in the order registered here.
-app.command(short_help="Replay a recorded distance log, no hardware.")(replay)
-app.command(short_help="Run the robot live at 10 fps.")(run)
-app.command(short_help="Replay logs over a grid of profile values.")(sweep)
-app.command(short_help="Export a frame log as MCAP (ROS 2) or CSV.")(export)
-app.command(short_help="Fit profile values to people's trials.")(fit)
-app.command(short_help="Check sensor, arm, calibration and profile before a run.")(doctor)
-app.add_typer(profiles_app, name="profiles", short_help="List, show, check and create profiles.")
-app.add_typer(motions_app, name="motions")
-app.add_typer(sim_app, name="sim", short_help="Virtual devices that speak the real protocols.")
-app.add_typer(
-    calibrate_app, name="calibrate", short_help="Calibrate the sensor and pose, fit curves."
-)
-app.add_typer(study_app, name="study", short_help="Run a user study end to end.")
-app.add_typer(people_app, name="people", short_help="The long-term strain kept per person.")
+def built(entries: tuple[Entry, ...]) -> typer.Typer:
+    """The root with ``entries`` under it."""
+    made = typer.Typer(
+        help=(
+            "Run a myCobot 280 that endures, then avoids, a hand coming too close "
+            "(accumulated dislike s_t = a*exp(b*d_t) + c*s_{t-1}, 10 fps)."
+        ),
+        cls=PlainHelpGroup,
+        no_args_is_help=True,
+        rich_markup_mode=None,
+        context_settings={"help_option_names": ["-h", "--help"]},
+    )
+    made.callback()(_root)
+    for entry in entries:
+        entry.add_to(made)
+    return made
+
+
+def listing() -> TyperGroup:
+    """The root as its own help shows it: each command a name and its one-line help, not
+    built (for `avoidctl`, `--help`, `--version` and installing completion)."""
+    root = typer.main.get_command(built(()))
+    assert isinstance(root, TyperGroup)
+    for entry in ENTRIES:
+        root.add_command(TyperCommand(entry.name, short_help=entry.short_help))
+    return root
+
+
+def __getattr__(name: str) -> typer.Typer:
+    """``app``: every command, built when asked for."""
+    if name != "app":
+        raise AttributeError(name)
+    globals()["app"] = whole = built(ENTRIES)
+    return whole
+
+
+def _command(argv: list[str]) -> Callable[..., Any]:
+    """What ``argv`` runs: the one command it names, the root's listing when it names none,
+    else (completion, a name that is none of them) the whole app."""
+    completing = any(k.startswith("_") and k.endswith("_COMPLETE") for k in os.environ)
+    if completing or (argv and not argv[0].startswith("-") and argv[0] not in NAMES):
+        return __getattr__("app")
+    if argv and argv[0] in NAMES:
+        return built((NAMES[argv[0]],))
+    return listing()
 
 
 OUTPUT_ERRORS = (errno.ENOSPC, errno.EFBIG, errno.EIO)
@@ -76,7 +168,8 @@ def main() -> None:
     from avoidctl.errors import InputError, drop_stdout
 
     try:
-        app(args=with_optional_values(sys.argv[1:]))
+        argv = with_optional_values(sys.argv[1:])
+        _command(argv)(args=argv)
     except InputError as exc:
         print(f"avoidctl: error: {exc}", file=sys.stderr)
         sys.exit(2)
