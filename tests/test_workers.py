@@ -6,14 +6,18 @@ reaches one."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import os
 import random
+import select
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,6 +27,7 @@ import pytest
 from test_fit import TRUE, make_trials, overrides_of, write_table
 
 from conftest import EXAMPLES, run_cli
+from harness import start
 
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
@@ -194,9 +199,124 @@ def test_workers_and_scheduler_mistakes_are_one_line(tmp_path: Path) -> None:
     assert both.returncode == 2 and "--workers and --scheduler" in both.stderr
     nobody = run_cli("sweep", log, "-r", "friend", *GRID, "--scheduler", "tcp://127.0.0.1:9")
     assert nobody.returncode == 2 and len(nobody.stderr.strip().splitlines()) == 1
-    assert "--scheduler tcp://127.0.0.1:9: no Dask scheduler answers there" in nobody.stderr
+    assert "--scheduler tcp://127.0.0.1:9: nothing answers at 127.0.0.1:9" in nobody.stderr
     many = ["--param", "decay=0.1:0.9:0.0001", "--param", "friend.tolerance=0.5:1.4:0.1"]
     big = run_cli("sweep", log, "-r", "friend", "--workers", "64", "--memory-budget", "64", *many)
     assert (
         big.returncode == 2 and "with 64 workers" in big.stderr and "fewer --workers" in big.stderr
     )
+
+
+def test_a_sweep_too_small_to_spread_still_runs_on_the_cluster_it_is_given(
+    tmp_path: Path, cluster: Any
+) -> None:
+    """One combination over one log is one task: on this machine's cores it would run
+    here, but the user gave a cluster (whose workers may be batch jobs still queued),
+    so it runs there."""
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    one = ["sweep", log, "-r", "friend", "--param", "decay=0.7"]
+    ran = len(_processing_counts(cluster.scheduler))
+    done = run_cli(*one, "--scheduler", cluster.scheduler_address, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert len(_processing_counts(cluster.scheduler)) == ran + 1
+    assert done.stdout == run_cli(*one, "--workers", "1", cwd=tmp_path).stdout
+
+
+class Service:
+    """A TCP service on this machine that is not a Dask scheduler: it greets each
+    connection with ``greeting`` (nothing: it reads and never answers)."""
+
+    def __init__(self, greeting: bytes) -> None:
+        self.listening = socket.create_server(("127.0.0.1", 0))
+        self.address = f"tcp://127.0.0.1:{self.listening.getsockname()[1]}"
+        self.held: list[socket.socket] = []
+        threading.Thread(target=self._serve, args=(greeting,), daemon=True).start()
+
+    def _serve(self, greeting: bytes) -> None:
+        with contextlib.suppress(OSError):  # closed: the test is over
+            while True:
+                conn, _ = self.listening.accept()
+                self.held.append(conn)
+                conn.sendall(greeting)
+
+    def close(self) -> None:
+        for conn in [*self.held, self.listening]:
+            conn.close()
+
+
+@pytest.mark.parametrize(
+    ("given", "said"),
+    [
+        ("nonsense", "--scheduler nonsense: not a scheduler's address: expected tcp://HOST:PORT"),
+        ("192.0.2.1", "--scheduler 192.0.2.1: not a scheduler's address"),
+        ("http://127.0.0.1:8787", "that is a web address; a Dask scheduler's is tcp://HOST:PORT"),
+        (b"SSH-2.0-OpenSSH_9.6\r\n", "is not a Dask scheduler (it greets with 'SSH-2.0-')"),
+        (b"", "accepts a connection but does not answer as a Dask scheduler"),
+    ],
+    ids=["no port", "a host alone", "a dashboard's", "ssh", "silent"],
+)
+def test_an_address_that_is_no_schedulers_is_one_line_and_no_wait(
+    tmp_path: Path, given: str | bytes, said: str
+) -> None:
+    """Dask's client tried a malformed address anyway and stalled the exit 20 s with a
+    traceback, read an ssh greeting as a length of exabytes, and waited for ever on a
+    service that never answers (a dashboard's port, a web server)."""
+    service = Service(given) if isinstance(given, bytes) else None
+    address = service.address if service is not None else str(given)
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    try:
+        done = run_cli("sweep", log, "-r", "friend", *GRID, "--scheduler", address)
+    finally:
+        if service is not None:
+            service.close()
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and said in done.stderr, done.stderr
+
+
+def test_a_scheduler_from_the_environment_is_named_as_the_variable(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:9")
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    done = run_cli("sweep", log, "-r", "friend", *GRID)
+    assert done.returncode == 2
+    assert done.stderr.startswith(
+        "avoidctl: error: DASK_SCHEDULER_ADDRESS=tcp://127.0.0.1:9 (unset it, or give "
+        "--workers N, to run here): nothing answers at 127.0.0.1:9"
+    ), done.stderr
+
+
+def test_a_cluster_with_no_workers_yet_says_its_work_waits_for_them(tmp_path: Path) -> None:
+    """A scheduler whose workers have not come (batch jobs still queued): the work waits
+    for them, as Dask's does, and the user is told so rather than left at a silent wait;
+    Ctrl-C then stops it as usual."""
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    with distributed.LocalCluster(n_workers=0, dashboard_address=":0") as empty:
+        proc = start(
+            ["sweep", log, "-r", "friend", *GRID, "--scheduler", empty.scheduler_address], tmp_path
+        )
+        try:  # nothing said in a minute (a silent wait): no line, and the test fails
+            said = select.select([proc.stderr], [], [], 60)[0]
+            line = proc.stderr.readline() if said else ""
+        finally:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=60)
+    assert line == (
+        f"avoidctl: note: the cluster at {empty.scheduler_address} has no workers yet: its "
+        "work waits for them (Ctrl-C stops it)\n"
+    )
+    assert proc.returncode == 130
+
+
+def test_a_budget_too_small_for_the_clusters_workers_says_how_to_have_fewer(
+    tmp_path: Path, cluster: Any
+) -> None:
+    """--workers cannot be given with --scheduler: the way to fewer copies is the
+    cluster's own."""
+    log = str(EXAMPLES / "friend_hand_stays.csv")
+    many = ["--param", "decay=0.1:0.9:0.0001", "--param", "friend.tolerance=0.5:1.4:0.1"]
+    args = ["sweep", log, "-r", "friend", *many, "--memory-budget", "64"]
+    big = run_cli(*args, "--scheduler", cluster.scheduler_address, cwd=tmp_path)
+    assert big.returncode == 2 and "with 2 workers" in big.stderr
+    assert "or run the cluster's workers with fewer threads (dask worker --nthreads)" in big.stderr
+    assert "--workers" not in big.stderr

@@ -19,6 +19,7 @@ from avoidctl.cli.options import (
     WorkersOpt,
     choice_option,
     load_setup,
+    note,
     profile_option,
     usage_error,
 )
@@ -239,7 +240,7 @@ def fit(
     checks = parse_checks(check or [], axes)
     task = FitTask(setup, rel, axes, kept, miss_penalty, reaction)
     with (
-        open_workers(workers, scheduler, FIT_TASKS) as pool,
+        open_workers(workers, scheduler, FIT_TASKS, note) as pool,
         _progress(shown=not as_json and sys.stderr.isatty()) as progress,
     ):
         result = fit_group(task, grid, bootstrap, seed, progress, pool, checks)

@@ -177,9 +177,9 @@ WorkersOpt = Annotated[
         "--workers",
         metavar="N",
         min=1,
-        help="Processes on this machine (default: the cores available, when spreading "
-        "saves more than starting them takes, about a second). The output is the same "
-        "however many.",
+        help="Processes on this machine. Default: one per core available, used only "
+        "when the work is long enough to gain more than the second they take to start. "
+        "The output is the same however many.",
     ),
 ]
 SchedulerOpt = Annotated[
@@ -187,8 +187,9 @@ SchedulerOpt = Annotated[
     typer.Option(
         "--scheduler",
         metavar="ADDRESS",
-        help="Run on a Dask cluster through its scheduler, e.g. tcp://HOST:8786 (default: "
-        "$DASK_SCHEDULER_ADDRESS unless --workers is given; needs avoidctl[cluster]).",
+        help="Run on a Dask cluster through its scheduler, e.g. tcp://HOST:8786, however "
+        "small the work (default: $DASK_SCHEDULER_ADDRESS unless --workers is given; needs "
+        "avoidctl[cluster]).",
     ),
 ]
 RunAudienceOpt = Annotated[
@@ -202,6 +203,11 @@ RunAudienceOpt = Annotated[
         "the live view set it too.",
     ),
 ]
+
+
+def note(line: str) -> None:
+    """A line the user should know of, that is no error: on standard error."""
+    print(f"avoidctl: note: {line}", file=sys.stderr)
 
 
 def note_idle_audience(pipeline: "Pipeline", watched: bool) -> None:

@@ -20,6 +20,7 @@ from avoidctl.cli.options import (
     WorkersOpt,
     choice_option,
     load_setup,
+    note,
     relationship_option,
     usage_error,
 )
@@ -138,13 +139,13 @@ def sweep(
         if len(params) != 2:
             raise usage_error("--plot draws a heatmap of two parameters: give exactly two --param")
     count = count_combinations(params)
-    with open_workers(workers, scheduler, SWEEP_TASKS) as pool:
+    with open_workers(workers, scheduler, SWEEP_TASKS, note) as pool:
         budgeted(pool, count, memory_budget)  # before the grid is built
         setup = load_setup(profile, set_)
         distance_logs = [read_distance_log(path) for path in logs]
         for distance_log in distance_logs:
             if distance_log.note is not None:
-                print(f"avoidctl: note: {distance_log.note}", file=sys.stderr)
+                note(distance_log.note)
         from rich.console import Console
         from rich.progress import Progress
 

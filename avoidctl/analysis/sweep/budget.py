@@ -35,14 +35,18 @@ def smallest_chunk() -> int:
 
 
 def check_budget(
-    count: int, budget_mb: float, each: int = Grid.BYTES_PER_COMBINATION, workers: int = 1
+    count: int,
+    budget_mb: float,
+    each: int = Grid.BYTES_PER_COMBINATION,
+    workers: int = 1,
+    fewer: str = "use fewer --workers",
 ) -> None:
     """An error when what the combinations hold (``held_bytes``) and the smallest chunk
-    of work of each worker do not fit the budget."""
+    of work of each worker do not fit the budget; ``fewer``: how to have fewer workers."""
     need = held_bytes(count, each, workers) + RESERVE_BYTES + workers * smallest_chunk()
     if need > budget_mb * 2**20:
         by = f" (with {workers} workers, each holding a copy)" if workers > 1 else ""
-        fewer = ", or use fewer --workers" if workers > 1 else ""
+        fewer = f", or {fewer}" if workers > 1 else ""
         raise InputError(
             f"{count:,} combinations need about {need / 2**20:,.0f} MB for their settings, "
             f"state and work{by}; --memory-budget is {budget_mb:,g} MB: raise it or sweep "
@@ -62,5 +66,5 @@ def budgeted(
         if held_bytes(count, each, n) + RESERVE_BYTES + n * smallest_chunk() <= budget_mb * 2**20
     ]
     workers = workers.within(max(room, default=1))
-    check_budget(count, budget_mb, each, workers.count)
+    check_budget(count, budget_mb, each, workers.count, workers.fewer)
     return workers

@@ -68,6 +68,7 @@ class Workers:
     count = 1
     chosen = True
     same_files = True
+    fewer = "use fewer --workers"  # how the user has fewer of them (a budget's message)
 
     def map(
         self,
@@ -217,10 +218,16 @@ class Cluster(Workers):
 
     same_files = False
     chosen = True
+    fewer = "run the cluster's workers with fewer threads (dask worker --nthreads)"
 
-    def __init__(self, client: Any) -> None:
-        self.client = client
+    def __init__(self, client: Any, address: str) -> None:
+        self.client, self.address = client, address
         self.count = max(sum(client.nthreads().values()), 1)
+
+    def spreads(self, seconds: float, items: int, warm_up_s: float = 0.0) -> bool:
+        """Always, however small the work or few the workers: the user asked for the
+        cluster (its workers may still be starting: a batch system's jobs in a queue)."""
+        return items > 0
 
     def _spread(
         self, task: Task[S, I, R], shared: S, items: Sequence[I], told: Report
@@ -247,13 +254,18 @@ class Cluster(Workers):
             yield from _in_order(submit, items, AHEAD * self.count)
         except KilledWorker as exc:
             raise InputError(
-                f"the cluster's workers died running one task ({exc}): see their logs (out of "
-                "memory? lower --memory-budget)"
+                f"the cluster's workers died running one task ({_one_line(exc)}): see their "
+                "logs (out of memory? lower --memory-budget)"
             ) from None
         except FutureCancelledError as exc:
+            if "scheduler-connection-lost" in str(exc):
+                raise InputError(
+                    f"lost the connection to the cluster's scheduler at {self.address} "
+                    "mid-run (stopped, or its machine unreachable): nothing was written"
+                ) from None
             raise InputError(
-                f"the cluster dropped a task before it was done ({exc}): was its scheduler "
-                "restarted, or the task cancelled by another client?"
+                f"the cluster dropped a task before it was done ({_one_line(exc)}): was its "
+                "scheduler restarted, or the task cancelled by another client?"
             ) from None
         finally:
             self.client.cancel([f for f in pending if not f.done()])
@@ -283,43 +295,41 @@ def start_early(count: int | None, scheduler: str | None, tasks: Sequence[str]) 
 
 @contextmanager
 def open_workers(
-    count: int | None, scheduler: str | None, tasks: Sequence[str]
+    count: int | None,
+    scheduler: str | None,
+    tasks: Sequence[str],
+    note: Callable[[str], None] = lambda line: None,
 ) -> Iterator[Workers]:
     """``--workers`` and ``--scheduler`` (else DASK_SCHEDULER_ADDRESS, unless --workers is
     given): a cluster through its scheduler, or ``count`` processes here (default: the
     cores available; ``tasks``: the modules of the tasks they run, which their fork
-    server imports once), or this process for one."""
+    server imports once), or this process for one. ``note``: told of a cluster that has
+    no workers yet (the work waits for them, as for batch jobs in a queue)."""
     if scheduler is not None and count is not None:
         raise InputError(
             "--workers and --scheduler: the cluster's workers are its own; give one of them"
         )
+    named = f"--scheduler {scheduler}"
     if scheduler is None and count is None:
         scheduler = os.environ.get(SCHEDULER_ENV) or None
+        named = f"{SCHEDULER_ENV}={scheduler} (unset it, or give --workers N, to run here)"
     if scheduler is None:
         chosen = count is not None
         count = count or available_cores()
         yield Pool(count, chosen, tasks) if count > 1 else Workers()
         return
     require_extra("cluster", "--scheduler")
-    with _client(scheduler) as client:
-        yield Cluster(client)
+    from avoidctl.analysis.sweep.scheduler import connected
+
+    with connected(scheduler, named) as client:
+        cluster = Cluster(client, scheduler)
+        if not client.nthreads():
+            note(
+                f"the cluster at {scheduler} has no workers yet: its work waits for them "
+                "(Ctrl-C stops it)"
+            )
+        yield cluster
 
 
-@contextmanager
-def _client(address: str) -> Iterator[Any]:
-    """A client of the scheduler at ``address``; one line when none answers there."""
-    import distributed
-
-    make: Any = distributed.Client  # untyped
-    try:
-        client = make(address, timeout="10s", set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as exc:
-        said = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(
-            f"--scheduler {address}: no Dask scheduler answers there ({said}); start one with "
-            "`dask scheduler` and give the address it prints (tcp://HOST:8786)"
-        ) from None
-    try:
-        yield client
-    finally:
-        client.close()
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
