@@ -320,3 +320,47 @@ def test_a_budget_too_small_for_the_clusters_workers_says_how_to_have_fewer(
     assert big.returncode == 2 and "with 2 workers" in big.stderr
     assert "or run the cluster's workers with fewer threads (dask worker --nthreads)" in big.stderr
     assert "--workers" not in big.stderr
+
+
+def test_a_scheduler_lost_mid_sweep_ends_it_in_one_line_and_no_file(tmp_path: Path) -> None:
+    """The scheduler is a process of its own, killed while the sweep's tasks run: the
+    command ends with one line of its own (not pages of Dask's log), and the output
+    file is not left behind, whole or in part."""
+    logs = [str(walk(tmp_path / f"walk{i}.csv", 40_000, seed=i)) for i in range(4)]
+    port = socket.create_server(("127.0.0.1", 0))
+    address = f"tcp://127.0.0.1:{port.getsockname()[1]}"
+    port.close()
+    dask_cli = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    scheduler = subprocess.Popen(
+        [*dask_cli, "--port", address.rsplit(":", 1)[1], "--dashboard-address", ":0"],
+        stderr=subprocess.DEVNULL,
+    )
+    worker = None
+    try:
+        with distributed.Client(address, timeout="60s") as client:
+            worker = subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1"],
+                stderr=subprocess.DEVNULL,
+            )
+            client.wait_for_workers(1, timeout=60)
+            out = tmp_path / "rows.csv"
+            proc = start(
+                ["sweep", *logs, "-r", "friend", *GRID, "--scheduler", address, "-o", str(out)],
+                tmp_path,
+            )
+            deadline = time.monotonic() + 60
+            while not any(client.processing().values()) and time.monotonic() < deadline:
+                time.sleep(0.01)
+            scheduler.kill()
+            _, err = proc.communicate(timeout=120)
+    finally:
+        for process in (scheduler, worker):
+            if process is not None:
+                process.kill()
+                process.wait()
+    assert proc.returncode == 2
+    assert err == (
+        f"avoidctl: error: lost the connection to the cluster's scheduler at {address} "
+        "mid-run (stopped, or its machine unreachable)\n"
+    )
+    assert not out.exists() and not (tmp_path / "rows.csv.partial").exists()

@@ -261,7 +261,7 @@ class Cluster(Workers):
             if "scheduler-connection-lost" in str(exc):
                 raise InputError(
                     f"lost the connection to the cluster's scheduler at {self.address} "
-                    "mid-run (stopped, or its machine unreachable): nothing was written"
+                    "mid-run (stopped, or its machine unreachable)"
                 ) from None
             raise InputError(
                 f"the cluster dropped a task before it was done ({_one_line(exc)}): was its "
