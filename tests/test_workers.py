@@ -298,9 +298,16 @@ def test_a_cluster_with_no_workers_yet_says_its_work_waits_for_them(tmp_path: Pa
         try:  # nothing said in a minute (a silent wait): no line, and the test fails
             said = select.select([proc.stderr], [], [], 60)[0]
             line = proc.stderr.readline() if said else ""
+            deadline = time.monotonic() + 60  # Ctrl-C once its tasks wait for workers
+            while not empty.scheduler.tasks and time.monotonic() < deadline:
+                time.sleep(0.05)
         finally:
             proc.send_signal(signal.SIGINT)
-            proc.communicate(timeout=60)
+            try:
+                proc.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()  # not left running past the test
+                raise
     assert line == (
         f"avoidctl: note: the cluster at {empty.scheduler_address} has no workers yet: its "
         "work waits for them (Ctrl-C stops it)\n"
