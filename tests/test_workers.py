@@ -292,8 +292,12 @@ def test_a_cluster_with_no_workers_yet_says_its_work_waits_for_them(tmp_path: Pa
     Ctrl-C then stops it as usual."""
     log = str(EXAMPLES / "friend_hand_stays.csv")
     with distributed.LocalCluster(n_workers=0, dashboard_address=":0") as empty:
+        # a fresh interpreter: Ctrl-C as a shell delivers it, whatever the test server's
+        # own start left of SIGINT (a process started with it ignored keeps it ignored)
         proc = start(
-            ["sweep", log, "-r", "friend", *GRID, "--scheduler", empty.scheduler_address], tmp_path
+            ["sweep", log, "-r", "friend", *GRID, "--scheduler", empty.scheduler_address],
+            tmp_path,
+            fresh=True,
         )
         try:  # nothing said in a minute (a silent wait): no line, and the test fails
             said = select.select([proc.stderr], [], [], 60)[0]
