@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from avoidctl.cli.options import choice_option, usage_error
+from avoidctl.cli.options import choice_option, note, usage_error
 
 
 class Format(StrEnum):
@@ -92,16 +92,16 @@ def export(
     if format_ is Format.mcap and schemas is Schemas.foxglove:
         frames = write_foxglove_mcap(log, out)
     elif format_ is Format.mcap:
-        distro, how, note = export_distro(ros2_distro, log)
-        if note is not None:
-            print(f"avoidctl: note: {note}", file=sys.stderr)
+        distro, how, said_of_distro = export_distro(ros2_distro, log)
+        if said_of_distro is not None:
+            note(said_of_distro)
         frames = write_mcap(log, out, distro)
         layouts = f" in {distro.name}'s layouts ({how})"
     else:
         frames = write_csv(log, out)
     torn = torn_end(log)
     if torn is not None:
-        print(f"avoidctl: note: {log}: {torn_note(torn)}", file=sys.stderr)
+        note(f"{log}: {torn_note(torn)}")
     # the file itself may be standard output (--out -): the count goes to standard error
     said = sys.stderr if names_a_stream(out) else sys.stdout
     print(f"{out}: {frames} frames as {format_.value}{layouts}", file=said)

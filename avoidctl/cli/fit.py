@@ -340,8 +340,8 @@ def _write(target: "Setup", result: "Fit", trials: str) -> None:
     when = datetime.date.today().isoformat()
     reaction = result.task.reaction_s
     late = f", marks less a reaction of {reaction:g} s" if reaction else ""
-    note = f"on {when}: {keys} from {trials} ({len(result.task.trials)} trials{late})"
-    write_fit(target.loaded.path, changes, note)
+    comment = f"on {when}: {keys} from {trials} ({len(result.task.trials)} trials{late})"
+    write_fit(target.loaded.path, changes, comment)
     print(f"written to {target.loaded.path}", file=sys.stderr)
 
 

@@ -215,10 +215,9 @@ def note_idle_audience(pipeline: "Pipeline", watched: bool) -> None:
     nothing then, which is easy to miss."""
     profile = pipeline.setup.loaded.profile
     if watched and not profile.expression.enabled:
-        print(
-            f"avoidctl: note: the audience changes nothing: profile {profile.name} has "
-            "expression off (--set expression.enabled=true turns it on)",
-            file=sys.stderr,
+        note(
+            f"the audience changes nothing: profile {profile.name} has "
+            "expression off (--set expression.enabled=true turns it on)"
         )
 
 

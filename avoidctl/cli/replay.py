@@ -20,6 +20,7 @@ from avoidctl.cli.options import (
     complete_profiles,
     console,
     load_setup,
+    note,
     note_idle_audience,
     output_option,
     profile_option,
@@ -144,7 +145,7 @@ def replay(
             )
     distance_log = read_distance_log(log)
     if distance_log.note is not None:
-        print(f"avoidctl: note: {distance_log.note}", file=sys.stderr)
+        note(distance_log.note)
     if compare is not None and compare_profiles is not None:
         raise usage_error("--compare and --compare-profiles do not go together: give one")
     if compare is not None or compare_profiles is not None:

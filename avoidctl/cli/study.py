@@ -11,7 +11,14 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from avoidctl.cli.options import JsonOpt, ProfileOpt, split_audience, usage_error, validate_each
+from avoidctl.cli.options import (
+    JsonOpt,
+    ProfileOpt,
+    note,
+    split_audience,
+    usage_error,
+    validate_each,
+)
 from avoidctl.cli.run import run as run_command
 
 if TYPE_CHECKING:
@@ -93,11 +100,10 @@ def study_plan(
     plan = {pid: [c.name for c in loaded.sequence(pid)] for pid in participant_ids(participants)}
     square = len(williams_rows(len(loaded.study.conditions)))
     if loaded.study.counterbalance == "latin_square" and participants % square:
-        print(
-            f"avoidctl: note: the balanced Latin square of {len(loaded.study.conditions)} "
+        note(
+            f"the balanced Latin square of {len(loaded.study.conditions)} "
             f"conditions has {square} rows; with {participants} participants some rows are "
-            f"used more often than others: a multiple of {square} keeps it balanced",
-            file=sys.stderr,
+            f"used more often than others: a multiple of {square} keeps it balanced"
         )
     if as_json:
         rows = [{"id": pid, "order": order} for pid, order in plan.items()]
@@ -333,8 +339,8 @@ def study_export(
         outputs.append((plot, "--plot"))
     _check_outputs(outputs, study_files)
     found = export.rows(loaded)
-    for note in found.notes:
-        print(f"avoidctl: {note}", file=sys.stderr)
+    for line in found.notes:
+        print(f"avoidctl: {line}", file=sys.stderr)
     columns = codebook.trial_columns(loaded, found)
     export.write_csv(loaded, columns, found.trials, out)
     paths = codebook.write_codebook(codebook.codebook(loaded, out, columns, events=False), out)
@@ -370,10 +376,10 @@ def _note_outside_design(loaded: "LoadedStudy") -> None:
     from avoidctl.records.study_trials import outside_design_all
 
     for _, attempt, why in outside_design_all(loaded):
-        print(f"avoidctl: note: {attempt.log}: outside today's design: {why}", file=sys.stderr)
+        note(f"{attempt.log}: outside today's design: {why}")
 
 
 def _note_idle_audiences(loaded: "LoadedStudy") -> None:
     """Say which conditions set an audience their profile ignores (easy to miss)."""
-    for note in loaded.idle_audiences():
-        print(f"avoidctl: note: {note}", file=sys.stderr)
+    for idle in loaded.idle_audiences():
+        note(str(idle))

@@ -52,6 +52,11 @@ def connected(address: str, named: str) -> Iterator[Any]:
             logging.getLogger(name).setLevel(level)
 
 
+def one_line(exc: BaseException) -> str:
+    """What an exception says, on one line (Dask's messages run over several)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
 def _parsed(address: str, named: str) -> tuple[str, int, str]:
     """(host, port, scheme) of a scheduler's address, as `dask scheduler` prints it."""
     if address.lower().startswith(("http://", "https://")):
@@ -101,7 +106,7 @@ def _client(address: str, host: str, port: int, named: str) -> Any:
         try:
             made["client"] = new_client(address, timeout=f"{CONNECT_S}s", set_as_default=False)
         except BaseException as exc:  # whatever it is, the user is told in one line
-            made["error"] = " ".join(str(exc).split()) or type(exc).__name__
+            made["error"] = one_line(exc)
         done.set()
 
     threading.Thread(target=connect, name="avoidctl-dask-connect", daemon=True).start()

@@ -222,7 +222,8 @@ class Cluster(Workers):
 
     def __init__(self, client: Any, address: str) -> None:
         self.client, self.address = client, address
-        self.count = max(sum(client.nthreads().values()), 1)
+        self.threads = sum(client.nthreads().values())  # 0: no workers yet
+        self.count = max(self.threads, 1)
 
     def spreads(self, seconds: float, items: int, warm_up_s: float = 0.0) -> bool:
         """Always, however small the work or few the workers: the user asked for the
@@ -235,6 +236,8 @@ class Cluster(Workers):
         import dask
         from distributed import KilledWorker
         from distributed.client import FutureCancelledError
+
+        from avoidctl.analysis.sweep.scheduler import one_line
 
         topic = f"avoidctl-progress-{uuid.uuid4().hex}"
         self.client.subscribe_topic(topic, lambda event: told(event[1]))
@@ -254,7 +257,7 @@ class Cluster(Workers):
             yield from _in_order(submit, items, AHEAD * self.count)
         except KilledWorker as exc:
             raise InputError(
-                f"the cluster's workers died running one task ({_one_line(exc)}): see their "
+                f"the cluster's workers died running one task ({one_line(exc)}): see their "
                 "logs (out of memory? lower --memory-budget)"
             ) from None
         except FutureCancelledError as exc:
@@ -264,7 +267,7 @@ class Cluster(Workers):
                     "mid-run (stopped, or its machine unreachable)"
                 ) from None
             raise InputError(
-                f"the cluster dropped a task before it was done ({_one_line(exc)}): was its "
+                f"the cluster dropped a task before it was done ({one_line(exc)}): was its "
                 "scheduler restarted, or the task cancelled by another client?"
             ) from None
         finally:
@@ -323,13 +326,9 @@ def open_workers(
 
     with connected(scheduler, named) as client:
         cluster = Cluster(client, scheduler)
-        if not client.nthreads():
+        if not cluster.threads:
             note(
                 f"the cluster at {scheduler} has no workers yet: its work waits for them "
                 "(Ctrl-C stops it)"
             )
         yield cluster
-
-
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
